@@ -1,0 +1,249 @@
+"""Linear Kalman filter for base position, base velocity and stance-foot positions.
+
+This is the MIT Cheetah estimator (Bledt et al., "MIT Cheetah 3: Design and Control of a Robust,
+Dynamic Quadruped Robot", IROS 2018, and the Mini Cheetah ``LinearKFPositionVelocityEstimator``
+of Cheetah-Software), which the paper's §VI ("a Kalman filter for the state of the body")
+leaves unspecified. Re-derived and written for this project on ``filterpy.kalman.KalmanFilter``:
+
+- state x (18,), world frame: base position p (3) m, base velocity v (3) m/s, foot ball-centre
+  positions p_f,i (4 × 3) m, leg order FL FR HL HR;
+- process: p' = p + v dt + ½ a dt², v' = v + a dt, feet constant, driven by the IMU
+  acceleration a = R f_imu + g in the world frame (the control input u, matrix B);
+- measurement z (28,): for each foot i, with R the base orientation (body → world), r_i the
+  foot position relative to the base in base_link and ṙ_i its velocity, ω the body rate:
+    z[3i:3i+3]       = R r_i                 = p_f,i − p          (4 × 3, m)
+    z[12+3i:12+3i+3] = −R (ṙ_i + ω × r_i)    = v  (foot at rest)  (4 × 3, m/s)
+    z[24+i]          = ground + foot radius  = p_f,i,z            (4, m)
+
+Contact trust c_i ∈ [0, 1] (1 = firmly in stance, 0 = swing; ramps near switches) scales
+covariances by ``1 + (1 − c_i) · untrusted_inflation``: the foot's process noise (so a swing
+foot's state follows the kinematic position measurement instead of dragging the base) and its
+velocity and height measurement noise (so a moving or lifted foot says nothing about v and z).
+The relative-position measurement keeps its nominal noise, as in the Cheetah filter: it is what
+re-anchors the foot state at touchdown.
+
+Unlike the Cheetah code, B integrates the position with ½ dt², noise parameters are continuous
+densities scaled by dt, and no ad-hoc shrinking of the x-y covariance is done (x, y are
+unobservable and their variance grows as a random walk, as it should for odometry).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from solo_estimator._validation import as_finite_array, as_finite_float, check_config_fields
+from solo_msgs_py.robot import FOOT_RADIUS, STANDING_BASE_HEIGHT
+
+N_FEET = 4
+DIM_X = 18  # p 3, v 3, feet 4 × 3
+DIM_Z = 28  # 4 × 3 relative positions, 4 × 3 velocities, 4 heights
+DIM_U = 3  # world acceleration
+_P = slice(0, 3)
+_V = slice(3, 6)
+_REL_POS_ROW = 0
+_VEL_ROW = 12
+_HEIGHT_ROW = 24
+
+
+def _foot(i: int) -> slice:
+    """State slice of foot i's world position."""
+    return slice(6 + 3 * i, 9 + 3 * i)
+
+
+@dataclass(frozen=True)
+class BaseKalmanFilterConfig:
+    """Noise model and initial state of the base filter (SI units; densities are per √Hz).
+
+    - ``accel_noise_density``: (m/s²)/√Hz, white acceleration error (IMU noise plus the
+      orientation error seen through gravity); velocity process variance σ² dt.
+    - ``position_noise_density``: m/√s, extra base-position random walk (model error).
+    - ``foot_noise_density``: m/√s, drift of a stance foot (slip, sinking).
+    - ``foot_position_noise``: m, std of the kinematic relative foot position (encoder noise,
+      link lengths).
+    - ``foot_velocity_noise``: m/s, std of the kinematic foot velocity (encoder velocity noise,
+      gyro noise, stance-foot rolling).
+    - ``foot_height_noise``: m, std of "a stance foot is on the floor" (floor flatness).
+    - ``untrusted_inflation``: covariance factor 1 + (1 − trust) · this, dimensionless.
+    - ``initial_height``: m, base height used by ``BaseKalmanFilter()`` before any reset.
+    - ``foot_radius``: m, foot ball radius (ball centre above the contact point).
+    - ``ground_height``: m, floor height in the odom frame.
+    - ``initial_position_std`` m, ``initial_velocity_std`` m/s, ``initial_foot_std`` m:
+      std of the state after ``reset``.
+    """
+
+    accel_noise_density: float = 0.3
+    position_noise_density: float = 0.002
+    foot_noise_density: float = 0.002
+    foot_position_noise: float = 0.003
+    foot_velocity_noise: float = 0.05
+    foot_height_noise: float = 0.003
+    untrusted_inflation: float = 1e6
+    initial_height: float = STANDING_BASE_HEIGHT
+    foot_radius: float = FOOT_RADIUS
+    ground_height: float = 0.0
+    initial_position_std: float = 0.01
+    initial_velocity_std: float = 0.1
+    initial_foot_std: float = 0.01
+
+    def __post_init__(self) -> None:
+        check_config_fields(
+            self,
+            positive=(
+                "accel_noise_density",
+                "position_noise_density",
+                "foot_noise_density",
+                "foot_position_noise",
+                "foot_velocity_noise",
+                "foot_height_noise",
+                "untrusted_inflation",
+                "initial_height",
+                "initial_position_std",
+                "initial_velocity_std",
+                "initial_foot_std",
+            ),
+            nonneg=("foot_radius",),
+        )
+        as_finite_float(self.ground_height, "ground_height")
+
+
+class BaseKalmanFilter:
+    """The 18-state linear KF above; call ``predict`` then ``update`` once per sample."""
+
+    def __init__(self, config: BaseKalmanFilterConfig | None = None) -> None:
+        self.config = config or BaseKalmanFilterConfig()
+        self._kf = KalmanFilter(dim_x=DIM_X, dim_z=DIM_Z, dim_u=DIM_U)
+        self._H = self._measurement_matrix()
+        self._last_dt = 0.0
+        # Until reset() is called: standing at the origin, feet straight under the base.
+        self.reset(
+            np.array([0.0, 0.0, self.config.initial_height]),
+            np.tile([0.0, 0.0, self.config.ground_height + self.config.foot_radius], (4, 1)),
+        )
+
+    @staticmethod
+    def _measurement_matrix() -> np.ndarray:
+        h = np.zeros((DIM_Z, DIM_X))
+        eye = np.eye(3)
+        for i in range(N_FEET):
+            rows = slice(_REL_POS_ROW + 3 * i, _REL_POS_ROW + 3 * i + 3)
+            h[rows, _P] = -eye
+            h[rows, _foot(i)] = eye
+            h[_VEL_ROW + 3 * i : _VEL_ROW + 3 * i + 3, _V] = eye
+            h[_HEIGHT_ROW + i, _foot(i).start + 2] = 1.0
+        return h
+
+    def reset(self, base_position: np.ndarray, foot_positions_world: np.ndarray) -> None:
+        """Restart at ``base_position`` (3,) m world, at rest, feet at (4, 3) m world."""
+        base_position = as_finite_array(base_position, "base_position", (3,))
+        feet = as_finite_array(foot_positions_world, "foot_positions_world", (N_FEET, 3))
+        cfg = self.config
+        x = np.zeros(DIM_X)
+        x[_P] = base_position
+        x[6:] = feet.ravel()
+        self._kf.x = x.reshape(DIM_X, 1)
+        std = np.concatenate(
+            [
+                np.full(3, cfg.initial_position_std),
+                np.full(3, cfg.initial_velocity_std),
+                np.full(3 * N_FEET, cfg.initial_foot_std),
+            ]
+        )
+        self._kf.P = np.diag(std**2)
+        self._last_dt = 0.0
+
+    def predict(self, dt: float, accel_world: np.ndarray) -> None:
+        """Propagate by ``dt`` s > 0 with the base acceleration ``accel_world`` (3,) m/s²,
+        world frame, gravity included (a = R f_imu + g)."""
+        dt = as_finite_float(dt, "dt")
+        if dt <= 0.0:
+            raise ValueError(f"dt must be > 0, got {dt}")
+        accel_world = as_finite_array(accel_world, "accel_world", (3,))
+        cfg = self.config
+        f = np.eye(DIM_X)
+        f[_P, _V] = dt * np.eye(3)
+        b = np.zeros((DIM_X, DIM_U))
+        b[_P] = 0.5 * dt**2 * np.eye(3)
+        b[_V] = dt * np.eye(3)
+        q_diag = np.concatenate(
+            [
+                np.full(3, cfg.position_noise_density**2 * dt),
+                np.full(3, cfg.accel_noise_density**2 * dt),
+                np.full(3 * N_FEET, cfg.foot_noise_density**2 * dt),
+            ]
+        )
+        self._kf.predict(u=accel_world.reshape(DIM_U, 1), B=b, F=f, Q=np.diag(q_diag))
+        self._last_dt = dt
+
+    def update(
+        self,
+        rotation: np.ndarray,
+        foot_pos_body: np.ndarray,
+        foot_vel_body: np.ndarray,
+        omega_body: np.ndarray,
+        contact_trust: np.ndarray,
+    ) -> None:
+        """Correct with leg kinematics.
+
+        ``rotation`` (3, 3) base orientation, body → world; ``foot_pos_body`` (4, 3) m foot ball
+        centres relative to the base in base_link; ``foot_vel_body`` (4, 3) m/s their velocity
+        relative to the base in base_link; ``omega_body`` (3,) rad/s base angular velocity in
+        base_link; ``contact_trust`` (4,) in [0, 1].
+        """
+        rot = as_finite_array(rotation, "rotation", (3, 3))
+        r = as_finite_array(foot_pos_body, "foot_pos_body", (N_FEET, 3))
+        dr = as_finite_array(foot_vel_body, "foot_vel_body", (N_FEET, 3))
+        omega = as_finite_array(omega_body, "omega_body", (3,))
+        trust = as_finite_array(contact_trust, "contact_trust", (N_FEET,))
+        if np.any((trust < 0.0) | (trust > 1.0)):
+            raise ValueError(f"contact_trust must lie in [0, 1], got {trust}")
+        cfg = self.config
+        inflation = 1.0 + (1.0 - trust) * cfg.untrusted_inflation  # (4,)
+
+        # A foot that is not (yet, still) firmly in stance may move: grow its state variance.
+        # Done here rather than in predict() because the trust arrives with the measurement;
+        # F is the identity on the feet, so adding it after the prediction is the same.
+        extra_foot_var = (inflation - 1.0) * cfg.foot_noise_density**2 * self._last_dt
+        for i in range(N_FEET):
+            s = _foot(i)
+            self._kf.P[s, s] += extra_foot_var[i] * np.eye(3)
+
+        z = np.empty(DIM_Z)
+        z[_REL_POS_ROW:_VEL_ROW] = (r @ rot.T).ravel()
+        z[_VEL_ROW:_HEIGHT_ROW] = (-(dr + np.cross(omega, r)) @ rot.T).ravel()
+        z[_HEIGHT_ROW:] = cfg.ground_height + cfg.foot_radius
+        r_diag = np.concatenate(
+            [
+                np.full(3 * N_FEET, cfg.foot_position_noise**2),
+                np.repeat(inflation, 3) * cfg.foot_velocity_noise**2,
+                inflation * cfg.foot_height_noise**2,
+            ]
+        )
+        self._kf.update(z.reshape(DIM_Z, 1), R=np.diag(r_diag), H=self._H)
+
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of x (18,): p (3) m, v (3) m/s, feet (4 × 3) m, world frame."""
+        return self._kf.x.ravel().copy()
+
+    @property
+    def position(self) -> np.ndarray:
+        """Base position (3,) m, world (odom) frame."""
+        return self._kf.x[_P, 0].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Base linear velocity (3,) m/s, world frame."""
+        return self._kf.x[_V, 0].copy()
+
+    @property
+    def foot_positions(self) -> np.ndarray:
+        """Foot ball-centre positions (4, 3) m, world frame."""
+        return self._kf.x[6:, 0].reshape(N_FEET, 3).copy()
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Copy of P (18, 18), units of the state squared."""
+        return self._kf.P.copy()

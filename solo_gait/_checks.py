@@ -1,0 +1,40 @@
+"""Input checks shared by the ``solo_gait`` modules: each raises ValueError naming the argument."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def finite_scalar(value: float, name: str) -> float:
+    """``value`` as a float; ValueError naming ``name`` when it is not a finite real number."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a real number, got {value!r}") from exc
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x}")
+    return x
+
+
+def finite_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """``value`` as a float array of ``shape``; ValueError naming ``name`` otherwise."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a numeric array of shape {shape}") from exc
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def check_leg_index(value: int, name: str = "leg_index") -> int:
+    """``value`` as a leg index 0..3 (FL FR HL HR); ValueError naming ``name`` otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an int in 0..3, got {value!r}")
+    if not 0 <= int(value) < 4:
+        raise ValueError(f"{name} must be in 0..3, got {value}")
+    return int(value)

@@ -1,0 +1,183 @@
+"""Gait planner facade: scheduler + footstep planner + swing trajectories, one call per tick.
+
+The gait node calls ``GaitPlanner.step`` every control tick with the estimated base state, the
+user command and the measured/estimated foot positions; the result carries everything the
+stance (MPC) and swing controllers need. All arrays are in the world frame, leg order
+FL FR HL HR, SI units.
+
+Per leg:
+
+- at lift-off (the first tick the scheduler reports swing) a ``SwingTrajectory`` starts from the
+  foot's measured position at that tick, timed to the scheduler's predicted touchdown;
+- while swinging, the footstep planner's foothold (predicted to touchdown) re-targets the
+  trajectory every tick, re-timed to the current predicted touchdown (jump-free, see
+  ``swing_trajectory``);
+- at touchdown (first stance tick) the measured foot position is latched; the stance reference
+  is that point with zero velocity and acceleration.
+
+``footholds`` holds, for a swinging leg, its current touchdown target and, for a stance leg,
+the foothold planned for its NEXT touchdown (time to touchdown = remaining stance + swing);
+for a leg held by the ``stand`` gait it is the latched stance position.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from solo_gait._checks import finite_array, finite_scalar
+from solo_gait.footstep import FootstepConfig, FootstepPlanner, rot_z
+from solo_gait.scheduler import GaitConfig, GaitScheduler, GaitState
+from solo_gait.swing_trajectory import SwingConfig, SwingTrajectory
+
+N_LEGS = 4
+DEFAULT_HORIZON_STEPS = 16  # MPC horizon length, steps
+DEFAULT_HORIZON_DT = 0.02  # s, MPC horizon step
+
+
+@dataclass(frozen=True)
+class GaitPlan:
+    """Output of one ``GaitPlanner.step``.
+
+    ``state``: the gait state; ``contact_schedule``: (K, 4) bool predicted stance at t + k dt;
+    ``foot_position_ref`` (4, 3) [m], ``foot_velocity_ref`` (4, 3) [m/s],
+    ``foot_acceleration_ref`` (4, 3) [m/s^2]: world-frame foot references (stance legs: the
+    latched stance point, zero velocity/acceleration); ``footholds`` (4, 3) [m] world (see the
+    module docstring); ``base_velocity_cmd_world`` (3,) [m/s] the command rotated into the world
+    frame (z = 0); ``yaw_rate_cmd`` [rad/s]; ``status``: the gait state's status.
+    """
+
+    state: GaitState
+    contact_schedule: np.ndarray
+    foot_position_ref: np.ndarray
+    foot_velocity_ref: np.ndarray
+    foot_acceleration_ref: np.ndarray
+    footholds: np.ndarray
+    base_velocity_cmd_world: np.ndarray
+    yaw_rate_cmd: float
+    status: str
+
+
+class GaitPlanner:
+    """Scheduler + footstep planner + four swing trajectories behind one ``step`` call."""
+
+    def __init__(
+        self,
+        config: GaitConfig | None = None,
+        footstep_config: FootstepConfig | None = None,
+        swing_config: SwingConfig | None = None,
+    ) -> None:
+        self._scheduler = GaitScheduler(config)
+        self._footsteps = FootstepPlanner(footstep_config)
+        self._swings = [SwingTrajectory(swing_config) for _ in range(N_LEGS)]
+        self._was_stance: np.ndarray | None = None
+        self._stance_pos = np.zeros((N_LEGS, 3))
+
+    @property
+    def config(self) -> GaitConfig:
+        return self._scheduler.config
+
+    @property
+    def scheduler(self) -> GaitScheduler:
+        return self._scheduler
+
+    def set_params(self, **changes: object) -> GaitConfig:
+        """Change gait parameters at run time (see ``GaitScheduler.set_params``)."""
+        return self._scheduler.set_params(**changes)
+
+    def step(
+        self,
+        t: float,
+        base_position_world: np.ndarray,
+        base_yaw: float,
+        base_velocity_world: np.ndarray,
+        cmd: np.ndarray,
+        foot_positions_world: np.ndarray,
+        horizon_steps: int = DEFAULT_HORIZON_STEPS,
+        horizon_dt: float = DEFAULT_HORIZON_DT,
+    ) -> GaitPlan:
+        """Advance the gait to sim time ``t`` [s] and plan every foot.
+
+        ``base_position_world`` (3,) [m]; ``base_yaw`` [rad]; ``base_velocity_world`` (3,) [m/s];
+        ``cmd`` (3,) = (vx [m/s], vy [m/s], wz [rad/s]) in the heading frame;
+        ``foot_positions_world`` (4, 3) [m] measured or estimated foot-ball centres.
+        """
+        t = finite_scalar(t, "t")
+        p_base = finite_array(base_position_world, (3,), "base_position_world")
+        yaw = finite_scalar(base_yaw, "base_yaw")
+        v_base = finite_array(base_velocity_world, (3,), "base_velocity_world")
+        command = finite_array(cmd, (3,), "cmd")
+        feet = finite_array(foot_positions_world, (N_LEGS, 3), "foot_positions_world")
+
+        state = self._scheduler.update(t)
+        schedule = self._scheduler.contact_schedule(horizon_steps, horizon_dt)
+        v_cmd = np.array([*(rot_z(yaw) @ command[:2]), 0.0])
+        wz = float(command[2])
+        height = max(float(p_base[2]) - self._footsteps.config.ground_height, 0.0)
+        cfg = self._scheduler.config
+
+        if self._was_stance is None:
+            self._was_stance = np.ones(N_LEGS, dtype=bool)
+            self._stance_pos = feet.copy()
+
+        pos = np.zeros((N_LEGS, 3))
+        vel = np.zeros((N_LEGS, 3))
+        acc = np.zeros((N_LEGS, 3))
+        footholds = np.zeros((N_LEGS, 3))
+        for i in range(N_LEGS):
+            stance = bool(state.in_stance[i])
+            if stance and not self._was_stance[i]:
+                self._stance_pos[i] = feet[i]  # touchdown: latch where the foot landed
+            if stance:
+                pos[i] = self._stance_pos[i]
+                to_next_td = state.time_to_switch[i] + state.swing_duration
+                if np.isfinite(to_next_td):
+                    footholds[i] = self._plan(
+                        i, p_base, yaw, v_base, v_cmd, wz, state, to_next_td, height
+                    )
+                else:
+                    footholds[i] = self._stance_pos[i]
+                continue
+            ttd = float(state.time_to_switch[i])
+            target = self._plan(i, p_base, yaw, v_base, v_cmd, wz, state, ttd, height)
+            swing = self._swings[i]
+            if self._was_stance[i]:
+                swing.start(feet[i], t, max(ttd, _MIN_SWING), target, cfg.swing_height)
+            else:
+                swing.update_target(target, t, t + ttd)
+            ref = swing.evaluate(t)
+            pos[i], vel[i], acc[i] = ref.position, ref.velocity, ref.acceleration
+            footholds[i] = swing.target
+        self._was_stance = state.in_stance.copy()
+        return GaitPlan(
+            state=state,
+            contact_schedule=schedule,
+            foot_position_ref=pos,
+            foot_velocity_ref=vel,
+            foot_acceleration_ref=acc,
+            footholds=footholds,
+            base_velocity_cmd_world=v_cmd,
+            yaw_rate_cmd=wz,
+            status=state.status,
+        )
+
+    def _plan(
+        self,
+        i: int,
+        p_base: np.ndarray,
+        yaw: float,
+        v_base: np.ndarray,
+        v_cmd: np.ndarray,
+        wz: float,
+        state: GaitState,
+        time_to_touchdown: float,
+        height: float,
+    ) -> np.ndarray:
+        foothold = self._footsteps.plan(
+            i, p_base, yaw, v_base, v_cmd, wz, state.stance_duration, time_to_touchdown, height
+        )
+        return foothold.position
+
+
+_MIN_SWING = 1e-3  # s, shortest swing handed to SwingTrajectory.start

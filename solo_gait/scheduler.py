@@ -1,0 +1,358 @@
+"""Gait scheduler: integrates the leg phases in time and says which legs are in stance.
+
+Paper §IV-A. Conventions are those of ``solo_gait.generator``: leg order FL FR HL HR; leg phase
+``phi_i = (theta - psi_i) mod 1`` in cycles; stance for ``phi_i in [0, beta)``, swing for
+``phi_i in [beta, 1)``; ``phi_i = 0`` is touchdown, ``phi_i = beta`` lift-off.
+
+Why nothing jumps when the parameters change while walking
+-----------------------------------------------------------
+The scheduler never computes a phase from the time; it integrates three continuous states:
+
+- the global phase ``theta``, ``d theta/dt = 1/T`` (T the step period). Changing T changes the
+  rate, never ``theta`` itself;
+- the offsets ``psi_i``, which move toward their target ``Psi_i(alpha, beta)`` along the shorter
+  way round the circle at a bounded rate ``|d psi_i/dt| <= r_psi = min(0.5/blend_time,
+  OFFSET_RATE_FRACTION/T)`` (0.5 cycle is the largest possible offset change, so a full template
+  change takes at most ``blend_time`` unless the phase-rate bound is tighter);
+- the duty factor ``beta`` actually used, which moves toward the commanded one at
+  ``|d beta/dt| <= r_beta = min(0.5/blend_time, DUTY_RATE_FRACTION/T)``.
+
+Each leg's phase ``phi_i = theta - psi_i`` is therefore continuous, and its rate
+``d phi_i/dt >= (1 - OFFSET_RATE_FRACTION)/T > 0``: a leg never runs backwards. The stance/swing
+switch is ``g_i = phi_i - beta`` changing sign; ``d g_i/dt >= (1 - OFFSET_RATE_FRACTION -
+DUTY_RATE_FRACTION)/T > 0``, so ``g_i`` only crosses zero upwards (a lift-off) and the only
+other switch is the wrap of ``phi_i`` from 1 to 0 (a touchdown). So a change of beta, alpha, T or
+template can make a swing or stance a little longer or shorter, but never puts a swinging foot
+back into stance nor a stance foot into the air mid-phase, and swing progress
+``(phi - beta)/(1 - beta)`` stays monotonic.
+
+To avoid needless blending, a new target is shifted by a common offset ``c`` (only relative
+phases matter) chosen to minimise the total circular distance to the current offsets; ``c`` is
+fixed when the parameters change.
+
+Stand
+-----
+``stand`` is not a phase pattern but a hold: when it is requested, each leg is *held* in stance
+from the moment its phase is in its stance interval (a swinging leg first finishes its swing).
+Once all four legs are held the robot stands (``status == "standing"``); the phases keep running
+but are not used, and the offsets and beta snap to the next template's values (no leg moves, so
+nothing observable jumps). When a moving template is requested, a held leg is released only
+when its phase is inside its stance interval, so it keeps its contact and lifts off at its next
+``phi = beta`` after a full stance: legs lift in the gait order, every first swing is full length.
+The scheduler starts (first ``update``) with all four legs held, so starting in any template is
+the same clean stand -> gait transition.
+
+``contact_schedule`` runs a copy of the same integration forward, so it agrees with future
+``update`` calls made at the same time step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from solo_gait._checks import finite_scalar
+from solo_gait.generator import (
+    GAIT_TEMPLATES,
+    N_LEGS,
+    NOMINAL_DUTY_FACTOR,
+    STAND,
+    phase_offsets,
+)
+
+MIN_STEP_PERIOD = 0.1  # s
+MAX_STEP_PERIOD = 2.0  # s
+MAX_SWING_HEIGHT = 0.15  # m
+MIN_BLEND_TIME = 0.05  # s, shorter blends would make the offsets all but jump
+MAX_BLEND_TIME = 10.0  # s
+MAX_CRAB_ANGLE = math.pi  # rad, |alpha| bound
+MAX_OFFSET_CHANGE = 0.5  # cycles, largest circular distance between two offsets
+MAX_DUTY_CHANGE = 0.5  # cycles, the duty-factor change a blend_time covers
+OFFSET_RATE_FRACTION = 0.25  # offset rate bound as a fraction of the phase rate 1/T
+DUTY_RATE_FRACTION = 0.25  # duty-factor rate bound as a fraction of the phase rate 1/T
+MAX_SCHEDULE_STEPS = 100_000  # longest contact_schedule horizon, steps
+ANGLE_TOLERANCE = 1e-9  # cycles, offsets this close count as converged
+
+STATUS_STANDING = "standing"  # all legs held in stance
+STATUS_WALKING = "walking"  # steady gait at its target parameters
+STATUS_BLENDING = "blending"  # offsets, duty factor or stand hold still moving
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """Gait parameters (ROS parameters of the gait node).
+
+    ``gait``: template name (``generator.GAIT_TEMPLATES``);
+    ``duty_factor``: beta in (0, 1], fraction of the cycle in stance; None picks the template's
+    nominal value (stand 1, walk 0.75, others 0.5); ``stand`` requires 1;
+    ``crab_angle``: alpha [rad] in [-pi, pi], see ``generator``;
+    ``step_period``: T [s], one full gait cycle, in [0.1, 2.0];
+    ``swing_height``: apex of the swing foot above lift-off/target [m], in [0, 0.15];
+    ``blend_time``: time [s] a full template change takes (offsets and duty factor rate-limited).
+    """
+
+    gait: str = "trot"
+    duty_factor: float | None = None
+    crab_angle: float = 0.0
+    step_period: float = 0.3
+    swing_height: float = 0.05
+    blend_time: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.gait not in GAIT_TEMPLATES:
+            raise ValueError(f"gait must be one of {GAIT_TEMPLATES}, got {self.gait!r}")
+        if self.duty_factor is None:
+            object.__setattr__(self, "duty_factor", NOMINAL_DUTY_FACTOR[self.gait])
+        beta = finite_scalar(self.duty_factor, "duty_factor")
+        if not 0.0 < beta <= 1.0:
+            raise ValueError(f"duty_factor must be in (0, 1], got {beta}")
+        if self.gait == STAND and beta != 1.0:
+            raise ValueError(f"duty_factor must be 1 for the stand gait, got {beta}")
+        object.__setattr__(self, "duty_factor", beta)
+        alpha = finite_scalar(self.crab_angle, "crab_angle")
+        if abs(alpha) > MAX_CRAB_ANGLE:
+            raise ValueError(f"crab_angle must be in [-pi, pi] rad, got {alpha}")
+        period = finite_scalar(self.step_period, "step_period")
+        if not MIN_STEP_PERIOD <= period <= MAX_STEP_PERIOD:
+            raise ValueError(
+                f"step_period must be in [{MIN_STEP_PERIOD}, {MAX_STEP_PERIOD}] s, got {period}"
+            )
+        height = finite_scalar(self.swing_height, "swing_height")
+        if not 0.0 <= height <= MAX_SWING_HEIGHT:
+            raise ValueError(f"swing_height must be in [0, {MAX_SWING_HEIGHT}] m, got {height}")
+        blend = finite_scalar(self.blend_time, "blend_time")
+        if not MIN_BLEND_TIME <= blend <= MAX_BLEND_TIME:
+            raise ValueError(
+                f"blend_time must be in [{MIN_BLEND_TIME}, {MAX_BLEND_TIME}] s, got {blend}"
+            )
+
+
+@dataclass(frozen=True)
+class GaitState:
+    """The gait at sim time ``t``; arrays are (4,) in leg order FL FR HL HR.
+
+    ``duty_factor``: beta in use (blended; 1 when standing); ``step_period`` [s];
+    ``phase``: leg phases [cycles, in [0, 1)], 0 = touchdown, ``duty_factor`` = lift-off;
+    ``in_stance``: bool; ``swing_progress``: 0 at lift-off .. 1 at touchdown, 0 in stance;
+    ``stance_progress``: 0 at touchdown .. 1 at lift-off, 0 in swing or while held standing;
+    ``time_to_switch`` [s]: predicted time to this leg's next lift-off (stance) or touchdown
+    (swing) at the current rates, ``inf`` while held for ``stand``;
+    ``swing_duration``/``stance_duration`` [s]: (1 - beta) T and beta T;
+    ``status``: ``"walking"``, ``"blending"`` or ``"standing"``.
+    """
+
+    t: float
+    gait: str
+    duty_factor: float
+    step_period: float
+    phase: np.ndarray
+    in_stance: np.ndarray
+    swing_progress: np.ndarray
+    stance_progress: np.ndarray
+    time_to_switch: np.ndarray
+    swing_duration: float
+    stance_duration: float
+    status: str
+
+
+@dataclass(frozen=True)
+class _Core:
+    """Integrated state: global phase [cycles], offsets (4,) [cycles], beta, held (4,) bool."""
+
+    theta: float
+    offsets: np.ndarray
+    beta: float
+    held: np.ndarray
+
+
+def _wrap_half(x: np.ndarray) -> np.ndarray:
+    """Circular difference in cycles mapped to [-0.5, 0.5)."""
+    return np.mod(np.asarray(x) + 0.5, 1.0) - 0.5
+
+
+def _alignment_shift(current: np.ndarray, target: np.ndarray) -> float:
+    """Common shift c [cycles] minimising sum |wrap(target + c - current)|.
+
+    The L1 optimum of a circular median lies at one of the per-leg differences.
+    """
+    candidates = np.mod(current - target, 1.0)
+    costs = [np.sum(np.abs(_wrap_half(target + c - current))) for c in candidates]
+    return float(candidates[int(np.argmin(costs))])
+
+
+def _leg_phases(core: _Core) -> np.ndarray:
+    return np.mod(core.theta - core.offsets, 1.0)
+
+
+class GaitScheduler:
+    """Integrates the gait phases; see the module docstring for the continuity argument."""
+
+    def __init__(self, config: GaitConfig | None = None) -> None:
+        self._config = config if config is not None else GaitConfig()
+        self._core: _Core | None = None
+        self._t: float | None = None
+        self._shift = 0.0  # cycles, common shift of the target offsets
+        self._state: GaitState | None = None
+
+    @property
+    def config(self) -> GaitConfig:
+        """The commanded parameters (targets of the blend)."""
+        return self._config
+
+    @property
+    def state(self) -> GaitState | None:
+        """The last state returned by ``update`` (None before the first call)."""
+        return self._state
+
+    def set_params(self, **changes: object) -> GaitConfig:
+        """Change gait parameters (``GaitConfig`` field names) at run time; returns the new config.
+
+        Changing ``gait`` without ``duty_factor`` adopts the new template's nominal duty factor.
+        An invalid value raises ValueError naming the field and keeps the old config.
+        """
+        fields = {f.name for f in dataclasses.fields(GaitConfig)}
+        unknown = sorted(set(changes) - fields)
+        if unknown:
+            raise ValueError(f"unknown gait parameter {unknown[0]!r}; known: {sorted(fields)}")
+        if "gait" in changes and "duty_factor" not in changes:
+            changes = {**changes, "duty_factor": None}
+        new = dataclasses.replace(self._config, **changes)  # validates, raises ValueError
+        self._config = new
+        if self._core is not None:
+            self._shift = self._choose_shift(self._core, new)
+        return new
+
+    def update(self, t: float) -> GaitState:
+        """Advance to absolute sim time ``t`` [s] (non-decreasing) and return the gait state.
+
+        The first call initialises the gait with all legs held in stance.
+        """
+        t = finite_scalar(t, "t")
+        if self._core is None or self._t is None:
+            self._core = self._initial_core()
+            self._shift = self._choose_shift(self._core, self._config)
+        else:
+            if t < self._t:
+                raise ValueError(f"t must not decrease: got {t} after {self._t}")
+            self._core = self._advance(self._core, t - self._t, self._config, self._shift)
+        self._t = t
+        self._state = self._make_state(self._core, t, self._config)
+        return self._state
+
+    def contact_schedule(self, n_steps: int, dt: float) -> np.ndarray:
+        """(n_steps, 4) bool predicted stance flags at ``t + k dt``, k = 0..n_steps-1.
+
+        Row 0 is the current state; rows ahead integrate a copy of the scheduler with the
+        current parameters. Requires a prior ``update``.
+        """
+        if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)):
+            raise ValueError(f"n_steps must be an int, got {n_steps!r}")
+        if not 1 <= n_steps <= MAX_SCHEDULE_STEPS:
+            raise ValueError(f"n_steps must be in [1, {MAX_SCHEDULE_STEPS}], got {n_steps}")
+        dt = finite_scalar(dt, "dt")
+        if dt <= 0.0:
+            raise ValueError(f"dt must be positive, got {dt}")
+        if self._core is None:
+            raise ValueError("contact_schedule needs a prior update(t)")
+        schedule = np.zeros((n_steps, N_LEGS), dtype=bool)
+        core = self._core
+        for k in range(n_steps):
+            if k > 0:
+                core = self._advance(core, dt, self._config, self._shift)
+            schedule[k] = self._stance_flags(core)
+        return schedule
+
+    # ------------------------------------------------------------------ internals
+
+    def _initial_core(self) -> _Core:
+        cfg = self._config
+        beta = cfg.duty_factor if cfg.gait != STAND else 1.0
+        offsets = phase_offsets(cfg.gait, cfg.duty_factor, cfg.crab_angle)
+        return _Core(theta=0.0, offsets=offsets, beta=float(beta), held=np.ones(N_LEGS, bool))
+
+    @staticmethod
+    def _choose_shift(core: _Core, cfg: GaitConfig) -> float:
+        if cfg.gait == STAND:
+            return 0.0
+        target = phase_offsets(cfg.gait, cfg.duty_factor, cfg.crab_angle)
+        return _alignment_shift(core.offsets, target)
+
+    @staticmethod
+    def _stance_flags(core: _Core) -> np.ndarray:
+        return core.held | (_leg_phases(core) < core.beta)
+
+    @staticmethod
+    def _advance(core: _Core, dt: float, cfg: GaitConfig, shift: float) -> _Core:
+        """Pure integration step of length ``dt`` [s] toward the parameters ``cfg``."""
+        period = cfg.step_period
+        offset_rate = min(MAX_OFFSET_CHANGE / cfg.blend_time, OFFSET_RATE_FRACTION / period)
+        duty_rate = min(MAX_DUTY_CHANGE / cfg.blend_time, DUTY_RATE_FRACTION / period)
+        theta = float(np.mod(core.theta + dt / period, 1.0))
+        held = core.held.copy()
+        if cfg.gait == STAND:
+            # Hold each leg as soon as it is in stance; offsets and beta stay where they are.
+            phases = np.mod(theta - core.offsets, 1.0)
+            held |= phases < core.beta
+            return _Core(theta=theta, offsets=core.offsets, beta=core.beta, held=held)
+        beta_target = float(cfg.duty_factor)
+        if np.all(held):
+            # Standing: nothing depends on the offsets or beta, jump to the targets.
+            beta = beta_target
+            offsets = np.mod(phase_offsets(cfg.gait, beta, cfg.crab_angle) + shift, 1.0)
+        else:
+            step = duty_rate * dt
+            beta = core.beta + float(np.clip(beta_target - core.beta, -step, step))
+            target = np.mod(phase_offsets(cfg.gait, beta, cfg.crab_angle) + shift, 1.0)
+            delta = _wrap_half(target - core.offsets)
+            limit = offset_rate * dt
+            offsets = np.mod(core.offsets + np.clip(delta, -limit, limit), 1.0)
+        phases = np.mod(theta - offsets, 1.0)
+        held &= ~(phases < beta)  # release held legs only inside their stance interval
+        return _Core(theta=theta, offsets=offsets, beta=beta, held=held)
+
+    def _make_state(self, core: _Core, t: float, cfg: GaitConfig) -> GaitState:
+        period = cfg.step_period
+        phases = _leg_phases(core)
+        beta = core.beta
+        standing = bool(np.all(core.held))
+        beta_report = 1.0 if standing else beta
+        walking_stance = phases < beta
+        in_stance = core.held | walking_stance
+        swing = ~in_stance
+        swing_progress = np.where(swing, (phases - beta) / max(1.0 - beta, 1e-12), 0.0)
+        stance_progress = np.where(~core.held & walking_stance, phases / beta, 0.0)
+        rate = 1.0 / period  # cycles/s, nominal phase rate
+        time_to_switch = np.where(walking_stance, (beta - phases) / rate, (1.0 - phases) / rate)
+        if cfg.gait == STAND:
+            time_to_switch = np.where(core.held, math.inf, time_to_switch)
+        else:
+            # A held leg is released at its next stance interval, then lifts at phi = beta.
+            wait = np.where(walking_stance, beta - phases, 1.0 - phases + beta) / rate
+            time_to_switch = np.where(core.held, wait, time_to_switch)
+        if standing:
+            status = STATUS_STANDING
+        else:
+            target = np.mod(phase_offsets(cfg.gait, beta, cfg.crab_angle) + self._shift, 1.0)
+            settled = (
+                not np.any(core.held)
+                and abs(beta - cfg.duty_factor) < ANGLE_TOLERANCE
+                and np.all(np.abs(_wrap_half(target - core.offsets)) < ANGLE_TOLERANCE)
+            )
+            status = STATUS_WALKING if settled else STATUS_BLENDING
+        return GaitState(
+            t=t,
+            gait=cfg.gait,
+            duty_factor=float(beta_report),
+            step_period=period,
+            phase=phases,
+            in_stance=in_stance,
+            swing_progress=np.clip(swing_progress, 0.0, 1.0),
+            stance_progress=np.clip(stance_progress, 0.0, 1.0),
+            time_to_switch=time_to_switch,
+            swing_duration=(1.0 - beta_report) * period,
+            stance_duration=beta_report * period,
+            status=status,
+        )

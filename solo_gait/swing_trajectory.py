@@ -1,0 +1,274 @@
+"""Swing-foot reference trajectory from lift-off to a (moving) foothold, world frame.
+
+Paper §III/§IV-B: the swing controller needs the foot position, velocity and acceleration.
+
+Shape of one swing (lift-off at ``t0``, touchdown planned at ``t0 + T``, ``s = (t - t0)/T``):
+
+- horizontal (x, y): a quintic from the current state to the target with zero velocity and
+  acceleration at touchdown. At ``start`` the current state is the lift-off point at rest, so
+  the first quintic is the minimum-jerk blend ``10 s^3 - 15 s^4 + 6 s^5``;
+- vertical (z): ``z_b(s) = z0 + (z1 - z0) m(s) + H w(s) + v_td T b(s)`` with
+  ``m = 10 s^3 - 15 s^4 + 6 s^5`` (min-jerk, m(1/2) = 1/2), ``w = 64 s^3 (1 - s)^3`` (the bump,
+  w(1/2) = 1, zero value, slope and curvature at both ends) and
+  ``b = 6 s^3 - 23 s^4 + 27 s^5 - 10 s^6`` (b = b' = b'' = 0 at 0, b(1) = b''(1) = 0, b'(1) = 1,
+  b(1/2) = 0). So z starts at rest, passes ``apex = max(z0, z1) + swing_height`` at mid-swing
+  (``H = apex - (z0 + z1)/2``), and touches down with vertical velocity ``v_td`` (0 by default,
+  or slightly negative so the foot keeps seeking the ground) and zero acceleration.
+
+Re-planning without jumps. ``update_target(target, t, touchdown_time)`` re-fits, at time ``t``:
+
+- horizontally, a new quintic boundary-value problem from the CURRENT reference position,
+  velocity and acceleration at ``t`` to ``(target, 0, 0)`` at the touchdown time;
+- vertically, a quintic CORRECTION ``e(t)`` added to ``z_b``, fitted from the current value,
+  slope and curvature of ``e`` at ``t`` to the end values that make ``z_b + e`` reach
+  ``(target_z, v_td, 0)`` at the (possibly re-timed) touchdown; ``z_b`` is continued past its
+  original end as ``z1 + v_td (t - t_end)`` (C2, since ``z_b''(1) = 0``).
+
+Both new pieces start with exactly the position, velocity and acceleration the old reference had
+at ``t``, so the reference is C2 (position, velocity and acceleration continuous) however often
+and however far the target moves; only the jerk can change at a re-plan. Targets arriving less
+than ``min_replan_time`` before touchdown are ignored (a quintic over a vanishing interval
+would need unbounded acceleration; the footstep planner's lock keeps them rarer still).
+
+After touchdown time the reference holds the target horizontally and continues vertically with
+``v_td`` (status ``"done"``), which is again C2 at the end point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.polynomial import polynomial as npoly
+
+from solo_gait._checks import finite_array, finite_scalar
+
+MAX_SWING_HEIGHT = 0.15  # m
+MIN_DURATION = 1e-3  # s, shortest swing accepted by start()
+TARGET_TOLERANCE = 1e-12  # m, target changes below this are not re-planned
+TIME_TOLERANCE = 1e-9  # s, touchdown-time changes below this are not re-planned
+
+# Polynomials in s in increasing powers (numpy.polynomial convention).
+_MIN_JERK = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0, 0.0])
+_BUMP = 64.0 * np.array([0.0, 0.0, 0.0, 1.0, -3.0, 3.0, -1.0])
+_TOUCHDOWN_SLOPE = np.array([0.0, 0.0, 0.0, 6.0, -23.0, 27.0, -10.0])
+
+STATUS_IDLE = "idle"  # start() not called yet
+STATUS_SWINGING = "swinging"
+STATUS_DONE = "done"  # past the touchdown time
+
+
+@dataclass(frozen=True)
+class SwingConfig:
+    """``swing_height`` [m] default apex height above max(lift-off, target);
+    ``touchdown_velocity`` [m/s] vertical foot velocity at touchdown (<= 0);
+    ``min_replan_time`` [s] no re-planning closer than this to touchdown."""
+
+    swing_height: float = 0.05
+    touchdown_velocity: float = 0.0
+    min_replan_time: float = 0.01
+
+    def __post_init__(self) -> None:
+        h = finite_scalar(self.swing_height, "swing_height")
+        if not 0.0 <= h <= MAX_SWING_HEIGHT:
+            raise ValueError(f"swing_height must be in [0, {MAX_SWING_HEIGHT}] m, got {h}")
+        if finite_scalar(self.touchdown_velocity, "touchdown_velocity") > 0.0:
+            raise ValueError(f"touchdown_velocity must be <= 0, got {self.touchdown_velocity}")
+        if finite_scalar(self.min_replan_time, "min_replan_time") < 0.0:
+            raise ValueError(f"min_replan_time must be >= 0, got {self.min_replan_time}")
+
+
+class SwingReference(NamedTuple):
+    """Foot reference in the world frame: ``position`` (3,) [m], ``velocity`` (3,) [m/s],
+    ``acceleration`` (3,) [m/s^2]; ``status`` ``"swinging"``, ``"done"`` or ``"idle"``."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    status: str
+
+
+def quintic_coefficients(
+    x0: np.ndarray,
+    v0: np.ndarray,
+    a0: np.ndarray,
+    xf: np.ndarray,
+    vf: np.ndarray,
+    af: np.ndarray,
+    duration: float,
+) -> np.ndarray:
+    """(6, n) coefficients c_k (increasing powers of tau = t - t_start) of the quintic with
+    position/velocity/acceleration (x0, v0, a0) at tau = 0 and (xf, vf, af) at tau = duration.
+
+    Inputs are (n,) arrays in consistent units; ``duration`` [s] > 0.
+    """
+    d = float(duration)
+    dx = xf - x0
+    c3 = (20.0 * dx - (8.0 * vf + 12.0 * v0) * d - (3.0 * a0 - af) * d**2) / (2.0 * d**3)
+    c4 = (-30.0 * dx + (14.0 * vf + 16.0 * v0) * d + (3.0 * a0 - 2.0 * af) * d**2) / (2.0 * d**4)
+    c5 = (12.0 * dx - 6.0 * (vf + v0) * d - (a0 - af) * d**2) / (2.0 * d**5)
+    return np.array([x0, v0, 0.5 * a0, c3, c4, c5])
+
+
+def _eval_poly(coeffs: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Value, first and second derivative of (6, n) polynomial coefficients at ``tau``."""
+    return (
+        npoly.polyval(tau, coeffs),
+        npoly.polyval(tau, npoly.polyder(coeffs)),
+        npoly.polyval(tau, npoly.polyder(coeffs, 2)),
+    )
+
+
+class SwingTrajectory:
+    """One leg's swing reference; ``start`` at lift-off, ``update_target`` as the foothold moves,
+    ``evaluate`` every tick."""
+
+    def __init__(self, config: SwingConfig | None = None) -> None:
+        self._config = config if config is not None else SwingConfig()
+        self._started = False
+        self._t0 = 0.0
+        self._base_duration = 1.0  # s, T of the base vertical curve
+        self._base_z = np.zeros(7)  # coefficients of z_b in s
+        self._base_z1 = 0.0  # m, z_b at s = 1
+        self._t_end = 1.0  # s, current touchdown time
+        self._target = np.zeros(3)
+        self._t_xy = 0.0  # s, start of the current horizontal quintic
+        self._xy = np.zeros((6, 2))
+        self._t_e = 0.0  # s, start of the current vertical correction quintic
+        self._e = np.zeros((6, 1))
+        self._t_last = 0.0  # s, last evaluate() time
+
+    @property
+    def touchdown_time(self) -> float:
+        """Current planned touchdown time [s]."""
+        return self._t_end
+
+    @property
+    def target(self) -> np.ndarray:
+        """(3,) current target [m], world frame."""
+        return self._target.copy()
+
+    def start(
+        self,
+        lift_off_pos: np.ndarray,
+        t0: float,
+        duration: float,
+        target: np.ndarray | None = None,
+        swing_height: float | None = None,
+    ) -> None:
+        """Begin a swing at ``lift_off_pos`` (3,) world [m], time ``t0`` [s], lasting
+        ``duration`` [s], toward ``target`` (3,) world [m] (default: the lift-off point) with
+        apex ``swing_height`` [m] (default from the config)."""
+        p0 = finite_array(lift_off_pos, (3,), "lift_off_pos")
+        t0 = finite_scalar(t0, "t0")
+        duration = finite_scalar(duration, "duration")
+        if duration < MIN_DURATION:
+            raise ValueError(f"duration must be >= {MIN_DURATION} s, got {duration}")
+        goal = p0 if target is None else finite_array(target, (3,), "target")
+        h = self._config.swing_height if swing_height is None else swing_height
+        h = finite_scalar(h, "swing_height")
+        if not 0.0 <= h <= MAX_SWING_HEIGHT:
+            raise ValueError(f"swing_height must be in [0, {MAX_SWING_HEIGHT}] m, got {h}")
+        z0, z1 = float(p0[2]), float(goal[2])
+        bump = max(z0, z1) + h - 0.5 * (z0 + z1)
+        v_td = self._config.touchdown_velocity
+        base = np.zeros(7)
+        base[0] = z0
+        base += (z1 - z0) * _MIN_JERK + bump * _BUMP + v_td * duration * _TOUCHDOWN_SLOPE
+        self._started = True
+        self._t0 = t0
+        self._base_duration = duration
+        self._base_z = base
+        self._base_z1 = z1
+        self._t_end = t0 + duration
+        self._target = goal.copy()
+        zero2 = np.zeros(2)
+        self._t_xy = t0
+        self._xy = quintic_coefficients(p0[:2], zero2, zero2, goal[:2], zero2, zero2, duration)
+        self._t_e = t0
+        self._e = np.zeros((6, 1))
+        self._t_last = t0
+
+    def update_target(
+        self,
+        target: np.ndarray,
+        t: float | None = None,
+        touchdown_time: float | None = None,
+    ) -> bool:
+        """Move the target to ``target`` (3,) world [m], re-planning at time ``t`` [s] (default:
+        the last ``evaluate`` time) and optionally re-timing touchdown to ``touchdown_time`` [s].
+
+        Returns True when the trajectory was re-planned, False when the change was negligible
+        or came within ``min_replan_time`` of touchdown (then the old plan is kept).
+        """
+        if not self._started:
+            raise ValueError("update_target needs a prior start()")
+        goal = finite_array(target, (3,), "target")
+        t_now = self._t_last if t is None else finite_scalar(t, "t")
+        t_now = max(t_now, self._t0)
+        new_end = (
+            self._t_end
+            if touchdown_time is None
+            else finite_scalar(touchdown_time, "touchdown_time")
+        )
+        min_gap = self._config.min_replan_time
+        if self._t_end - t_now < min_gap:
+            return False
+        new_end = max(new_end, t_now + max(min_gap, MIN_DURATION))
+        moved = np.max(np.abs(goal - self._target)) > TARGET_TOLERANCE
+        retimed = abs(new_end - self._t_end) > TIME_TOLERANCE
+        if not (moved or retimed):
+            return False
+        remaining = new_end - t_now
+        p, v, a = _eval_poly(self._xy, t_now - self._t_xy)
+        zero2 = np.zeros(2)
+        self._xy = quintic_coefficients(p, v, a, goal[:2], zero2, zero2, remaining)
+        self._t_xy = t_now
+        e, de, dde = _eval_poly(self._e, t_now - self._t_e)
+        zb, dzb, ddzb = self._base_vertical(new_end)
+        v_td = self._config.touchdown_velocity
+        end = np.array([goal[2] - zb]), np.array([v_td - dzb]), np.array([-ddzb])
+        self._e = quintic_coefficients(e, de, dde, *end, remaining)
+        self._t_e = t_now
+        self._t_end = new_end
+        self._target = goal.copy()
+        return True
+
+    def evaluate(self, t: float) -> SwingReference:
+        """Reference at time ``t`` [s]: position (3,) [m], velocity (3,) [m/s], acceleration
+        (3,) [m/s^2], world frame. Before ``t0`` it is the lift-off point at rest."""
+        t = finite_scalar(t, "t")
+        if not self._started:
+            zero = np.zeros(3)
+            return SwingReference(zero, zero.copy(), zero.copy(), STATUS_IDLE)
+        t = max(t, self._t0)
+        self._t_last = t
+        if t >= self._t_end:
+            v_td = self._config.touchdown_velocity
+            pos = self._target.copy()
+            pos[2] += v_td * (t - self._t_end)
+            vel = np.array([0.0, 0.0, v_td])
+            return SwingReference(pos, vel, np.zeros(3), STATUS_DONE)
+        p, v, a = _eval_poly(self._xy, t - self._t_xy)
+        zb, dzb, ddzb = self._base_vertical(t)
+        e, de, dde = _eval_poly(self._e, t - self._t_e)
+        return SwingReference(
+            np.array([p[0], p[1], zb + e[0]]),
+            np.array([v[0], v[1], dzb + de[0]]),
+            np.array([a[0], a[1], ddzb + dde[0]]),
+            STATUS_SWINGING,
+        )
+
+    def _base_vertical(self, t: float) -> tuple[float, float, float]:
+        """z_b, dz_b/dt, d2z_b/dt2 [m, m/s, m/s^2] of the base vertical curve at time ``t``."""
+        T = self._base_duration
+        s = (t - self._t0) / T
+        if s >= 1.0:
+            v_td = self._config.touchdown_velocity
+            return self._base_z1 + v_td * (s - 1.0) * T, v_td, 0.0
+        c = self._base_z
+        z = npoly.polyval(s, c)
+        dz = npoly.polyval(s, npoly.polyder(c)) / T
+        ddz = npoly.polyval(s, npoly.polyder(c, 2)) / T**2
+        return float(z), float(dz), float(ddz)

@@ -1,0 +1,259 @@
+"""Stance controller facade: state → MPC forces (50 Hz, held) → stance torques (control rate).
+
+The stance node calls ``update`` every control tick (or at least at the MPC rate); the MPC
+is solved only when ``solve_every_ticks × control_dt`` has elapsed since the last solve, and
+the first-step forces are held in between. ``torques`` maps the held forces to joint torques
+at the control rate with the current configuration and stance mask.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+
+from solo_mpc.convex_mpc import N_FEET, ConvexMpc, MpcConfig, MpcResult
+from solo_mpc.reference import (
+    DEFAULT_MAX_XY_ERROR,
+    DEFAULT_MAX_YAW_ERROR,
+    DEFAULT_MAX_Z_ERROR,
+    clamp_reference_start,
+    predict_foot_positions,
+    reference_trajectory,
+)
+from solo_mpc.stance import StanceTorqueMapper, StanceTorques
+from solo_msgs_py.robot import N_JOINTS, TORQUE_LIMIT_NM, load_pinocchio_model
+
+SOLVE_TIME_SLACK = 0.5  # fraction of a control tick tolerated early when deciding to solve
+MAX_ABS_PITCH = 1.5  # rad, pitch beyond which ZYX Euler angles are near their singularity
+
+
+@dataclasses.dataclass(frozen=True)
+class StanceControllerConfig:
+    """mpc: the MPC configuration (horizon, dt, weights, bounds).
+    control_dt: s, period of the control loop (2 ms). solve_every_ticks: MPC solved every
+    this many control ticks (10 → 50 Hz). max_xy_error / max_z_error (m), max_yaw_error
+    (rad): clamp of the desired pose around the estimate. torque_limit: Nm.
+    gravity_compensation: add the legs' own gravity torques to the stance torques.
+    """
+
+    mpc: MpcConfig = dataclasses.field(default_factory=MpcConfig)
+    control_dt: float = 0.002
+    solve_every_ticks: int = 10
+    max_xy_error: float = DEFAULT_MAX_XY_ERROR
+    max_z_error: float = DEFAULT_MAX_Z_ERROR
+    max_yaw_error: float = DEFAULT_MAX_YAW_ERROR
+    torque_limit: float = TORQUE_LIMIT_NM
+    gravity_compensation: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.mpc, MpcConfig):
+            raise ValueError(f"mpc must be an MpcConfig, got {type(self.mpc).__name__}")
+        if not np.isfinite(self.control_dt) or self.control_dt <= 0.0:
+            raise ValueError(f"control_dt must be finite and > 0, got {self.control_dt!r}")
+        if not isinstance(self.solve_every_ticks, int) or self.solve_every_ticks < 1:
+            raise ValueError(
+                f"solve_every_ticks must be a positive int, got {self.solve_every_ticks!r}"
+            )
+        for name in ("max_xy_error", "max_z_error", "max_yaw_error", "torque_limit"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0.0:
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+        if self.torque_limit == 0.0:
+            raise ValueError("torque_limit must be > 0")
+
+    @property
+    def solve_period_s(self) -> float:
+        """s, time between two MPC solves."""
+        return self.solve_every_ticks * self.control_dt
+
+
+@dataclasses.dataclass(frozen=True)
+class StanceUpdate:
+    """forces: (4, 3) held ground reaction forces on the feet, world frame, N.
+    mpc: the latest MpcResult. solved: True if the MPC was solved during this call.
+    x_ref: (K, 12) reference used by the latest solve.
+    """
+
+    forces: np.ndarray
+    mpc: MpcResult
+    solved: bool
+    x_ref: np.ndarray
+
+
+def quat_xyzw_to_rpy(quat_xyzw: np.ndarray) -> np.ndarray:
+    """(3,) ZYX Euler angles [roll, pitch, yaw], rad, of a unit quaternion (x, y, z, w)."""
+    rot = pin.Quaternion(np.asarray(quat_xyzw, dtype=float)).normalized().toRotationMatrix()
+    roll = np.arctan2(rot[2, 1], rot[2, 2])
+    pitch = np.arcsin(np.clip(-rot[2, 0], -1.0, 1.0))
+    yaw = np.arctan2(rot[1, 0], rot[0, 0])
+    return np.array([roll, pitch, yaw])
+
+
+def _vec(name: str, value, size: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite with shape ({size},), got {arr.shape}")
+    return arr
+
+
+class StanceController:
+    """Convex MPC (Di Carlo 2018) at a sub-rate plus stance torque mapping at the control rate."""
+
+    def __init__(self, config: StanceControllerConfig | None = None) -> None:
+        self.config = config if config is not None else StanceControllerConfig()
+        self.mpc = ConvexMpc(self.config.mpc)
+        self.model = load_pinocchio_model()
+        self.mapper = StanceTorqueMapper(
+            torque_limit=self.config.torque_limit,
+            gravity_compensation=self.config.gravity_compensation,
+            model=self.model,
+        )
+        self._data = self.model.createData()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the held forces, the desired pose and the MPC's previous solution."""
+        self.mpc.reset()
+        self._last_solve_t: float | None = None
+        self._last_update: StanceUpdate | None = None
+        self._desired_pos: np.ndarray | None = None  # (3,) world, m
+        self._desired_yaw = 0.0  # rad
+
+    @property
+    def forces(self) -> np.ndarray:
+        """(4, 3) held forces, world frame, N (zeros before the first solve)."""
+        if self._last_update is None:
+            return np.zeros((N_FEET, 3))
+        return self._last_update.forces
+
+    @staticmethod
+    def pin_configuration(
+        base_pos: np.ndarray, base_quat_xyzw: np.ndarray, q: np.ndarray
+    ) -> np.ndarray:
+        """pinocchio q (19,) from base position (3,) world m, quaternion (x y z w), joints (12,)."""
+        base_pos = _vec("base_pos", base_pos, 3)
+        quat = _vec("base_quat_xyzw", base_quat_xyzw, 4)
+        norm = np.linalg.norm(quat)
+        if norm < 0.5:
+            raise ValueError(f"base_quat_xyzw must be a unit quaternion, norm is {norm:.3f}")
+        q = _vec("q", q, N_JOINTS)
+        return np.concatenate([base_pos, quat / norm, q])
+
+    def update(
+        self,
+        t: float,
+        base_pos: np.ndarray,
+        base_quat_xyzw: np.ndarray,
+        base_lin_vel_world: np.ndarray,
+        base_ang_vel_world: np.ndarray,
+        q: np.ndarray,
+        contact_schedule: np.ndarray,
+        footholds_world: np.ndarray,
+        cmd: tuple[float, float, float] | np.ndarray,
+        body_height: float,
+    ) -> StanceUpdate:
+        """Solve the MPC if due, else return the held forces.
+
+        t: s (sim time). base_pos: (3,) world m. base_quat_xyzw: (4,) base → world.
+        base_lin_vel_world / base_ang_vel_world: (3,) world frame, m/s and rad/s. q: (12,)
+        joint positions rad. contact_schedule: (K, 4) bool, stance per MPC step from now.
+        footholds_world: (4, 3) next planned foothold of each foot, world m (foot centre).
+        cmd: (vx, vy, wz) heading-frame m/s, m/s, rad/s. body_height: m.
+        """
+        t = float(t)
+        if not np.isfinite(t):
+            raise ValueError("t must be finite")
+        q_pin = self.pin_configuration(base_pos, base_quat_xyzw, q)
+        lin_vel = _vec("base_lin_vel_world", base_lin_vel_world, 3)
+        ang_vel = _vec("base_ang_vel_world", base_ang_vel_world, 3)
+        cmd = _vec("cmd", cmd, 3)
+        if not np.isfinite(body_height) or body_height <= 0.0:
+            raise ValueError(f"body_height must be finite and > 0, got {body_height!r}")
+        k = self.config.mpc.horizon_steps
+        contact = np.asarray(contact_schedule)
+        if contact.shape != (k, N_FEET):
+            raise ValueError(f"contact_schedule must have shape {(k, N_FEET)}, got {contact.shape}")
+        footholds = np.asarray(footholds_world, dtype=float)
+        if footholds.shape != (N_FEET, 3) or not np.all(np.isfinite(footholds)):
+            raise ValueError(f"footholds_world must be finite (4, 3), got {footholds.shape}")
+
+        last = self._last_update
+        if last is not None and self._last_solve_t is not None:
+            elapsed = t - self._last_solve_t
+            period = self.config.solve_period_s
+            if 0.0 <= elapsed < period - SOLVE_TIME_SLACK * self.config.control_dt:
+                return StanceUpdate(last.forces, last.mpc, False, last.x_ref)
+            if elapsed < 0.0:  # time went backwards (sim reset): start over
+                self.reset()
+        return self._solve(t, q_pin, lin_vel, ang_vel, contact, footholds, cmd, body_height)
+
+    def _solve(
+        self,
+        t: float,
+        q_pin: np.ndarray,
+        lin_vel: np.ndarray,
+        ang_vel: np.ndarray,
+        contact: np.ndarray,
+        footholds: np.ndarray,
+        cmd: np.ndarray,
+        body_height: float,
+    ) -> StanceUpdate:
+        cfg = self.config
+        mpc_cfg = cfg.mpc
+        rpy = quat_xyzw_to_rpy(q_pin[3:7])
+        if abs(rpy[1]) > MAX_ABS_PITCH:
+            raise ValueError(f"base pitch {rpy[1]:.2f} rad is beyond the MPC model's range")
+        x0 = np.concatenate([rpy, q_pin[:3], ang_vel, lin_vel])
+
+        # Desired pose: integrate the command since the last solve, clamp around the estimate.
+        if self._desired_pos is None or self._last_solve_t is None:
+            self._desired_pos = np.array([q_pin[0], q_pin[1], body_height])
+            self._desired_yaw = float(rpy[2])
+        else:
+            dt = t - self._last_solve_t
+            yaw_mid = self._desired_yaw + 0.5 * cmd[2] * dt
+            c, s = np.cos(yaw_mid), np.sin(yaw_mid)
+            self._desired_pos[0] += dt * (c * cmd[0] - s * cmd[1])
+            self._desired_pos[1] += dt * (s * cmd[0] + c * cmd[1])
+            self._desired_yaw += cmd[2] * dt
+        self._desired_pos[2] = body_height
+        p_start, yaw_start = clamp_reference_start(
+            x0, self._desired_pos, self._desired_yaw, body_height,
+            cfg.max_xy_error, cfg.max_z_error, cfg.max_yaw_error,
+        )  # fmt: skip
+        self._desired_pos, self._desired_yaw = p_start.copy(), yaw_start
+        self._desired_pos[2] = body_height
+        x_ref = reference_trajectory(
+            x0, cmd[:2], cmd[2], mpc_cfg.horizon_steps, mpc_cfg.dt, body_height,
+            start_position=p_start, start_yaw=yaw_start,
+            max_xy_error=cfg.max_xy_error, max_z_error=cfg.max_z_error,
+            max_yaw_error=cfg.max_yaw_error,
+        )  # fmt: skip
+
+        # Lever arms about the CoM: the CoM offset from the base origin is held constant
+        # over the horizon, so the base position's dynamics equal the CoM's.
+        com_offset = pin.centerOfMass(self.model, self._data, q_pin) - q_pin[:3]
+        feet_now = self.mapper.foot_positions(q_pin)
+        base_path = np.vstack([q_pin[:3], x_ref[:-1, 3:6]])  # (K,3) base position at step k
+        r_feet = predict_foot_positions(feet_now, footholds, contact, base_path + com_offset)
+        result = self.mpc.solve(x0, x_ref, r_feet, contact)
+        self._last_solve_t = t
+        self._last_update = StanceUpdate(result.forces, result, True, x_ref)
+        return self._last_update
+
+    def torques(
+        self,
+        q: np.ndarray,
+        base_pos: np.ndarray,
+        base_quat_xyzw: np.ndarray,
+        stance_mask: np.ndarray,
+    ) -> StanceTorques:
+        """Stance-leg torques (12,) Nm for the held forces; zeros for non-stance legs.
+
+        q: (12,) rad. base_pos: (3,) world m. base_quat_xyzw: (4,). stance_mask: (4,) bool.
+        """
+        q_pin = self.pin_configuration(base_pos, base_quat_xyzw, q)
+        return self.mapper.torques(q_pin, self.forces, stance_mask)
+

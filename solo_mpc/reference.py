@@ -1,0 +1,168 @@
+"""Reference trajectory and foot-position prediction over the MPC horizon.
+
+State order (12,) as in ``convex_mpc``: [roll, pitch, yaw (ZYX Euler, rad), position (m),
+angular velocity (rad/s), linear velocity (m/s)], all in the world frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solo_mpc.convex_mpc import N_FEET, N_STATE
+
+DEFAULT_MAX_XY_ERROR = 0.05  # m, largest horizontal distance between reference and estimate
+DEFAULT_MAX_Z_ERROR = 0.05  # m, largest height error the reference asks to correct
+DEFAULT_MAX_YAW_ERROR = 0.2  # rad, largest yaw error the reference asks to correct
+
+
+def _finite(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    return arr
+
+
+def clamp_reference_start(
+    x0: np.ndarray,
+    start_position: np.ndarray | None,
+    start_yaw: float | None,
+    body_height: float,
+    max_xy_error: float = DEFAULT_MAX_XY_ERROR,
+    max_z_error: float = DEFAULT_MAX_Z_ERROR,
+    max_yaw_error: float = DEFAULT_MAX_YAW_ERROR,
+) -> tuple[np.ndarray, float]:
+    """Desired pose now, clamped near the estimate: ((3,) position world m, yaw rad).
+
+    x0: (12,) estimated state. start_position: (3,) desired position (None: estimate xy and
+    body_height). start_yaw: desired yaw, rad (None: estimate). The horizontal error is clamped
+    in norm to max_xy_error (m), the height error to ±max_z_error (m), the yaw error (taken
+    the shortest way round) to ±max_yaw_error (rad); the returned yaw is continuous with x0's.
+    """
+    x0 = _finite("x0", x0, (N_STATE,))
+    for name, value in (
+        ("max_xy_error", max_xy_error),
+        ("max_z_error", max_z_error),
+        ("max_yaw_error", max_yaw_error),
+    ):
+        if not np.isfinite(value) or value < 0.0:
+            raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    pos_est = x0[3:6]
+    if start_position is None:
+        target = np.array([pos_est[0], pos_est[1], float(body_height)])
+    else:
+        target = _finite("start_position", start_position, (3,)).copy()
+    err_xy = target[:2] - pos_est[:2]
+    norm_xy = float(np.linalg.norm(err_xy))
+    if norm_xy > max_xy_error:
+        err_xy *= max_xy_error / norm_xy
+    p_start = np.empty(3)
+    p_start[:2] = pos_est[:2] + err_xy
+    p_start[2] = pos_est[2] + np.clip(target[2] - pos_est[2], -max_z_error, max_z_error)
+    yaw_est = float(x0[2])
+    if start_yaw is None:
+        return p_start, yaw_est
+    yaw_err = float(_finite("start_yaw", start_yaw, ())) - yaw_est
+    yaw_err = (yaw_err + np.pi) % (2.0 * np.pi) - np.pi  # shortest way round
+    return p_start, yaw_est + float(np.clip(yaw_err, -max_yaw_error, max_yaw_error))
+
+
+def reference_trajectory(
+    x0: np.ndarray,
+    cmd_velocity_heading: tuple[float, float] | np.ndarray,
+    cmd_yaw_rate: float,
+    horizon_steps: int,
+    dt: float,
+    body_height: float,
+    start_position: np.ndarray | None = None,
+    start_yaw: float | None = None,
+    max_xy_error: float = DEFAULT_MAX_XY_ERROR,
+    max_z_error: float = DEFAULT_MAX_Z_ERROR,
+    max_yaw_error: float = DEFAULT_MAX_YAW_ERROR,
+) -> np.ndarray:
+    """(K, 12) reference states x_1 .. x_K (times dt, 2 dt, .., K dt from now).
+
+    x0: (12,) current estimated state. cmd_velocity_heading: (vx, vy) m/s in the heading
+    (yaw-only) frame. cmd_yaw_rate: rad/s. body_height: m, reference base height above the
+    floor. start_position (3,) / start_yaw: optional desired pose now (e.g. the integrated
+    command); it is clamped to within max_xy_error / max_z_error / max_yaw_error of the
+    estimate so that a large drift does not ask for huge forces. Without it the reference
+    starts at the estimate (xy, yaw) and at body_height (z, also clamped).
+
+    Roll and pitch are 0; yaw integrates cmd_yaw_rate; the position integrates the command
+    velocity rotated by the yaw at the middle of each step (exact for a constant yaw rate
+    to second order); velocities are the command.
+    """
+    x0 = _finite("x0", x0, (N_STATE,))
+    v_cmd = _finite("cmd_velocity_heading", cmd_velocity_heading, (2,))
+    wz = float(_finite("cmd_yaw_rate", cmd_yaw_rate, ()))
+    if not isinstance(horizon_steps, (int, np.integer)) or horizon_steps < 1:
+        raise ValueError(f"horizon_steps must be a positive int, got {horizon_steps!r}")
+    dt = float(_finite("dt", dt, ()))
+    if dt <= 0.0:
+        raise ValueError(f"dt must be > 0, got {dt!r}")
+    height = float(_finite("body_height", body_height, ()))
+    p_start, yaw_start = clamp_reference_start(
+        x0, start_position, start_yaw, height, max_xy_error, max_z_error, max_yaw_error
+    )
+    k = np.arange(1, horizon_steps + 1)
+    yaw = yaw_start + wz * dt * k
+    yaw_mid = yaw - 0.5 * wz * dt
+    c, s = np.cos(yaw_mid), np.sin(yaw_mid)
+    v_world_mid = np.stack([c * v_cmd[0] - s * v_cmd[1], s * v_cmd[0] + c * v_cmd[1]], axis=-1)
+    ref = np.zeros((horizon_steps, N_STATE))
+    ref[:, 2] = yaw
+    ref[:, 3:5] = p_start[:2] + dt * np.cumsum(v_world_mid, axis=0)
+    ref[:, 5] = p_start[2]
+    ref[:, 8] = wz
+    c, s = np.cos(yaw), np.sin(yaw)
+    ref[:, 9] = c * v_cmd[0] - s * v_cmd[1]
+    ref[:, 10] = s * v_cmd[0] + c * v_cmd[1]
+    return ref
+
+
+def predict_foot_positions(
+    feet_world: np.ndarray,
+    footholds_world: np.ndarray,
+    contact: np.ndarray,
+    com_world: np.ndarray,
+) -> np.ndarray:
+    """(K, 4, 3) foot positions relative to the CoM, world frame, m, over the horizon.
+
+    feet_world: (4, 3) current foot positions, world, m. footholds_world: (4, 3) planned next
+    foothold of each foot, world, m. contact: (K, 4) bool schedule (step k). com_world: (K, 3)
+    predicted CoM positions at each step (e.g. reference positions plus the CoM offset), m.
+
+    A foot in stance from now on stays where it is; once it has lifted off it is at its
+    planned foothold (during the swing too: its force is zero then, so the value only needs
+    to be finite). After a second lift-off inside the horizon the foothold is moved by the
+    CoM displacement since the first touchdown (no later plan is known).
+    """
+    feet_world = _finite("feet_world", feet_world, (N_FEET, 3))
+    footholds_world = _finite("footholds_world", footholds_world, (N_FEET, 3))
+    contact = np.asarray(contact)
+    if contact.ndim != 2 or contact.shape[1] != N_FEET:
+        raise ValueError(f"contact must have shape (K, 4), got {contact.shape}")
+    contact = contact.astype(bool)
+    k = contact.shape[0]
+    com_world = _finite("com_world", com_world, (k, 3))
+
+    positions = np.empty((k, N_FEET, 3))
+    for foot in range(N_FEET):
+        current = feet_world[foot]
+        first_touchdown: int | None = None
+        for step in range(k):
+            in_stance = contact[step, foot]
+            was_stance = contact[step - 1, foot] if step > 0 else in_stance
+            if in_stance and not was_stance:  # touchdown
+                if first_touchdown is None:
+                    first_touchdown = step
+                    current = footholds_world[foot]
+                else:
+                    shift = com_world[step] - com_world[first_touchdown]
+                    current = footholds_world[foot] + np.array([shift[0], shift[1], 0.0])
+            elif not in_stance and (step == 0 or was_stance) and first_touchdown is None:
+                current = footholds_world[foot]  # first swing: heading for the foothold
+            positions[step, foot] = current
+    return positions - com_world[:, None, :]

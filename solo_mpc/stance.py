@@ -1,0 +1,125 @@
+"""Joint torques of the stance legs that realise the MPC ground reaction forces.
+
+Derivation. The floating-base equations of motion with contact forces are
+
+    M(q) v̇ + h(q, v) = Sᵀ τ + Σ_i J_i(q)ᵀ λ_i,
+
+with ``λ_i`` (3,) the force the ground applies on foot ``i`` (world frame) and ``J_i`` (3, 18)
+the linear Jacobian of the foot centre in the LOCAL_WORLD_ALIGNED frame (world orientation).
+The joint rows of a leg at rest (v = 0, v̇ = 0) give ``0 = τ_leg − g_leg(q) + J_leg,iᵀ λ_i``, so
+
+    τ_leg = g_leg(q) − J_leg,iᵀ λ_i = g_leg(q) − J_b,iᵀ Rᵀ λ_i,
+
+where ``J_leg,i = R J_b,i`` (J_b the 3 × 3 foot Jacobian in the base frame, R base → world).
+The minus sign is Newton's third law: to be pushed by ``λ_i`` the leg pushes the ground with
+``−λ_i``. ``g_leg`` (generalized gravity of the full floating model, joint rows) holds the
+leg's own links up; the MPC forces already carry the whole robot mass. When the forces also
+balance the base rows (Σ λ_i = m g and zero moment about the CoM), the whole robot is in static
+equilibrium (checked against pinocchio ABA in the tests).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+
+from solo_msgs_py.robot import FOOT_NAMES, JOINTS_PER_LEG, TORQUE_LIMIT_NM, load_pinocchio_model
+
+N_FEET = len(FOOT_NAMES)
+NQ = 19  # pinocchio configuration size (floating base)
+BASE_DOF = 6  # free-flyer velocity dimension
+QUAT_NORM_TOLERANCE = 1e-3  # unitless, accepted deviation of |quaternion| from 1
+
+
+@dataclasses.dataclass(frozen=True)
+class StanceTorques:
+    """tau: (12,) joint torques, Nm, joint order (zeros for non-stance legs), clipped.
+    tau_unclipped: (12,) the same before clipping. clipped: True if any joint hit the limit.
+    status: "ok" or "clipped".
+    """
+
+    tau: np.ndarray
+    tau_unclipped: np.ndarray
+    clipped: bool
+    status: str
+
+
+class StanceTorqueMapper:
+    """Map world-frame foot forces to stance-leg joint torques with pinocchio Jacobians."""
+
+    def __init__(
+        self,
+        torque_limit: float = TORQUE_LIMIT_NM,
+        gravity_compensation: bool = True,
+        model: pin.Model | None = None,
+    ) -> None:
+        """torque_limit: Nm, symmetric clip. gravity_compensation: add the legs' own
+        generalized gravity (joint rows of the floating model). model: pinocchio floating-base
+        Solo-12 model (default ``load_pinocchio_model()``)."""
+        if not np.isfinite(torque_limit) or torque_limit <= 0.0:
+            raise ValueError(f"torque_limit must be finite and > 0, got {torque_limit!r}")
+        self.model = model if model is not None else load_pinocchio_model()
+        self.data = self.model.createData()
+        self.torque_limit = float(torque_limit)
+        self.gravity_compensation = bool(gravity_compensation)
+        self._foot_ids = [self.model.getFrameId(name) for name in FOOT_NAMES]
+
+    def foot_positions(self, q_pin: np.ndarray) -> np.ndarray:
+        """(4, 3) foot ball centres in the world frame, m, for pinocchio q (19,)."""
+        q_pin = self._check_q(q_pin)
+        pin.framesForwardKinematics(self.model, self.data, q_pin)
+        return np.array([self.data.oMf[fid].translation for fid in self._foot_ids])
+
+    def torques(
+        self, q_pin: np.ndarray, forces_world: np.ndarray, stance_mask: np.ndarray
+    ) -> StanceTorques:
+        """Stance-leg torques for ground forces ``forces_world`` (4, 3), world frame, N.
+
+        q_pin: (19,) pinocchio configuration [x y z qx qy qz qw, 12 joints] (m, rad).
+        stance_mask: (4,) bool, legs FL FR HL HR in stance; the others get zero torque.
+        """
+        q_pin = self._check_q(q_pin)
+        forces = np.asarray(forces_world, dtype=float)
+        if forces.shape != (N_FEET, 3) or not np.all(np.isfinite(forces)):
+            raise ValueError(f"forces_world must be finite with shape (4, 3), got {forces.shape}")
+        mask = np.asarray(stance_mask)
+        if mask.shape != (N_FEET,):
+            raise ValueError(f"stance_mask must have shape (4,), got {mask.shape}")
+        mask = mask.astype(bool)
+
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q_pin)
+        pin.updateFramePlacements(model, data)
+        gravity = (
+            pin.computeGeneralizedGravity(model, data, q_pin)[BASE_DOF:]
+            if self.gravity_compensation
+            else np.zeros(model.nv - BASE_DOF)
+        )
+        tau = np.zeros(model.nv - BASE_DOF)
+        for leg, fid in enumerate(self._foot_ids):
+            if not mask[leg]:
+                continue
+            cols = slice(BASE_DOF + JOINTS_PER_LEG * leg, BASE_DOF + JOINTS_PER_LEG * (leg + 1))
+            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, cols]
+            joints = slice(JOINTS_PER_LEG * leg, JOINTS_PER_LEG * (leg + 1))
+            tau[joints] = gravity[joints] - jac.T @ forces[leg]
+        clipped_tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+        clipped = bool(np.any(clipped_tau != tau))
+        return StanceTorques(
+            tau=clipped_tau,
+            tau_unclipped=tau,
+            clipped=clipped,
+            status="clipped" if clipped else "ok",
+        )
+
+    @staticmethod
+    def _check_q(q_pin: np.ndarray) -> np.ndarray:
+        q_pin = np.asarray(q_pin, dtype=float)
+        if q_pin.shape != (NQ,) or not np.all(np.isfinite(q_pin)):
+            raise ValueError(f"q_pin must be finite with shape (19,), got {q_pin.shape}")
+        quat_norm = np.linalg.norm(q_pin[3:7])
+        if abs(quat_norm - 1.0) > QUAT_NORM_TOLERANCE:
+            raise ValueError(f"q_pin quaternion must be unit, norm is {quat_norm:.6f}")
+        return q_pin

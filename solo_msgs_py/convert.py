@@ -1,0 +1,374 @@
+"""Pure numpy <-> message converters. Each checks shape and finiteness and raises ``ValueError``
+naming the field, so bad data is stopped at the boundary and never reaches a core or a motor.
+
+Time is carried as integer nanoseconds of sim time (``stamp_ns``) so that stamps compare exactly
+(a float tick time would drift); :func:`seconds` converts for the cores.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from solo_msgs_py.robot import FOOT_NAMES, JOINT_NAMES, N_JOINTS
+
+NS_PER_S = 1_000_000_000
+
+
+# --------------------------------------------------------------------------- time
+def seconds_to_ns(t: float) -> int:
+    """Sim time in seconds -> integer nanoseconds (rounded)."""
+    if not np.isfinite(t) or t < 0:
+        raise ValueError(f"stamp must be a finite, non-negative time, got {t}")
+    return int(round(t * NS_PER_S))
+
+
+def seconds(stamp_ns: int) -> float:
+    """Integer nanoseconds -> seconds."""
+    return stamp_ns / NS_PER_S
+
+
+def time_msg(stamp_ns: int) -> Time:
+    """``builtin_interfaces/Time`` of a nanosecond stamp."""
+    if stamp_ns < 0:
+        raise ValueError(f"stamp must be non-negative, got {stamp_ns} ns")
+    return Time(sec=stamp_ns // NS_PER_S, nanosec=stamp_ns % NS_PER_S)
+
+
+def stamp_ns_of(stamp: Time) -> int:
+    """Nanoseconds of a ``builtin_interfaces/Time``."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def clock_to_msg(stamp_ns: int) -> Clock:
+    return Clock(clock=time_msg(stamp_ns))
+
+
+# --------------------------------------------------------------------------- checks
+def as_vector(values: object, length: int, field: str) -> np.ndarray:
+    """``values`` as a finite float64 vector of ``length``; ``ValueError`` naming ``field``."""
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.shape != (length,):
+        raise ValueError(f"{field}: expected {length} values, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise ValueError(f"{field}: value {bad} is not finite ({arr[bad]})")
+    return arr
+
+
+def as_array(values: object, shape: tuple[int, ...], field: str) -> np.ndarray:
+    """``values`` as a finite float64 array of ``shape``; ``ValueError`` naming ``field``."""
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.shape != shape:
+        raise ValueError(f"{field}: expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{field}: contains a non-finite value")
+    return arr
+
+
+def _unit_quaternion(values: object, field: str) -> np.ndarray:
+    quat = as_vector(values, 4, field)
+    norm = float(np.linalg.norm(quat))
+    if not 0.9 < norm < 1.1:
+        raise ValueError(f"{field}: not a unit quaternion (norm {norm:.3f})")
+    return quat / norm
+
+
+def _reorder(names: Sequence[str], expected: Sequence[str], field: str) -> np.ndarray:
+    """Index array mapping ``expected`` order into a message whose ``name`` is ``names``."""
+    if len(names) != len(expected):
+        raise ValueError(f"{field}: expected {len(expected)} names, got {len(names)}")
+    if tuple(names) == tuple(expected):
+        return np.arange(len(expected))
+    lookup = {n: i for i, n in enumerate(names)}
+    missing = [n for n in expected if n not in lookup]
+    if missing or len(lookup) != len(names):
+        raise ValueError(f"{field}: names must be {list(expected)} (missing {missing})")
+    return np.array([lookup[n] for n in expected])
+
+
+# --------------------------------------------------------------------------- joint states
+class JointArrays(NamedTuple):
+    """Joint data in joint order: (12,) each, rad, rad/s, Nm; ``stamp_ns`` sim time."""
+
+    stamp_ns: int
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+def joint_state_to_msg(
+    stamp_ns: int, position: object, velocity: object, effort: object
+) -> JointState:
+    """A ``joint_states`` message: 12 names in joint order, q [rad], q̇ [rad/s], τ [Nm]."""
+    msg = JointState()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.name = list(JOINT_NAMES)
+    msg.position = as_vector(position, N_JOINTS, "position").tolist()
+    msg.velocity = as_vector(velocity, N_JOINTS, "velocity").tolist()
+    msg.effort = as_vector(effort, N_JOINTS, "effort").tolist()
+    return msg
+
+
+def joint_state_from_msg(msg: JointState) -> JointArrays:
+    """Arrays of a ``joint_states`` message, reordered into joint order by name."""
+    order = _reorder(list(msg.name), JOINT_NAMES, "joint_states.name")
+    pos = as_vector(msg.position, N_JOINTS, "joint_states.position")[order]
+    vel = as_vector(msg.velocity, N_JOINTS, "joint_states.velocity")[order]
+    eff = (
+        as_vector(msg.effort, N_JOINTS, "joint_states.effort")[order]
+        if len(msg.effort)
+        else np.zeros(N_JOINTS)
+    )
+    return JointArrays(stamp_ns_of(msg.header.stamp), pos, vel, eff)
+
+
+def joint_command_to_msg(stamp_ns: int, effort: object) -> JointState:
+    """A ``joint_commands`` message: 12 names in joint order, torques [Nm] in ``effort``."""
+    msg = JointState()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.name = list(JOINT_NAMES)
+    msg.effort = as_vector(effort, N_JOINTS, "effort").tolist()
+    return msg
+
+
+def joint_command_from_msg(
+    msg: JointState, torque_limit: float | None = None
+) -> tuple[int, np.ndarray]:
+    """(stamp_ns, torques (12,) Nm in joint order) of a ``joint_commands`` message.
+
+    Rejects wrong names or lengths, non-finite values and, with ``torque_limit``, values beyond
+    it (a command that large is a bug upstream, not something to clamp silently).
+    """
+    order = _reorder(list(msg.name), JOINT_NAMES, "joint_commands.name")
+    eff = as_vector(msg.effort, N_JOINTS, "joint_commands.effort")[order]
+    if torque_limit is not None and np.any(np.abs(eff) > torque_limit * (1 + 1e-9)):
+        worst = int(np.argmax(np.abs(eff)))
+        raise ValueError(
+            f"joint_commands.effort: {JOINT_NAMES[worst]} = {eff[worst]:.3f} Nm exceeds "
+            f"the limit of {torque_limit} Nm"
+        )
+    return stamp_ns_of(msg.header.stamp), eff
+
+
+def partial_torques_to_msg(stamp_ns: int, effort: object, joint_mask: object) -> JointState:
+    """Torques of a subset of joints (``joint_mask`` (12,) bool): only those names are sent."""
+    eff = as_vector(effort, N_JOINTS, "effort")
+    mask = np.asarray(joint_mask, dtype=bool)
+    if mask.shape != (N_JOINTS,):
+        raise ValueError(f"joint_mask: expected 12 flags, got shape {mask.shape}")
+    msg = JointState()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.name = [n for n, m in zip(JOINT_NAMES, mask, strict=True) if m]
+    msg.effort = eff[mask].tolist()
+    return msg
+
+
+def partial_torques_from_msg(msg: JointState) -> tuple[int, np.ndarray, np.ndarray]:
+    """(stamp_ns, torques (12,) Nm with 0 where absent, mask (12,) bool of present joints)."""
+    if len(msg.effort) != len(msg.name):
+        raise ValueError(f"torques.effort: {len(msg.effort)} values for {len(msg.name)} names")
+    eff = np.zeros(N_JOINTS)
+    mask = np.zeros(N_JOINTS, dtype=bool)
+    values = as_vector(msg.effort, len(msg.name), "torques.effort")
+    for name, value in zip(msg.name, values, strict=True):
+        if name not in JOINT_NAMES:
+            raise ValueError(f"torques.name: unknown joint {name!r}")
+        i = JOINT_NAMES.index(name)
+        if mask[i]:
+            raise ValueError(f"torques.name: joint {name!r} appears twice")
+        eff[i] = value
+        mask[i] = True
+    return stamp_ns_of(msg.header.stamp), eff, mask
+
+
+# --------------------------------------------------------------------------- imu
+class ImuArrays(NamedTuple):
+    """IMU data: orientation (4,) xyzw base->world; angular velocity (3,) rad/s body frame;
+    linear acceleration (3,) m/s² body frame, specific force (reads +g up at rest)."""
+
+    stamp_ns: int
+    orientation_xyzw: np.ndarray
+    angular_velocity: np.ndarray
+    linear_acceleration: np.ndarray
+
+
+def imu_to_msg(
+    stamp_ns: int,
+    orientation_xyzw: object,
+    angular_velocity: object,
+    linear_acceleration: object,
+    frame_id: str = "base_link",
+) -> Imu:
+    quat = _unit_quaternion(orientation_xyzw, "orientation")
+    gyro = as_vector(angular_velocity, 3, "angular_velocity")
+    acc = as_vector(linear_acceleration, 3, "linear_acceleration")
+    msg = Imu()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = map(float, quat)
+    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, gyro)
+    (
+        msg.linear_acceleration.x,
+        msg.linear_acceleration.y,
+        msg.linear_acceleration.z,
+    ) = map(float, acc)
+    return msg
+
+
+def imu_from_msg(msg: Imu) -> ImuArrays:
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    return ImuArrays(
+        stamp_ns_of(msg.header.stamp),
+        _unit_quaternion([o.x, o.y, o.z, o.w], "imu.orientation"),
+        as_vector([w.x, w.y, w.z], 3, "imu.angular_velocity"),
+        as_vector([a.x, a.y, a.z], 3, "imu.linear_acceleration"),
+    )
+
+
+# --------------------------------------------------------------------------- odometry
+class OdometryArrays(NamedTuple):
+    """Base pose and twist: position (3,) m and orientation (4,) xyzw in the parent frame;
+    linear (3,) m/s and angular (3,) rad/s velocity in ``base_link`` (REP-105)."""
+
+    stamp_ns: int
+    position: np.ndarray
+    orientation_xyzw: np.ndarray
+    linear_velocity_body: np.ndarray
+    angular_velocity_body: np.ndarray
+
+
+def odometry_to_msg(
+    stamp_ns: int,
+    frame_id: str,
+    position: object,
+    orientation_xyzw: object,
+    linear_velocity_body: object,
+    angular_velocity_body: object,
+    pose_covariance_diag: object | None = None,
+    twist_covariance_diag: object | None = None,
+    child_frame_id: str = "base_link",
+) -> Odometry:
+    """``nav_msgs/Odometry``: pose in ``frame_id``, twist in ``child_frame_id``.
+
+    Covariance diagonals (6,) are optional (x y z roll pitch yaw / vx vy vz wx wy wz).
+    """
+    pos = as_vector(position, 3, "position")
+    quat = _unit_quaternion(orientation_xyzw, "orientation")
+    lin = as_vector(linear_velocity_body, 3, "linear_velocity_body")
+    ang = as_vector(angular_velocity_body, 3, "angular_velocity_body")
+    msg = Odometry()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z = map(float, pos)
+    o.x, o.y, o.z, o.w = map(float, quat)
+    t = msg.twist.twist
+    t.linear.x, t.linear.y, t.linear.z = map(float, lin)
+    t.angular.x, t.angular.y, t.angular.z = map(float, ang)
+    if pose_covariance_diag is not None:
+        cov = np.zeros((6, 6))
+        np.fill_diagonal(cov, as_vector(pose_covariance_diag, 6, "pose_covariance_diag"))
+        msg.pose.covariance = cov.ravel().tolist()
+    if twist_covariance_diag is not None:
+        cov = np.zeros((6, 6))
+        np.fill_diagonal(cov, as_vector(twist_covariance_diag, 6, "twist_covariance_diag"))
+        msg.twist.covariance = cov.ravel().tolist()
+    return msg
+
+
+def odometry_from_msg(msg: Odometry) -> OdometryArrays:
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    t = msg.twist.twist
+    return OdometryArrays(
+        stamp_ns_of(msg.header.stamp),
+        as_vector([p.x, p.y, p.z], 3, "odometry.position"),
+        _unit_quaternion([o.x, o.y, o.z, o.w], "odometry.orientation"),
+        as_vector([t.linear.x, t.linear.y, t.linear.z], 3, "odometry.linear"),
+        as_vector([t.angular.x, t.angular.y, t.angular.z], 3, "odometry.angular"),
+    )
+
+
+# --------------------------------------------------------------------------- foot contacts
+def foot_contacts_to_msg(stamp_ns: int, normal_forces: object) -> JointState:
+    """``sim/foot_contacts``: true normal force [N] per foot in ``effort``, names FL_FOOT..."""
+    forces = as_vector(normal_forces, len(FOOT_NAMES), "normal_forces")
+    msg = JointState()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.name = list(FOOT_NAMES)
+    msg.effort = forces.tolist()
+    return msg
+
+
+def foot_contacts_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
+    order = _reorder(list(msg.name), FOOT_NAMES, "foot_contacts.name")
+    forces = as_vector(msg.effort, len(FOOT_NAMES), "foot_contacts.effort")[order]
+    return stamp_ns_of(msg.header.stamp), forces
+
+
+# --------------------------------------------------------------------------- cmd_vel
+class VelocityCommand(NamedTuple):
+    """Desired base velocity in the heading frame: vx, vy [m/s], wz [rad/s]."""
+
+    vx: float
+    vy: float
+    wz: float
+
+
+MAX_COMMAND = VelocityCommand(vx=2.0, vy=1.0, wz=3.0)  # m/s, m/s, rad/s: beyond is an input error
+
+
+def twist_to_msg(vx: float, vy: float, wz: float) -> Twist:
+    values = as_vector([vx, vy, wz], 3, "cmd_vel")
+    msg = Twist()
+    msg.linear.x, msg.linear.y, msg.angular.z = map(float, values)
+    return msg
+
+
+def twist_from_msg(msg: Twist, limits: VelocityCommand = MAX_COMMAND) -> VelocityCommand:
+    """The command of a ``cmd_vel`` message; rejects non-finite or out-of-range values.
+
+    ``linear.z``, ``angular.x`` and ``angular.y`` are not commands of a walking base: non-zero
+    values are ignored (a planar command is what every teleop sends).
+    """
+    vx, vy, wz = as_vector([msg.linear.x, msg.linear.y, msg.angular.z], 3, "cmd_vel")
+    for name, value, limit in (
+        ("linear.x", vx, limits.vx),
+        ("linear.y", vy, limits.vy),
+        ("angular.z", wz, limits.wz),
+    ):
+        if abs(value) > limit:
+            raise ValueError(f"cmd_vel.{name}: {value} is beyond the limit of ±{limit}")
+    return VelocityCommand(float(vx), float(vy), float(wz))
+
+
+# --------------------------------------------------------------------------- labelled vector
+def labelled_vector_to_msg(stamp_ns: int, labels: Sequence[str], values: object) -> JointState:
+    """A stamped, self-describing float vector: ``name`` = labels, ``position`` = values.
+
+    Used for internal topics, since only the standard message packages are available from PyPI
+    (no custom ``.msg`` can be generated there).
+    """
+    vec = as_vector(values, len(labels), "values")
+    msg = JointState()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.name = list(labels)
+    msg.position = vec.tolist()
+    return msg
+
+
+def labelled_vector_from_msg(
+    msg: JointState, labels: Sequence[str], field: str
+) -> tuple[int, np.ndarray]:
+    """(stamp_ns, values (len(labels),)) in the order of ``labels``."""
+    order = _reorder(list(msg.name), labels, f"{field}.name")
+    values = as_vector(msg.position, len(labels), f"{field}.position")[order]
+    return stamp_ns_of(msg.header.stamp), values

@@ -1,0 +1,186 @@
+"""Codecs of the internal labelled-vector topics ``gait/plan`` and ``stance/forces``.
+
+Both travel as ``sensor_msgs/JointState`` with ``name`` = one label per value and ``position`` =
+the values (see :func:`solo_msgs_py.convert.labelled_vector_to_msg`). Labels are built here and
+only here, so a bag is self-describing and a reader never depends on positions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from solo_msgs_py.convert import (
+    as_array,
+    as_vector,
+    labelled_vector_from_msg,
+    labelled_vector_to_msg,
+    stamp_ns_of,
+)
+from solo_msgs_py.robot import LEGS
+
+N_LEGS = len(LEGS)
+_PER_LEG_SCALARS = ("phase", "in_stance", "stance_progress", "swing_progress", "time_to_switch")
+_PER_LEG_VECTORS = ("foot_position_ref", "foot_velocity_ref", "foot_acceleration_ref", "foothold")
+_SCALARS = ("horizon_dt", "body_height", "step_period", "duty_factor", "swing_height")
+_COMMAND = ("cmd/vx", "cmd/vy", "cmd/wz")
+_XYZ = ("x", "y", "z")
+
+
+def gait_plan_labels(horizon_steps: int) -> list[str]:
+    """Labels of a ``gait/plan`` vector whose contact schedule has ``horizon_steps`` rows."""
+    labels = list(_SCALARS) + list(_COMMAND)
+    for leg in LEGS:
+        labels += [f"{leg}/{s}" for s in _PER_LEG_SCALARS]
+        labels += [f"{leg}/{v}/{a}" for v in _PER_LEG_VECTORS for a in _XYZ]
+    labels += [f"schedule/k{k:02d}/{leg}" for k in range(horizon_steps) for leg in LEGS]
+    return labels
+
+
+@dataclass(frozen=True)
+class GaitPlanData:
+    """One tick of the gait scheduler.
+
+    - ``phase``, ``stance_progress``, ``swing_progress``: (4,) in [0, 1], leg order;
+    - ``in_stance``: (4,) bool; ``time_to_switch``: (4,) s until the next lift-off/touchdown;
+    - ``contact_schedule``: (K, 4) bool, stance flags at ``t + k * horizon_dt``;
+    - ``foot_position_ref``/``foot_velocity_ref``/``foot_acceleration_ref``: (4, 3) world frame,
+      m, m/s, m/s² (stance legs: their stance point and zeros); ``foothold``: (4, 3) world, m;
+    - ``command``: (3,) vx, vy [m/s] in the heading frame, wz [rad/s];
+    - ``body_height`` [m], ``step_period`` [s], ``duty_factor`` [-], ``swing_height`` [m].
+    """
+
+    stamp_ns: int
+    phase: np.ndarray
+    in_stance: np.ndarray
+    stance_progress: np.ndarray
+    swing_progress: np.ndarray
+    time_to_switch: np.ndarray
+    contact_schedule: np.ndarray
+    horizon_dt: float
+    foot_position_ref: np.ndarray
+    foot_velocity_ref: np.ndarray
+    foot_acceleration_ref: np.ndarray
+    foothold: np.ndarray
+    command: np.ndarray
+    body_height: float
+    step_period: float
+    duty_factor: float
+    swing_height: float
+
+    @property
+    def horizon_steps(self) -> int:
+        return int(self.contact_schedule.shape[0])
+
+
+def gait_plan_to_msg(plan: GaitPlanData) -> JointState:
+    schedule = np.asarray(plan.contact_schedule, dtype=bool)
+    if schedule.ndim != 2 or schedule.shape[1] != N_LEGS or schedule.shape[0] < 1:
+        raise ValueError(f"contact_schedule: expected shape (K, 4), got {schedule.shape}")
+    values: list[float] = [
+        float(plan.horizon_dt),
+        float(plan.body_height),
+        float(plan.step_period),
+        float(plan.duty_factor),
+        float(plan.swing_height),
+    ]
+    values += as_vector(plan.command, 3, "command").tolist()
+    per_leg_scalars = {
+        "phase": as_vector(plan.phase, N_LEGS, "phase"),
+        "in_stance": np.asarray(plan.in_stance, dtype=bool).astype(float),
+        "stance_progress": as_vector(plan.stance_progress, N_LEGS, "stance_progress"),
+        "swing_progress": as_vector(plan.swing_progress, N_LEGS, "swing_progress"),
+        "time_to_switch": as_vector(plan.time_to_switch, N_LEGS, "time_to_switch"),
+    }
+    if per_leg_scalars["in_stance"].shape != (N_LEGS,):
+        raise ValueError("in_stance: expected 4 flags")
+    per_leg_vectors = {
+        name: as_array(getattr(plan, name), (N_LEGS, 3), name) for name in _PER_LEG_VECTORS
+    }
+    for i in range(N_LEGS):
+        values += [float(per_leg_scalars[s][i]) for s in _PER_LEG_SCALARS]
+        for v in _PER_LEG_VECTORS:
+            values += per_leg_vectors[v][i].tolist()
+    values += schedule.astype(float).ravel().tolist()
+    return labelled_vector_to_msg(plan.stamp_ns, gait_plan_labels(schedule.shape[0]), values)
+
+
+def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
+    """Decode ``gait/plan``; ``ValueError`` naming the field on a malformed message."""
+    n_schedule = sum(1 for n in msg.name if n.startswith("schedule/"))
+    if n_schedule == 0 or n_schedule % N_LEGS:
+        raise ValueError(f"gait/plan.name: {n_schedule} schedule labels, not a multiple of 4")
+    horizon = n_schedule // N_LEGS
+    labels = gait_plan_labels(horizon)
+    _, values = labelled_vector_from_msg(msg, labels, "gait/plan")
+    at = dict(zip(labels, values, strict=True))
+
+    def leg_scalar(name: str) -> np.ndarray:
+        return np.array([at[f"{leg}/{name}"] for leg in LEGS])
+
+    def leg_vector(name: str) -> np.ndarray:
+        return np.array([[at[f"{leg}/{name}/{a}"] for a in _XYZ] for leg in LEGS])
+
+    schedule = np.array([[at[f"schedule/k{k:02d}/{leg}"] for leg in LEGS] for k in range(horizon)])
+    return GaitPlanData(
+        stamp_ns=stamp_ns_of(msg.header.stamp),
+        phase=leg_scalar("phase"),
+        in_stance=leg_scalar("in_stance") > 0.5,
+        stance_progress=leg_scalar("stance_progress"),
+        swing_progress=leg_scalar("swing_progress"),
+        time_to_switch=leg_scalar("time_to_switch"),
+        contact_schedule=schedule > 0.5,
+        horizon_dt=at["horizon_dt"],
+        foot_position_ref=leg_vector("foot_position_ref"),
+        foot_velocity_ref=leg_vector("foot_velocity_ref"),
+        foot_acceleration_ref=leg_vector("foot_acceleration_ref"),
+        foothold=leg_vector("foothold"),
+        command=np.array([at[c] for c in _COMMAND]),
+        body_height=at["body_height"],
+        step_period=at["step_period"],
+        duty_factor=at["duty_factor"],
+        swing_height=at["swing_height"],
+    )
+
+
+# --------------------------------------------------------------------------- stance forces
+STANCE_FORCE_LABELS: tuple[str, ...] = tuple(f"{leg}/f{a}" for leg in LEGS for a in _XYZ) + (
+    "mpc/status",
+    "mpc/solve_time_ms",
+    "mpc/used_fallback",
+)
+MPC_STATUS_CODES = {"solved": 0.0, "fallback": 1.0, "stand": 2.0}
+
+
+@dataclass(frozen=True)
+class StanceForcesData:
+    """Ground reaction forces (4, 3) [N, world frame] the stance node applies, and MPC status."""
+
+    stamp_ns: int
+    forces: np.ndarray
+    status: float
+    solve_time_ms: float
+    used_fallback: bool
+
+
+def stance_forces_to_msg(data: StanceForcesData) -> JointState:
+    forces = as_array(data.forces, (N_LEGS, 3), "forces")
+    values = forces.ravel().tolist() + [
+        float(data.status),
+        float(data.solve_time_ms),
+        1.0 if data.used_fallback else 0.0,
+    ]
+    return labelled_vector_to_msg(data.stamp_ns, STANCE_FORCE_LABELS, values)
+
+
+def stance_forces_from_msg(msg: JointState) -> StanceForcesData:
+    stamp, values = labelled_vector_from_msg(msg, STANCE_FORCE_LABELS, "stance/forces")
+    return StanceForcesData(
+        stamp_ns=stamp,
+        forces=values[: 3 * N_LEGS].reshape(N_LEGS, 3),
+        status=float(values[-3]),
+        solve_time_ms=float(values[-2]),
+        used_fallback=bool(values[-1] > 0.5),
+    )

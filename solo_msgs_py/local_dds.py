@@ -1,0 +1,59 @@
+"""Keep DDS on this machine. Every entry point calls :func:`configure_local_dds` before
+``rclpy.init``.
+
+Fast DDS discovers over the LAN by default. ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` makes
+discovery unicast to 127.0.0.1 and data go over shared memory (SOLO12_FACTS: 0 packets seen on the
+external interface). A per-run ``ROS_DOMAIN_ID`` keeps two runs on one machine apart.
+
+A user who really wants a multi-machine graph opts out explicitly with ``SOLO_ALLOW_NETWORK=1``
+(then their own ``ROS_AUTOMATIC_DISCOVERY_RANGE``/``ROS_STATIC_PEERS`` apply).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import MutableMapping
+
+OPT_OUT_VARIABLE = "SOLO_ALLOW_NETWORK"
+DOMAIN_ID_RANGE = (1, 100)  # inclusive; keeps well inside the Linux port range for 32 participants
+
+
+def network_opt_out(env: MutableMapping[str, str] | None = None) -> bool:
+    """True when the user explicitly asked for DDS beyond this machine."""
+    env = os.environ if env is None else env
+    return env.get(OPT_OUT_VARIABLE, "").strip().lower() in ("1", "true", "yes")
+
+
+def pick_domain_id(seed: int | None = None) -> int:
+    """A domain id in ``DOMAIN_ID_RANGE`` derived from ``seed`` (default: this process id)."""
+    lo, hi = DOMAIN_ID_RANGE
+    seed = os.getpid() if seed is None else seed
+    return lo + seed % (hi - lo + 1)
+
+
+def configure_local_dds(
+    env: MutableMapping[str, str] | None = None, domain_id: int | None = None
+) -> dict[str, str]:
+    """Set the variables that keep DDS local, in ``env`` (default ``os.environ``).
+
+    - ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the user opted out;
+    - ``ROS_DOMAIN_ID``: ``domain_id`` if given, else the user's own if set, else a per-run id;
+    - ``ROS_LOCALHOST_ONLY`` is removed: it is deprecated in Jazzy and conflicts with the range.
+
+    Returns the values set. Must run before ``rclpy.init`` (the middleware reads them there).
+    """
+    env = os.environ if env is None else env
+    chosen: dict[str, str] = {}
+    if not network_opt_out(env):
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        env.pop("ROS_STATIC_PEERS", None)
+        chosen["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    if domain_id is not None:
+        if not 0 <= domain_id <= 232:
+            raise ValueError(f"domain_id must be in [0, 232], got {domain_id}")
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    elif not env.get("ROS_DOMAIN_ID", "").strip():
+        env["ROS_DOMAIN_ID"] = str(pick_domain_id())
+    chosen["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    return chosen

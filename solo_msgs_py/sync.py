@@ -1,0 +1,55 @@
+"""Pairing of stamped inputs, so a node computes tick t from the inputs *of tick t*.
+
+In lockstep every tick's data arrive on several topics in an order DDS does not fix. A node that
+used "whatever arrived last" would compute different results in two identical runs. Instead a
+node keeps a few recent samples per input, keyed by stamp, and fires when all its required inputs
+for one stamp are present. Pure Python (no rclpy), so it is unit-tested directly.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Iterable
+from typing import Any
+
+DEFAULT_KEEP = 64  # samples per input: > the ~22 ms subscriber stalls at 500 Hz
+
+
+class StampSync:
+    """Collects samples ``(key, stamp_ns, value)``; :meth:`add` returns the complete set.
+
+    ``required`` keys must all be present with the same stamp for a tick to fire; every tick fires
+    at most once, and never for a stamp older than the last one fired (late data are dropped).
+    """
+
+    def __init__(self, required: Iterable[str], keep: int = DEFAULT_KEEP) -> None:
+        self.required = tuple(required)
+        if not self.required:
+            raise ValueError("required: give at least one input key")
+        self._keep = keep
+        self._samples: dict[str, OrderedDict[int, Any]] = {k: OrderedDict() for k in self.required}
+        self.last_fired_ns = -1
+
+    def add(self, key: str, stamp_ns: int, value: Any) -> dict[str, Any] | None:
+        """Store a sample; if it completes the set for ``stamp_ns``, return ``{key: value}``."""
+        if key not in self._samples:
+            raise KeyError(f"{key!r} is not one of the required inputs {self.required}")
+        if stamp_ns <= self.last_fired_ns:
+            return None
+        samples = self._samples[key]
+        samples[stamp_ns] = value
+        while len(samples) > self._keep:
+            samples.popitem(last=False)
+        if all(stamp_ns in self._samples[k] for k in self.required):
+            result = {k: self._samples[k][stamp_ns] for k in self.required}
+            self.last_fired_ns = stamp_ns
+            for k in self.required:
+                for old in [s for s in self._samples[k] if s <= stamp_ns]:
+                    del self._samples[k][old]
+            return result
+        return None
+
+    def reset(self) -> None:
+        for samples in self._samples.values():
+            samples.clear()
+        self.last_fired_ns = -1

@@ -1,0 +1,82 @@
+"""Configuration of the simulation bridge node (one ROS parameter per field)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+MODES = ("lockstep", "realtime")
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """How the bridge drives the simulation and stands in for the motor drivers."""
+
+    mode: str = "lockstep"  # lockstep: advance only on the tick's command; realtime: wall clock
+    control_period: float = 0.002  # s of sim time per control tick (2 physics steps of 1 ms)
+    physics_dt: float = 0.001  # s, MuJoCo timestep (1 kHz)
+    lockstep_timeout: float = 0.5  # s wall: longest wait for one tick's command before stepping on
+    startup_timeout: float = 60.0  # s wall: longest wait for the graph and the first command
+    watchdog_timeout: float = 0.05  # s sim: no valid command for this long -> joint damping
+    watchdog_damping: float = 0.2  # Nm s/rad, damping gain while the watchdog holds the robot
+    duration: float = 0.0  # s sim; 0 = the scenario's duration (or run until stopped)
+    scenario_path: str = ""  # scenario YAML: commands, gait changes and pushes to play
+    summary_path: str = ""  # where to write the run summary as JSON at the end ("" = nowhere)
+    expected_nodes: str = ""  # comma-separated node names to wait for before the first tick
+    sensor_noise: bool = False  # seeded noise on encoders and IMU
+    seed: int = 0  # noise seed
+    friction: float = 1.0  # floor friction coefficient
+    fall_height: float = 0.1  # m: a base below this height counts as a fall
+    fall_tilt: float = 1.0  # rad: a base tilted more than this counts as a fall
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        positive = (
+            "control_period",
+            "physics_dt",
+            "lockstep_timeout",
+            "startup_timeout",
+            "watchdog_timeout",
+            "friction",
+            "fall_tilt",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        for name in ("watchdog_damping", "duration", "fall_height"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        ratio = self.control_period / self.physics_dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(
+                f"control_period ({self.control_period}) must be a whole multiple of "
+                f"physics_dt ({self.physics_dt})"
+            )
+        if self.seed < 0:
+            raise ValueError(f"seed must be >= 0, got {self.seed}")
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.control_period / self.physics_dt))
+
+    @property
+    def control_period_ns(self) -> int:
+        return int(round(self.control_period * 1e9))
+
+    @property
+    def expected_node_names(self) -> tuple[str, ...]:
+        return tuple(n.strip() for n in self.expected_nodes.split(",") if n.strip())
+
+
+# Noise levels of the simulated sensors when ``sensor_noise`` is on (typical of Solo-12's
+# encoders and its IMU): rad, rad/s, rad/s, m/s^2, rad.
+SENSOR_NOISE = {
+    "joint_position_noise": 1e-3,
+    "joint_velocity_noise": 0.05,
+    "gyro_noise": 0.01,
+    "accel_noise": 0.1,
+    "orientation_noise": 0.005,
+}

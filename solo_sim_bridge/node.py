@@ -1,0 +1,494 @@
+"""The simulation bridge node: MuJoCo Solo-12 standing in for the robot's motor drivers.
+
+Publishes ``clock``, ``joint_states``, ``imu``, ``sim/ground_truth`` and ``sim/foot_contacts``
+(CONTRACT.md) once per control tick; applies ``joint_commands`` like a driver would: torques
+clamped to the limit, a NaN/inf/wrong-length command rejected with a logged reason, and a
+watchdog that switches to joint damping when no valid command came for ``watchdog_timeout``.
+
+Two modes:
+
+- **lockstep**: after publishing the sensors of tick k, the sim waits for the ``joint_commands``
+  stamped with tick k's time (bounded by ``lockstep_timeout``), then steps. A slow machine changes
+  only the wall time, never the result: two runs of one scenario give identical recordings.
+- **realtime**: a wall-clock timer steps the sim every control period with the latest valid
+  command, like hardware would.
+
+The bridge also plays the scenario (it is the clock master, so it is the one place where events
+happen at exact sim times): ``cmd_vel`` set points are published and gait changes are sent to the
+gait node's parameter service *between* two ticks — after tick k's command arrived and before tick
+k+1's sensors go out — so every node sees them at the same tick in every run. Pushes are applied
+to the base from their start time for their duration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+
+from solo_msgs_py import convert, topics
+from solo_msgs_py.local_dds import configure_local_dds
+from solo_msgs_py.params import declare_config
+from solo_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, CONTROL_QOS
+from solo_msgs_py.robot import TORQUE_LIMIT_NM
+from solo_sim_bridge.config import SENSOR_NOISE, BridgeConfig
+from solo_sim_bridge.mjcf import SimConfig
+from solo_sim_bridge.scenario import Scenario, load_scenario
+from solo_sim_bridge.sim import SimReading, SoloSim
+
+STARTUP_REPUBLISH_S = 1.0  # s wall: re-send tick 0 while no controller has answered it
+SUPERVISION_PERIOD_S = 0.01  # s wall: how often timeouts are checked
+PARAMETER_CALL_TIMEOUT_S = 2.0  # s wall: longest wait for the gait node to accept a change
+LOG_THROTTLE_S = 1.0  # s: repeated rejections are logged at most this often
+
+
+def _parameter_msg(name: str, value: object) -> ParameterMsg:
+    pv = ParameterValue()
+    if isinstance(value, str):
+        pv.type, pv.string_value = ParameterType.PARAMETER_STRING, value
+    elif isinstance(value, bool):
+        pv.type, pv.bool_value = ParameterType.PARAMETER_BOOL, value
+    elif isinstance(value, int):
+        pv.type, pv.integer_value = ParameterType.PARAMETER_INTEGER, value
+    else:
+        pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, float(value)
+    return ParameterMsg(name=name, value=pv)
+
+
+class SimBridgeNode(Node):
+    """MuJoCo Solo-12 behind the CONTRACT topics. See the module docstring."""
+
+    def __init__(
+        self,
+        config: BridgeConfig | None = None,
+        *,
+        control_qos: QoSProfile = CONTROL_QOS,
+        clock_qos: QoSProfile = CLOCK_QOS,
+        command_qos: QoSProfile = COMMAND_QOS,
+        **node_kwargs,
+    ) -> None:
+        super().__init__(topics.SIM_BRIDGE_NODE, **node_kwargs)
+        self.config = declare_config(self, BridgeConfig, defaults=config)
+        cfg = self.config
+        self.scenario: Scenario | None = (
+            load_scenario(cfg.scenario_path) if cfg.scenario_path else None
+        )
+        scenario = self.scenario
+        noise = SENSOR_NOISE if (cfg.sensor_noise or (scenario and scenario.sensor_noise)) else {}
+        friction = scenario.friction if scenario and scenario.friction != 1.0 else cfg.friction
+        seed = cfg.seed or (scenario.seed if scenario else 0)
+        self.sim = SoloSim(
+            SimConfig(physics_dt=cfg.physics_dt, friction=friction, seed=seed, **noise)
+        )
+        self.duration = cfg.duration or (scenario.duration if scenario else 0.0)
+        self._period_ns = cfg.control_period_ns
+
+        self._pub_clock = self.create_publisher(convert.Clock, topics.CLOCK.name, clock_qos)
+        self._pub_joints = self.create_publisher(JointState, topics.JOINT_STATES.name, control_qos)
+        self._pub_imu = self.create_publisher(convert.Imu, topics.IMU.name, control_qos)
+        self._pub_truth = self.create_publisher(
+            convert.Odometry, topics.GROUND_TRUTH.name, control_qos
+        )
+        self._pub_contacts = self.create_publisher(
+            JointState, topics.FOOT_CONTACTS.name, control_qos
+        )
+        self._pub_cmd_vel = self.create_publisher(convert.Twist, topics.CMD_VEL.name, command_qos)
+        self.create_subscription(
+            JointState, topics.JOINT_COMMANDS.name, self._on_command, control_qos
+        )
+        self._gait_client = self.create_client(SetParameters, f"{topics.GAIT_NODE}/set_parameters")
+
+        # Tick state. ``tick`` is the index of the state last published (sim time tick * period).
+        self.tick = 0
+        self.phase = "startup"  # startup -> running -> done
+        self.done = False
+        self._torques = np.zeros(12)  # last valid command, Nm
+        self._last_valid_tick: int | None = None
+        self._watchdog_active = False
+        self._awaiting_since = time.monotonic()
+        self._startup_began = time.monotonic()
+        self._last_tick0_publish = 0.0
+        self._pending_parameter_call = None
+        self._pending_since = 0.0
+        self._next_command = 0
+        self._next_gait_change = 0
+        self._next_push = 0
+        self._last_log: dict[str, float] = {}
+
+        # Run statistics for the summary.
+        self.stats = {
+            "ticks": 0,
+            "commands_accepted": 0,
+            "commands_rejected": 0,
+            "commands_stale": 0,
+            "lockstep_timeouts": 0,
+            "watchdog_activations": 0,
+            "torque_clamped_ticks": 0,
+            "gait_changes_sent": 0,
+            "gait_changes_failed": 0,
+            "pushes_applied": 0,
+        }
+        self.rejection_reasons: dict[str, int] = {}
+        self.fell = False
+        self.fall_time: float | None = None
+        self._base_height_range = [math.inf, -math.inf]
+        self._wall_start: float | None = None
+        self._wall_end: float | None = None
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._supervisor = self.create_timer(SUPERVISION_PERIOD_S, self._supervise, clock=steady)
+        self._realtime_timer = None
+        if cfg.mode == "realtime":
+            self._realtime_timer = self.create_timer(
+                cfg.control_period, self._realtime_tick, clock=steady, autostart=False
+            )
+        self.get_logger().info(
+            f"sim bridge ready: mode {cfg.mode}, control period {cfg.control_period * 1e3:.1f} ms, "
+            f"duration {self.duration or 'unbounded'} s, scenario {cfg.scenario_path or 'none'}"
+        )
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def sim_time(self) -> float:
+        return self.tick * self.config.control_period
+
+    @property
+    def stamp_ns(self) -> int:
+        return self.tick * self._period_ns
+
+    def _log_throttled(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_log.get(key, -math.inf) >= LOG_THROTTLE_S:
+            self._last_log[key] = now
+            self.get_logger().warning(text)
+
+    def _reject(self, reason: str) -> None:
+        self.stats["commands_rejected"] += 1
+        self.rejection_reasons[reason] = self.rejection_reasons.get(reason, 0) + 1
+        self._log_throttled("reject", f"joint_commands rejected: {reason}")
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_state(self) -> None:
+        reading: SimReading = self.sim.read()
+        stamp = self.stamp_ns
+        self._pub_clock.publish(convert.clock_to_msg(stamp))
+        self._pub_imu.publish(
+            convert.imu_to_msg(
+                stamp,
+                reading.imu_quaternion_xyzw,
+                reading.imu_angular_velocity,
+                reading.imu_linear_acceleration,
+            )
+        )
+        self._pub_contacts.publish(convert.foot_contacts_to_msg(stamp, reading.foot_contact_forces))
+        self._pub_truth.publish(
+            convert.odometry_to_msg(
+                stamp,
+                topics.WORLD_FRAME,
+                reading.base_position,
+                reading.base_quaternion_xyzw,
+                reading.base_linear_velocity_body,
+                reading.base_angular_velocity_body,
+            )
+        )
+        self._pub_joints.publish(
+            convert.joint_state_to_msg(
+                stamp, reading.joint_positions, reading.joint_velocities, reading.joint_torques
+            )
+        )
+        self._track_fall(reading)
+
+    def _track_fall(self, reading: SimReading) -> None:
+        z = float(reading.base_position[2])
+        lo, hi = self._base_height_range
+        self._base_height_range = [min(lo, z), max(hi, z)]
+        x, y, _, w = reading.base_quaternion_xyzw
+        # Tilt = angle between the base z axis and the world z axis.
+        cos_tilt = 1.0 - 2.0 * (x * x + y * y)
+        tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
+        if not self.fell and (z < self.config.fall_height or tilt > self.config.fall_tilt):
+            self.fell = True
+            self.fall_time = self.sim_time
+            self.get_logger().error(
+                f"robot fell at t = {self.sim_time:.3f} s (height {z:.3f} m, tilt {tilt:.2f} rad)"
+            )
+
+    # ------------------------------------------------------------------ commands
+    def _on_command(self, msg: JointState) -> None:
+        if self.phase == "done":
+            return
+        try:
+            stamp, torques = convert.joint_command_from_msg(msg)
+        except ValueError as exc:
+            self._reject(str(exc))
+            return
+        if self.config.mode == "realtime":
+            if stamp > self.stamp_ns:
+                self._reject(f"stamp {stamp} ns is ahead of the sim time {self.stamp_ns} ns")
+                return
+            self._accept(torques)
+            return
+        if stamp < self.stamp_ns:
+            self.stats["commands_stale"] += 1
+            return
+        if stamp > self.stamp_ns:
+            self._reject(f"stamp {stamp} ns is ahead of the awaited tick {self.stamp_ns} ns")
+            return
+        if self._last_valid_tick == self.tick:
+            return  # a second answer for the same tick (e.g. tick 0 re-sent at start-up)
+        self._accept(torques)
+        if self.phase == "startup":
+            self._begin_running()
+        self._between_ticks()
+
+    def _accept(self, torques: np.ndarray) -> None:
+        self._torques = torques
+        self._last_valid_tick = self.tick
+        self.stats["commands_accepted"] += 1
+        if self._watchdog_active:
+            self._watchdog_active = False
+            self.get_logger().info(f"valid commands again at t = {self.sim_time:.3f} s")
+
+    # ------------------------------------------------------------------ stepping
+    def _begin_running(self) -> None:
+        self.phase = "running"
+        self._wall_start = time.monotonic()
+        self.get_logger().info("first command received: simulation running")
+        if self._realtime_timer is not None:
+            self._realtime_timer.reset()
+
+    def _between_ticks(self) -> None:
+        """Tick k's command is in: play scenario events due before tick k+1, then step."""
+        if self._send_gait_changes():
+            return  # resumes from the parameter call's done-callback
+        self._step_and_publish()
+
+    def _send_gait_changes(self) -> bool:
+        """Send the next due gait change; True when a call is now pending (wait for it)."""
+        if self.scenario is None:
+            return False
+        changes = self.scenario.gait_changes
+        next_time = (self.tick + 1) * self.config.control_period
+        if self._next_gait_change >= len(changes):
+            return False
+        change = changes[self._next_gait_change]
+        if change.t > next_time + 1e-9:
+            return False
+        self._next_gait_change += 1
+        if not self._gait_client.service_is_ready():
+            self.stats["gait_changes_failed"] += 1
+            self.get_logger().error(
+                f"gait change at t = {change.t} s not applied: {topics.GAIT_NODE} is not running"
+            )
+            return self._send_gait_changes()
+        request = SetParameters.Request(
+            parameters=[_parameter_msg(k, v) for k, v in change.parameters.items()]
+        )
+        future = self._gait_client.call_async(request)
+        self._pending_parameter_call = (future, change)
+        self._pending_since = time.monotonic()
+        if self.config.mode == "realtime":
+            future.add_done_callback(lambda f: self._gait_change_done(f, change, resume=False))
+            self._pending_parameter_call = None
+            return self._send_gait_changes()
+        future.add_done_callback(lambda f: self._gait_change_done(f, change, resume=True))
+        return True
+
+    def _gait_change_done(self, future, change, resume: bool) -> None:
+        if resume and (
+            self._pending_parameter_call is None or self._pending_parameter_call[0] is not future
+        ):
+            return  # already timed out and resumed
+        self._pending_parameter_call = None
+        results = future.result().results if future.result() is not None else []
+        rejected = [r.reason for r in results if not r.successful]
+        if rejected:
+            self.stats["gait_changes_failed"] += 1
+            self.get_logger().error(f"gait change at t = {change.t} s rejected: {rejected}")
+        else:
+            self.stats["gait_changes_sent"] += 1
+            self.get_logger().info(f"gait change at t = {change.t} s: {change.parameters}")
+        if resume:
+            self._between_ticks()
+
+    def _publish_due_commands(self) -> None:
+        if self.scenario is None:
+            return
+        commands = self.scenario.commands
+        while self._next_command < len(commands) and commands[self._next_command].t <= (
+            self.sim_time + 1e-9
+        ):
+            c = commands[self._next_command]
+            self._pub_cmd_vel.publish(convert.twist_to_msg(c.vx, c.vy, c.wz))
+            self._next_command += 1
+
+    def _apply_due_pushes(self) -> None:
+        if self.scenario is None:
+            return
+        pushes = self.scenario.pushes
+        step_end = self.sim_time + self.config.control_period
+        while self._next_push < len(pushes) and pushes[self._next_push].t < step_end - 1e-9:
+            p = pushes[self._next_push]
+            self.sim.apply_base_force(np.array(p.force), until_time=p.t + p.duration)
+            self.stats["pushes_applied"] += 1
+            self.get_logger().info(f"push {p.force} N for {p.duration} s at t = {p.t} s")
+            self._next_push += 1
+
+    def _torques_for_step(self) -> np.ndarray:
+        last = -1 if self._last_valid_tick is None else self._last_valid_tick
+        silent_ticks = self.tick - last
+        if silent_ticks * self.config.control_period > self.config.watchdog_timeout + 1e-12:
+            if not self._watchdog_active:
+                self._watchdog_active = True
+                self.stats["watchdog_activations"] += 1
+                self.get_logger().error(
+                    f"watchdog: no valid joint_commands for "
+                    f"{self.config.watchdog_timeout * 1e3:.0f} ms at t = {self.sim_time:.3f} s; "
+                    "damping the joints"
+                )
+            velocities = self.sim.read().joint_velocities
+            return -self.config.watchdog_damping * np.asarray(velocities)
+        return self._torques
+
+    def _step_and_publish(self) -> None:
+        torques = self._torques_for_step()
+        if np.any(np.abs(torques) > TORQUE_LIMIT_NM):
+            self.stats["torque_clamped_ticks"] += 1
+        self._apply_due_pushes()
+        self.sim.step(torques, self.config.substeps)
+        self.tick += 1
+        self.stats["ticks"] += 1
+        self._publish_due_commands()
+        self._publish_state()
+        self._awaiting_since = time.monotonic()
+        if self.duration and self.sim_time >= self.duration - 1e-9:
+            self._finish()
+
+    def _realtime_tick(self) -> None:
+        if self.phase == "running":
+            self._send_gait_changes()
+            self._step_and_publish()
+
+    # ------------------------------------------------------------------ supervision
+    def _graph_ready(self) -> bool:
+        present = set(self.get_node_names())
+        missing = [n for n in self.config.expected_node_names if n not in present]
+        return not missing
+
+    def _supervise(self) -> None:
+        now = time.monotonic()
+        if self.phase == "startup":
+            if now - self._startup_began > self.config.startup_timeout:
+                self.get_logger().error(
+                    f"no controller answered within {self.config.startup_timeout} s; giving up"
+                )
+                self.stats["startup_failed"] = 1
+                self._finish()
+                return
+            if self._last_tick0_publish == 0.0:
+                if not self._graph_ready():
+                    return
+                self._publish_due_commands()
+            if now - self._last_tick0_publish > STARTUP_REPUBLISH_S:
+                self._last_tick0_publish = now
+                self._publish_state()
+            if self.config.mode == "realtime" and self._last_tick0_publish:
+                # Realtime does not wait for a command: the watchdog protects the start.
+                self._begin_running()
+            return
+        if self.phase != "running" or self.config.mode != "lockstep":
+            return
+        if self._pending_parameter_call is not None:
+            if now - self._pending_since > PARAMETER_CALL_TIMEOUT_S:
+                future, change = self._pending_parameter_call
+                self._pending_parameter_call = None
+                self.stats["gait_changes_failed"] += 1
+                self.get_logger().error(f"gait change at t = {change.t} s timed out")
+                self._step_and_publish()
+            return
+        # While the watchdog holds the robot, pace at real time instead of the long wait.
+        limit = (
+            self.config.control_period if self._watchdog_active else self.config.lockstep_timeout
+        )
+        if now - self._awaiting_since > limit:
+            self.stats["lockstep_timeouts"] += 1
+            self._log_throttled(
+                "timeout",
+                f"no joint_commands for t = {self.sim_time:.3f} s within {limit} s; stepping on",
+            )
+            self._step_and_publish()
+
+    # ------------------------------------------------------------------ end
+    def summary(self) -> dict:
+        wall_start = self._wall_start or time.monotonic()
+        wall_end = self._wall_end or time.monotonic()
+        wall = max(wall_end - wall_start, 1e-9)
+        lo, hi = self._base_height_range
+        return {
+            "mode": self.config.mode,
+            "sim_time_s": round(self.sim_time, 6),
+            "wall_time_s": round(wall, 3),
+            "real_time_factor": round(self.sim_time / wall, 3),
+            "fell": self.fell,
+            "fall_time_s": self.fall_time,
+            "base_height_min_m": lo if math.isfinite(lo) else None,
+            "base_height_max_m": hi if math.isfinite(hi) else None,
+            "watchdog_active_at_end": self._watchdog_active,
+            "rejection_reasons": self.rejection_reasons,
+            "config": asdict(self.config),
+            **self.stats,
+        }
+
+    def _finish(self) -> None:
+        if self.phase == "done":
+            return
+        self.phase = "done"
+        self._wall_end = time.monotonic()
+        if self._realtime_timer is not None:
+            self._realtime_timer.cancel()
+        if self.config.summary_path:
+            path = Path(self.config.summary_path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(self.summary(), indent=2))
+        self.get_logger().info(
+            f"run finished at t = {self.sim_time:.3f} s ({'fell' if self.fell else 'no fall'})"
+        )
+        self.done = True
+
+
+def main(args: list[str] | None = None) -> None:
+    configure_local_dds()
+    rclpy.init(args=args)
+    node = None
+    try:
+        from rclpy.experimental import EventsExecutor
+
+        node = SimBridgeNode()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node._finish()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

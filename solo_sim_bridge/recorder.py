@@ -1,0 +1,101 @@
+"""The recorder node: every topic of the graph, raw, into one MCAP file (see :mod:`.bag`).
+
+Subscriptions are *raw* (``raw=True``): the CDR bytes are written as they came off the wire,
+never deserialised, so recording costs little and loses nothing. Without a path the node only
+counts messages (the launcher's summary uses the counts either way).
+"""
+
+from __future__ import annotations
+
+import time
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from solo_msgs_py import topics
+from solo_msgs_py.definitions import message_class
+from solo_msgs_py.local_dds import configure_local_dds
+from solo_msgs_py.qos import RECORDER_QOS
+from solo_sim_bridge.bag import DEFAULT_FLUSH_INTERVAL_S, BagWriter, absolute_topic
+
+FLUSH_TIMER_S = DEFAULT_FLUSH_INTERVAL_S  # s wall: flush even when no message arrives
+
+
+class RecorderNode(Node):
+    """Records ``topic_specs`` to ``path`` (or only counts them when ``path`` is empty)."""
+
+    def __init__(
+        self,
+        path: str = "",
+        topic_specs: tuple[topics.TopicSpec, ...] = topics.ALL_TOPICS,
+        *,
+        qos: QoSProfile = RECORDER_QOS,
+        **node_kwargs,
+    ) -> None:
+        super().__init__(topics.RECORDER_NODE, **node_kwargs)
+        self.declare_parameter("path", path)
+        path = self.get_parameter("path").value
+        self.writer = BagWriter(path) if path else None
+        self.counts: dict[str, int] = {}
+        self.first_receive: dict[str, float] = {}
+        for spec in topic_specs:
+            name = absolute_topic(self.resolve_topic_name(spec.name))
+            self.counts[name] = 0
+            if self.writer is not None:
+                self.writer.add_topic(name, spec.type_name)
+            self.create_subscription(
+                message_class(spec.type_name),
+                spec.name,
+                lambda data, topic=name: self._on_message(topic, data),
+                qos,
+                raw=True,
+            )
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(FLUSH_TIMER_S, self._flush, clock=steady)
+        self.get_logger().info(
+            f"recording {len(topic_specs)} topics to {path}" if path else "counting messages"
+        )
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        self.counts[topic] += 1
+        if topic not in self.first_receive:
+            self.first_receive[topic] = time.monotonic()
+        if self.writer is not None and not self.writer.closed:
+            self.writer.write(topic, data, receive_time_ns=time.time_ns())
+
+    def _flush(self) -> None:
+        if self.writer is not None and not self.writer.closed:
+            self.writer.flush()
+
+    def close(self) -> None:
+        """Finish the MCAP file (summary and footer). Safe to call twice."""
+        if self.writer is not None:
+            self.writer.close()
+
+
+def main(args: list[str] | None = None) -> None:
+    """``python -m solo_sim_bridge.recorder --ros-args -p path:=run.mcap``."""
+    configure_local_dds()
+    rclpy.init(args=args)
+    node = None
+    try:
+        from rclpy.experimental import EventsExecutor
+
+        node = RecorderNode()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

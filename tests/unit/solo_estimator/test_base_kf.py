@@ -1,0 +1,108 @@
+import numpy as np
+import pytest
+from estimator_synthetic import standing_feet_world
+
+from solo_estimator.base_kf import BaseKalmanFilter, BaseKalmanFilterConfig
+from solo_msgs_py.robot import STANDING_BASE_HEIGHT
+
+DT = 1e-3  # s
+BASE = np.array([0.0, 0.0, STANDING_BASE_HEIGHT])  # m
+STILL = np.zeros(3)  # m/s² world acceleration of a base at rest (a = R f + g = 0)
+
+
+def relative_feet(base=BASE, feet=None):
+    feet = standing_feet_world() if feet is None else feet
+    return feet - base  # R = I: base_link = world
+
+
+def test_reset_sets_state_and_covariance():
+    kf = BaseKalmanFilter()
+    feet = standing_feet_world()
+    kf.reset(BASE + [1.0, 2.0, 0.0], feet)
+    np.testing.assert_allclose(kf.position, BASE + [1.0, 2.0, 0.0])
+    np.testing.assert_allclose(kf.velocity, 0.0)
+    np.testing.assert_allclose(kf.foot_positions, feet)
+    assert kf.state.shape == (18,)
+    assert kf.covariance.shape == (18, 18)
+
+
+def test_height_is_pulled_to_the_kinematic_height():
+    kf = BaseKalmanFilter()
+    kf.reset(BASE + [0.0, 0.0, 0.02], standing_feet_world() + [0.0, 0.0, 0.02])  # 2 cm too high
+    for _ in range(300):
+        kf.predict(DT, STILL)
+        kf.update(np.eye(3), relative_feet(), np.zeros((4, 3)), np.zeros(3), np.ones(4))
+    np.testing.assert_allclose(kf.position, BASE, atol=1e-3)
+    np.testing.assert_allclose(kf.velocity, 0.0, atol=1e-3)
+
+
+def test_imu_acceleration_integrates_without_contact():
+    kf = BaseKalmanFilter()
+    kf.reset(BASE, standing_feet_world())
+    accel = np.array([1.0, 0.0, 0.0])  # m/s²
+    steps = 100
+    for _ in range(steps):
+        kf.predict(DT, accel)
+        kf.update(np.eye(3), relative_feet(), np.zeros((4, 3)), np.zeros(3), np.zeros(4))
+    t = steps * DT
+    np.testing.assert_allclose(kf.velocity, accel * t, atol=1e-3)
+    np.testing.assert_allclose(kf.position - BASE, 0.5 * accel * t**2, atol=1e-4)
+
+
+def test_swing_foot_state_follows_kinematics_and_leaves_the_base_alone():
+    kf = BaseKalmanFilter()
+    kf.reset(BASE, standing_feet_world())
+    feet = standing_feet_world()
+    for k in range(300):
+        feet[1] = standing_feet_world()[1] + [0.0, 0.0, 0.05 * np.sin(0.02 * k)]  # FR lifted
+        foot_vel = np.zeros((4, 3))
+        foot_vel[1, 2] = 0.05 * 0.02 / DT * np.cos(0.02 * k)
+        kf.predict(DT, STILL)
+        kf.update(np.eye(3), relative_feet(feet=feet), foot_vel, np.zeros(3), [1, 0, 1, 1])
+    np.testing.assert_allclose(kf.position, BASE, atol=1e-5)
+    np.testing.assert_allclose(kf.velocity, 0.0, atol=1e-5)
+    np.testing.assert_allclose(kf.foot_positions[1], feet[1], atol=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"accel_noise_density": 0.0}, "accel_noise_density"),
+        ({"foot_velocity_noise": -1.0}, "foot_velocity_noise"),
+        ({"untrusted_inflation": float("nan")}, "untrusted_inflation"),
+        ({"foot_radius": -0.01}, "foot_radius"),
+        ({"ground_height": float("inf")}, "ground_height"),
+    ],
+)
+def test_config_rejects_bad_values(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        BaseKalmanFilterConfig(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("args", "name"),
+    [
+        ((np.eye(2), np.zeros((4, 3)), np.zeros((4, 3)), np.zeros(3), np.ones(4)), "rotation"),
+        ((np.eye(3), np.zeros((3, 3)), np.zeros((4, 3)), np.zeros(3), np.ones(4)), "foot_pos_body"),
+        (
+            (np.eye(3), np.zeros((4, 3)), np.full((4, 3), np.nan), np.zeros(3), np.ones(4)),
+            "foot_vel_body",
+        ),
+        ((np.eye(3), np.zeros((4, 3)), np.zeros((4, 3)), np.zeros(2), np.ones(4)), "omega_body"),
+        ((np.eye(3), np.zeros((4, 3)), np.zeros((4, 3)), np.zeros(3), [1, 1, 1, 2]), "contact_trust"),
+    ],
+)
+def test_update_rejects_bad_input(args, name):
+    kf = BaseKalmanFilter()
+    with pytest.raises(ValueError, match=name):
+        kf.update(*args)
+
+
+def test_predict_and_reset_reject_bad_input():
+    kf = BaseKalmanFilter()
+    with pytest.raises(ValueError, match="dt"):
+        kf.predict(0.0, STILL)
+    with pytest.raises(ValueError, match="accel_world"):
+        kf.predict(DT, [0.0, np.inf, 0.0])
+    with pytest.raises(ValueError, match="foot_positions_world"):
+        kf.reset(BASE, np.zeros((4, 2)))
