@@ -12,8 +12,13 @@ leaves unspecified. Re-derived and written for this project on ``filterpy.kalman
 - measurement z (28,): for each foot i, with R the base orientation (body → world), r_i the
   foot position relative to the base in base_link and ṙ_i its velocity, ω the body rate:
     z[3i:3i+3]       = R r_i                 = p_f,i − p          (4 × 3, m)
-    z[12+3i:12+3i+3] = −R (ṙ_i + ω × r_i)    = v  (foot at rest)  (4 × 3, m/s)
-    z[24+i]          = ground + foot radius  = p_f,i,z            (4, m)
+    z[12+3i:12+3i+3] = v_roll,i − R (ṙ_i + ω × r_i)   = v         (4 × 3, m/s)
+    z[24+i]          = ground + foot radius            = p_f,i,z   (4, m)
+  where v_roll,i = R (ω + ω_i) × (radius ẑ) is the velocity of the ball centre of a foot that
+  rolls without slipping on the flat floor (ω_i the lower-leg angular velocity relative to the
+  base, body frame; zero for point feet). The contact point is what stays still, not the ball
+  centre: ignoring the rolling biases v by ~radius × shank rate, a few cm/s in a trot. The foot
+  state is moved by trust · v_roll dt each step for the same reason.
 
 Contact trust c_i ∈ [0, 1] (1 = firmly in stance, 0 = swing; ramps near switches) scales
 covariances by ``1 + (1 − c_i) · untrusted_inflation``: the foot's process noise (so a swing
@@ -184,13 +189,16 @@ class BaseKalmanFilter:
         foot_vel_body: np.ndarray,
         omega_body: np.ndarray,
         contact_trust: np.ndarray,
+        foot_omega_body: np.ndarray | None = None,
     ) -> None:
         """Correct with leg kinematics.
 
         ``rotation`` (3, 3) base orientation, body → world; ``foot_pos_body`` (4, 3) m foot ball
         centres relative to the base in base_link; ``foot_vel_body`` (4, 3) m/s their velocity
         relative to the base in base_link; ``omega_body`` (3,) rad/s base angular velocity in
-        base_link; ``contact_trust`` (4,) in [0, 1].
+        base_link; ``contact_trust`` (4,) in [0, 1]; ``foot_omega_body`` (4, 3) rad/s lower-leg
+        angular velocity relative to the base in base_link, for the rolling-ball model (None:
+        the ball centre of a stance foot is taken as fixed).
         """
         rot = as_finite_array(rotation, "rotation", (3, 3))
         r = as_finite_array(foot_pos_body, "foot_pos_body", (N_FEET, 3))
@@ -201,6 +209,13 @@ class BaseKalmanFilter:
             raise ValueError(f"contact_trust must lie in [0, 1], got {trust}")
         cfg = self.config
         inflation = 1.0 + (1.0 - trust) * cfg.untrusted_inflation  # (4,)
+        v_roll = np.zeros((N_FEET, 3))
+        if foot_omega_body is not None:
+            w_feet = as_finite_array(foot_omega_body, "foot_omega_body", (N_FEET, 3))
+            contact_offset = np.array([0.0, 0.0, cfg.foot_radius])  # m, contact → centre, world
+            v_roll = np.cross((w_feet + omega) @ rot.T, contact_offset)
+        # A rolling stance foot's centre moves with the ball: a known motion of its state.
+        self._kf.x[6:, 0] += (trust[:, None] * v_roll * self._last_dt).ravel()
 
         # A foot that is not (yet, still) firmly in stance may move: grow its state variance.
         # Done here rather than in predict() because the trust arrives with the measurement;
@@ -212,7 +227,7 @@ class BaseKalmanFilter:
 
         z = np.empty(DIM_Z)
         z[_REL_POS_ROW:_VEL_ROW] = (r @ rot.T).ravel()
-        z[_VEL_ROW:_HEIGHT_ROW] = (-(dr + np.cross(omega, r)) @ rot.T).ravel()
+        z[_VEL_ROW:_HEIGHT_ROW] = (v_roll - (dr + np.cross(omega, r)) @ rot.T).ravel()
         z[_HEIGHT_ROW:] = cfg.ground_height + cfg.foot_radius
         r_diag = np.concatenate(
             [

@@ -65,7 +65,9 @@ class StateEstimatorConfig:
     """Configuration of the whole estimator.
 
     ``base``, ``orientation``, ``joint_filter``: the stage configs. ``use_joint_filter``: run
-    the joint KF (False: raw encoders). Plausibility limits of a sample:
+    the joint KF (False: raw encoders). ``rolling_feet``: stance feet are balls rolling on the
+    floor (the ball centre moves with the shank rotation), else point feet. Plausibility
+    limits of a sample:
     ``max_dt_s`` s (time step; dt must also be > 0), ``max_accel_m_s2`` m/s² (|specific
     force|), ``max_gyro_rad_s`` rad/s (|gyro|), ``max_joint_velocity_rad_s`` rad/s (each
     |q̇|), ``max_quat_norm_error`` (| |q| − 1 | of the IMU quaternion, dimensionless).
@@ -75,6 +77,7 @@ class StateEstimatorConfig:
     orientation: OrientationFilterConfig = field(default_factory=OrientationFilterConfig)
     joint_filter: JointFilterConfig = field(default_factory=JointFilterConfig)
     use_joint_filter: bool = False
+    rolling_feet: bool = True
     max_dt_s: float = 0.1
     max_accel_m_s2: float = 100.0
     max_gyro_rad_s: float = 50.0
@@ -89,8 +92,9 @@ class StateEstimatorConfig:
         ):
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"{name} must be a {kind.__name__}")
-        if not isinstance(self.use_joint_filter, bool):
-            raise ValueError(f"use_joint_filter must be a bool, got {self.use_joint_filter!r}")
+        for name in ("use_joint_filter", "rolling_feet"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")
         check_config_fields(
             self,
             positive=(
@@ -238,6 +242,7 @@ class StateEstimator:
             feet.velocities,
             orientation.angular_velocity_body,
             trust,
+            feet.angular_velocities if self.config.rolling_feet else None,
         )
         self._t = t
         status = (

@@ -24,11 +24,14 @@ class FootKinematics(NamedTuple):
     """Foot ball centres relative to the base origin, in ``base_link``.
 
     ``positions``: (4, 3) m; ``velocities``: (4, 3) m/s, the time derivative of ``positions``
-    as seen from the base (joint motion only, no base rotation term). Leg order FL FR HL HR.
+    as seen from the base (joint motion only, no base rotation term); ``angular_velocities``:
+    (4, 3) rad/s, angular velocity of each lower leg (foot ball) relative to the base, in
+    base_link. Leg order FL FR HL HR.
     """
 
     positions: np.ndarray
     velocities: np.ndarray
+    angular_velocities: np.ndarray
 
 
 class LegKinematics:
@@ -51,10 +54,11 @@ class LegKinematics:
         pin.forwardKinematics(self._model, self._data, self._q, self._v)
         positions = np.empty((N_FEET, 3))
         velocities = np.empty((N_FEET, 3))
+        angular = np.empty((N_FEET, 3))
         for i, fid in enumerate(self._frame_ids):
             # With the base at identity, world == base_link, so this is r_i in base_link.
             positions[i] = pin.updateFramePlacement(self._model, self._data, fid).translation
-            velocities[i] = pin.getFrameVelocity(
-                self._model, self._data, fid, pin.LOCAL_WORLD_ALIGNED
-            ).linear
-        return FootKinematics(positions, velocities)
+            twist = pin.getFrameVelocity(self._model, self._data, fid, pin.LOCAL_WORLD_ALIGNED)
+            velocities[i] = twist.linear
+            angular[i] = twist.angular
+        return FootKinematics(positions, velocities, angular)

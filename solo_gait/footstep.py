@@ -26,8 +26,8 @@ predicted shoulder point exceeds ``max_step_radius`` it is scaled back onto that
 
 Lock: once the remaining swing time is below ``lock_time`` the target of that leg is frozen
 (returned unchanged, status ``"locked"``) so the swing trajectory is not re-planned in its last
-instants. It unlocks by itself as soon as a call reports a remaining time >= ``lock_time`` (the
-next stance or swing).
+instants; a leg with no stored target yet is planned normally. The lock releases by itself as
+soon as a call reports a remaining time >= ``lock_time`` (the next stance or swing).
 """
 
 from __future__ import annotations

@@ -34,6 +34,7 @@ from solo_gait.swing_trajectory import SwingConfig, SwingTrajectory
 N_LEGS = 4
 DEFAULT_HORIZON_STEPS = 16  # MPC horizon length, steps
 DEFAULT_HORIZON_DT = 0.02  # s, MPC horizon step
+_MIN_SWING = 1e-3  # s, shortest swing handed to SwingTrajectory.start
 
 
 @dataclass(frozen=True)
@@ -178,6 +179,3 @@ class GaitPlanner:
             i, p_base, yaw, v_base, v_cmd, wz, state.stance_duration, time_to_touchdown, height
         )
         return foothold.position
-
-
-_MIN_SWING = 1e-3  # s, shortest swing handed to SwingTrajectory.start

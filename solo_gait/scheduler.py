@@ -49,8 +49,9 @@ the same clean stand -> gait transition.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -70,7 +71,7 @@ MIN_BLEND_TIME = 0.05  # s, shorter blends would make the offsets all but jump
 MAX_BLEND_TIME = 10.0  # s
 MAX_CRAB_ANGLE = math.pi  # rad, |alpha| bound
 MAX_OFFSET_CHANGE = 0.5  # cycles, largest circular distance between two offsets
-MAX_DUTY_CHANGE = 0.5  # cycles, the duty-factor change a blend_time covers
+MAX_DUTY_CHANGE = 0.5  # duty-factor change (fraction of a cycle) one blend_time covers
 OFFSET_RATE_FRACTION = 0.25  # offset rate bound as a fraction of the phase rate 1/T
 DUTY_RATE_FRACTION = 0.25  # duty-factor rate bound as a fraction of the phase rate 1/T
 MAX_SCHEDULE_STEPS = 100_000  # longest contact_schedule horizon, steps
@@ -79,6 +80,35 @@ ANGLE_TOLERANCE = 1e-9  # cycles, offsets this close count as converged
 STATUS_STANDING = "standing"  # all legs held in stance
 STATUS_WALKING = "walking"  # steady gait at its target parameters
 STATUS_BLENDING = "blending"  # offsets, duty factor or stand hold still moving
+
+
+AUTO_SLOW_SPEED = 0.1  # m/s, at or below this auto_duty_factor returns the walk duty factor
+AUTO_FAST_SPEED = 0.5  # m/s, at or above this it returns the trot duty factor
+
+
+def auto_duty_factor(
+    speed: float,
+    slow_speed: float = AUTO_SLOW_SPEED,
+    fast_speed: float = AUTO_FAST_SPEED,
+    slow_duty: float = NOMINAL_DUTY_FACTOR["walk"],
+    fast_duty: float = NOMINAL_DUTY_FACTOR["trot"],
+) -> float:
+    """Duty factor for a commanded planar speed [m/s] (heuristic, for the wave family).
+
+    Linear from ``slow_duty`` at ``slow_speed`` to ``fast_duty`` at ``fast_speed`` [m/s],
+    constant outside: slow motion walks (more legs on the ground, larger support polygon),
+    fast motion trots. Feed the result to ``set_params(duty_factor=...)``; the scheduler blends.
+    """
+    v = abs(finite_scalar(speed, "speed"))
+    lo = finite_scalar(slow_speed, "slow_speed")
+    hi = finite_scalar(fast_speed, "fast_speed")
+    if not 0.0 <= lo < hi:
+        raise ValueError(f"slow_speed must be in [0, fast_speed), got {lo} (fast {hi})")
+    for name, duty in (("slow_duty", slow_duty), ("fast_duty", fast_duty)):
+        if not 0.0 < finite_scalar(duty, name) <= 1.0:
+            raise ValueError(f"{name} must be in (0, 1], got {duty}")
+    w = min(max((v - lo) / (hi - lo), 0.0), 1.0)
+    return float((1.0 - w) * slow_duty + w * fast_duty)
 
 
 @dataclass(frozen=True)
@@ -139,7 +169,8 @@ class GaitState:
     ``in_stance``: bool; ``swing_progress``: 0 at lift-off .. 1 at touchdown, 0 in stance;
     ``stance_progress``: 0 at touchdown .. 1 at lift-off, 0 in swing or while held standing;
     ``time_to_switch`` [s]: predicted time to this leg's next lift-off (stance) or touchdown
-    (swing) at the current rates, ``inf`` while held for ``stand``;
+    (swing) if the current phase, offset and duty-factor rates persist (exact in a steady gait,
+    first-order during a blend), ``inf`` while held for ``stand``;
     ``swing_duration``/``stance_duration`` [s]: (1 - beta) T and beta T;
     ``status``: ``"walking"``, ``"blending"`` or ``"standing"``.
     """
@@ -160,12 +191,15 @@ class GaitState:
 
 @dataclass(frozen=True)
 class _Core:
-    """Integrated state: global phase [cycles], offsets (4,) [cycles], beta, held (4,) bool."""
+    """Integrated state: global phase [cycles], offsets (4,) [cycles], beta, held (4,) bool,
+    and the offset (4,) and beta rates [1/s] of the last step (for time_to_switch)."""
 
     theta: float
     offsets: np.ndarray
     beta: float
     held: np.ndarray
+    offset_velocity: np.ndarray = field(default_factory=lambda: np.zeros(N_LEGS))
+    beta_velocity: float = 0.0
 
 
 def _wrap_half(x: np.ndarray) -> np.ndarray:
@@ -181,6 +215,19 @@ def _alignment_shift(current: np.ndarray, target: np.ndarray) -> float:
     candidates = np.mod(current - target, 1.0)
     costs = [np.sum(np.abs(_wrap_half(target + c - current))) for c in candidates]
     return float(candidates[int(np.argmin(costs))])
+
+
+@functools.lru_cache(maxsize=256)
+def _target_offsets_cached(
+    gait: str, beta: float, crab_angle: float, shift: float
+) -> tuple[float, ...]:
+    return tuple(np.mod(phase_offsets(gait, beta, crab_angle) + shift, 1.0))
+
+
+def _target_offsets(gait: str, beta: float, crab_angle: float, shift: float) -> np.ndarray:
+    """(4,) target offsets [cycles] shifted by the alignment ``shift``; cached because the
+    horizon prediction asks for the same values many times per tick."""
+    return np.array(_target_offsets_cached(gait, beta, crab_angle, shift))
 
 
 def _leg_phases(core: _Core) -> np.ndarray:
@@ -301,14 +348,34 @@ class GaitScheduler:
         if np.all(held):
             # Standing: nothing depends on the offsets or beta, jump to the targets.
             beta = beta_target
-            offsets = np.mod(phase_offsets(cfg.gait, beta, cfg.crab_angle) + shift, 1.0)
+            offsets = _target_offsets(cfg.gait, beta, cfg.crab_angle, shift)
+        elif core.beta == beta_target and np.array_equal(
+            core.offsets, _target_offsets(cfg.gait, beta_target, cfg.crab_angle, shift)
+        ):
+            # Settled (the common case): only the global phase moves.
+            beta, offsets = core.beta, core.offsets
         else:
             step = duty_rate * dt
-            beta = core.beta + float(np.clip(beta_target - core.beta, -step, step))
-            target = np.mod(phase_offsets(cfg.gait, beta, cfg.crab_angle) + shift, 1.0)
+            # Land exactly on the target once within reach, so "settled" is an exact test.
+            beta = (
+                beta_target
+                if abs(beta_target - core.beta) <= step
+                else (core.beta + math.copysign(step, beta_target - core.beta))
+            )
+            target = _target_offsets(cfg.gait, beta, cfg.crab_angle, shift)
             delta = _wrap_half(target - core.offsets)
             limit = offset_rate * dt
-            offsets = np.mod(core.offsets + np.clip(delta, -limit, limit), 1.0)
+            reached = np.abs(delta) <= limit
+            moved = np.mod(core.offsets + np.clip(delta, -limit, limit), 1.0)
+            offsets = np.where(reached, target, moved)
+            if dt > 0.0:
+                offset_velocity = _wrap_half(offsets - core.offsets) / dt
+                beta_velocity = (beta - core.beta) / dt
+            else:
+                offset_velocity, beta_velocity = core.offset_velocity, core.beta_velocity
+            phases = np.mod(theta - offsets, 1.0)
+            held &= ~(phases < beta)
+            return _Core(theta, offsets, beta, held, offset_velocity, beta_velocity)
         phases = np.mod(theta - offsets, 1.0)
         held &= ~(phases < beta)  # release held legs only inside their stance interval
         return _Core(theta=theta, offsets=offsets, beta=beta, held=held)
@@ -325,7 +392,13 @@ class GaitScheduler:
         swing_progress = np.where(swing, (phases - beta) / max(1.0 - beta, 1e-12), 0.0)
         stance_progress = np.where(~core.held & walking_stance, phases / beta, 0.0)
         rate = 1.0 / period  # cycles/s, nominal phase rate
-        time_to_switch = np.where(walking_stance, (beta - phases) / rate, (1.0 - phases) / rate)
+        # Each leg's phase rate and its rate relative to beta at the current blend rates; both
+        # stay >= 0.5/T (module docstring), so the divisions are safe.
+        leg_rate = rate - core.offset_velocity
+        stance_rate = leg_rate - core.beta_velocity
+        time_to_switch = np.where(
+            walking_stance, (beta - phases) / stance_rate, (1.0 - phases) / leg_rate
+        )
         if cfg.gait == STAND:
             time_to_switch = np.where(core.held, math.inf, time_to_switch)
         else:
@@ -335,7 +408,7 @@ class GaitScheduler:
         if standing:
             status = STATUS_STANDING
         else:
-            target = np.mod(phase_offsets(cfg.gait, beta, cfg.crab_angle) + self._shift, 1.0)
+            target = _target_offsets(cfg.gait, beta, cfg.crab_angle, self._shift)
             settled = (
                 not np.any(core.held)
                 and abs(beta - cfg.duty_factor) < ANGLE_TOLERANCE

@@ -111,13 +111,23 @@ def quintic_coefficients(
     return np.array([x0, v0, 0.5 * a0, c3, c4, c5])
 
 
-def _eval_poly(coeffs: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Value, first and second derivative of (6, n) polynomial coefficients at ``tau``."""
-    return (
-        npoly.polyval(tau, coeffs),
-        npoly.polyval(tau, npoly.polyder(coeffs)),
-        npoly.polyval(tau, npoly.polyder(coeffs, 2)),
-    )
+def _with_derivatives(coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Coefficients of a polynomial and of its first two derivatives (computed once per fit)."""
+    first = _derivative(coeffs)
+    return coeffs, first, _derivative(first)
+
+
+def _derivative(coeffs: np.ndarray) -> np.ndarray:
+    """Coefficients (increasing powers, along axis 0) of the derivative polynomial."""
+    powers = np.arange(1, coeffs.shape[0], dtype=float)
+    return coeffs[1:] * powers.reshape((-1,) + (1,) * (coeffs.ndim - 1))
+
+
+def _eval_poly(
+    poly: tuple[np.ndarray, np.ndarray, np.ndarray], x: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Value, first and second derivative at ``x`` of a ``_with_derivatives`` triple."""
+    return npoly.polyval(x, poly[0]), npoly.polyval(x, poly[1]), npoly.polyval(x, poly[2])
 
 
 class SwingTrajectory:
@@ -129,14 +139,14 @@ class SwingTrajectory:
         self._started = False
         self._t0 = 0.0
         self._base_duration = 1.0  # s, T of the base vertical curve
-        self._base_z = np.zeros(7)  # coefficients of z_b in s
+        self._base_z = _with_derivatives(np.zeros(7))  # z_b in s and its derivatives
         self._base_z1 = 0.0  # m, z_b at s = 1
         self._t_end = 1.0  # s, current touchdown time
         self._target = np.zeros(3)
         self._t_xy = 0.0  # s, start of the current horizontal quintic
-        self._xy = np.zeros((6, 2))
+        self._xy = _with_derivatives(np.zeros((6, 2)))
         self._t_e = 0.0  # s, start of the current vertical correction quintic
-        self._e = np.zeros((6, 1))
+        self._e = _with_derivatives(np.zeros((6, 1)))
         self._t_last = 0.0  # s, last evaluate() time
 
     @property
@@ -179,15 +189,17 @@ class SwingTrajectory:
         self._started = True
         self._t0 = t0
         self._base_duration = duration
-        self._base_z = base
+        self._base_z = _with_derivatives(base)
         self._base_z1 = z1
         self._t_end = t0 + duration
         self._target = goal.copy()
         zero2 = np.zeros(2)
         self._t_xy = t0
-        self._xy = quintic_coefficients(p0[:2], zero2, zero2, goal[:2], zero2, zero2, duration)
+        self._xy = _with_derivatives(
+            quintic_coefficients(p0[:2], zero2, zero2, goal[:2], zero2, zero2, duration)
+        )
         self._t_e = t0
-        self._e = np.zeros((6, 1))
+        self._e = _with_derivatives(np.zeros((6, 1)))
         self._t_last = t0
 
     def update_target(
@@ -223,13 +235,15 @@ class SwingTrajectory:
         remaining = new_end - t_now
         p, v, a = _eval_poly(self._xy, t_now - self._t_xy)
         zero2 = np.zeros(2)
-        self._xy = quintic_coefficients(p, v, a, goal[:2], zero2, zero2, remaining)
+        self._xy = _with_derivatives(
+            quintic_coefficients(p, v, a, goal[:2], zero2, zero2, remaining)
+        )
         self._t_xy = t_now
         e, de, dde = _eval_poly(self._e, t_now - self._t_e)
         zb, dzb, ddzb = self._base_vertical(new_end)
         v_td = self._config.touchdown_velocity
         end = np.array([goal[2] - zb]), np.array([v_td - dzb]), np.array([-ddzb])
-        self._e = quintic_coefficients(e, de, dde, *end, remaining)
+        self._e = _with_derivatives(quintic_coefficients(e, de, dde, *end, remaining))
         self._t_e = t_now
         self._t_end = new_end
         self._target = goal.copy()
@@ -267,8 +281,6 @@ class SwingTrajectory:
         if s >= 1.0:
             v_td = self._config.touchdown_velocity
             return self._base_z1 + v_td * (s - 1.0) * T, v_td, 0.0
-        c = self._base_z
-        z = npoly.polyval(s, c)
-        dz = npoly.polyval(s, npoly.polyder(c)) / T
-        ddz = npoly.polyval(s, npoly.polyder(c, 2)) / T**2
+        z, dz, ddz = _eval_poly(self._base_z, s)
+        dz, ddz = dz / T, ddz / T**2
         return float(z), float(dz), float(ddz)

@@ -5,7 +5,9 @@
 A trot (period 0.3 s, duty factor 0.5, diagonal pairs FL+HR / FR+HL) is sampled every 20 ms
 for the contact schedule; the command changes every second (random vx, vy, wz); the state is
 the model's own one-step prediction plus small perturbations (a closed loop on the rigid
-body model). Each ``ConvexMpc.solve`` call is timed with ``time.perf_counter``. Human-readable
+body model). Each ``ConvexMpc.solve`` call (input checks, matrix assembly, in-place OSQP
+update, solve) is timed with ``time.perf_counter`` (wall) and ``time.thread_time`` (CPU; on a
+shared machine the wall p99 is dominated by preemption). Human-readable
 lines go first; the last stdout line is one JSON object with horizon, solve_ms_median,
 solve_ms_p99, n_solves, n_fallbacks, iterations_median (and more).
 """
@@ -19,7 +21,7 @@ import time
 
 import numpy as np
 
-from solo_mpc.convex_mpc import N_FEET, ConvexMpc, MpcConfig
+from solo_mpc.convex_mpc import ConvexMpc, MpcConfig
 from solo_mpc.reference import predict_foot_positions, reference_trajectory
 
 TROT_PERIOD = 0.3  # s
@@ -36,6 +38,7 @@ STATE_NOISE = np.array([0.01, 0.01, 0.01, 0.003, 0.003, 0.003,
 DEFAULT_SOLVES = 600
 WARMUP_SOLVES = 5
 P99 = 99.0  # percentile
+MAX_TILT = 0.2  # rad, roll/pitch of the perturbed states are kept within this
 
 
 def trot_schedule(t: float, horizon: int, dt: float) -> np.ndarray:
@@ -55,7 +58,7 @@ def run(n_solves: int, horizon: int, seed: int, config: MpcConfig | None = None)
     x[5] = BODY_HEIGHT
     feet = HIPS_BASE.copy()
     cmd = np.zeros(3)
-    times, iters, statuses = [], [], []
+    times, cpu_times, iters, statuses = [], [], [], []
     for i in range(n_solves + WARMUP_SOLVES):
         t = i * cfg.dt
         if i % round(COMMAND_PERIOD / cfg.dt) == 0:
@@ -75,10 +78,13 @@ def run(n_solves: int, horizon: int, seed: int, config: MpcConfig | None = None)
         r_feet = predict_foot_positions(feet, footholds, contact, com)
 
         start = time.perf_counter()
+        cpu_start = time.thread_time()
         result = mpc.solve(x, x_ref, r_feet, contact)
+        cpu = time.thread_time() - cpu_start
         elapsed = time.perf_counter() - start
         if i >= WARMUP_SOLVES:
             times.append(elapsed)
+            cpu_times.append(cpu)
             iters.append(result.iterations)
             statuses.append(result.status)
         if result.used_fallback:
@@ -86,7 +92,7 @@ def run(n_solves: int, horizon: int, seed: int, config: MpcConfig | None = None)
         else:
             x_next = result.states_horizon[0]
         x = x_next + rng.normal(0.0, STATE_NOISE)
-        x[0:2] = np.clip(x[0:2], -0.2, 0.2)
+        x[0:2] = np.clip(x[0:2], -MAX_TILT, MAX_TILT)
 
     ms = 1e3 * np.asarray(times)
     summary = {
@@ -94,6 +100,8 @@ def run(n_solves: int, horizon: int, seed: int, config: MpcConfig | None = None)
         "solve_ms_median": float(np.median(ms)),
         "solve_ms_p99": float(np.percentile(ms, P99)),
         "solve_ms_max": float(ms.max()),
+        "solve_cpu_ms_median": float(1e3 * np.median(cpu_times)),
+        "solve_cpu_ms_p99": float(1e3 * np.percentile(cpu_times, P99)),
         "n_solves": len(times),
         "n_fallbacks": int(sum(s.startswith("fallback") for s in statuses)),
         "n_inaccurate": int(sum(s == "solved_inaccurate" for s in statuses)),
@@ -117,6 +125,10 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"solve time median {summary['solve_ms_median']:.3f} ms, "
         f"p99 {summary['solve_ms_p99']:.3f} ms, max {summary['solve_ms_max']:.3f} ms"
+    )
+    print(
+        f"thread CPU time median {summary['solve_cpu_ms_median']:.3f} ms, "
+        f"p99 {summary['solve_cpu_ms_p99']:.3f} ms (wall minus preemption by other processes)"
     )
     print(
         f"iterations median {summary['iterations_median']:.0f}, max "

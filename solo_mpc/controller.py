@@ -31,14 +31,14 @@ MAX_ABS_PITCH = 1.5  # rad, pitch beyond which ZYX Euler angles are near their s
 
 @dataclasses.dataclass(frozen=True)
 class StanceControllerConfig:
-    """mpc: the MPC configuration (horizon, dt, weights, bounds).
+    """Flat (one ROS parameter per field); the MPC has its own ``MpcConfig``.
+
     control_dt: s, period of the control loop (2 ms). solve_every_ticks: MPC solved every
     this many control ticks (10 → 50 Hz). max_xy_error / max_z_error (m), max_yaw_error
     (rad): clamp of the desired pose around the estimate. torque_limit: Nm.
     gravity_compensation: add the legs' own gravity torques to the stance torques.
     """
 
-    mpc: MpcConfig = dataclasses.field(default_factory=MpcConfig)
     control_dt: float = 0.002
     solve_every_ticks: int = 10
     max_xy_error: float = DEFAULT_MAX_XY_ERROR
@@ -48,8 +48,6 @@ class StanceControllerConfig:
     gravity_compensation: bool = True
 
     def __post_init__(self) -> None:
-        if not isinstance(self.mpc, MpcConfig):
-            raise ValueError(f"mpc must be an MpcConfig, got {type(self.mpc).__name__}")
         if not np.isfinite(self.control_dt) or self.control_dt <= 0.0:
             raise ValueError(f"control_dt must be finite and > 0, got {self.control_dt!r}")
         if not isinstance(self.solve_every_ticks, int) or self.solve_every_ticks < 1:
@@ -101,9 +99,15 @@ def _vec(name: str, value, size: int) -> np.ndarray:
 class StanceController:
     """Convex MPC (Di Carlo 2018) at a sub-rate plus stance torque mapping at the control rate."""
 
-    def __init__(self, config: StanceControllerConfig | None = None) -> None:
+    def __init__(
+        self,
+        config: StanceControllerConfig | None = None,
+        mpc_config: MpcConfig | None = None,
+    ) -> None:
+        """config: rates, clamps and torque limit. mpc_config: the MPC (default MpcConfig())."""
         self.config = config if config is not None else StanceControllerConfig()
-        self.mpc = ConvexMpc(self.config.mpc)
+        self.mpc_config = mpc_config if mpc_config is not None else MpcConfig()
+        self.mpc = ConvexMpc(self.mpc_config)
         self.model = load_pinocchio_model()
         self.mapper = StanceTorqueMapper(
             torque_limit=self.config.torque_limit,
@@ -171,7 +175,7 @@ class StanceController:
         cmd = _vec("cmd", cmd, 3)
         if not np.isfinite(body_height) or body_height <= 0.0:
             raise ValueError(f"body_height must be finite and > 0, got {body_height!r}")
-        k = self.config.mpc.horizon_steps
+        k = self.mpc_config.horizon_steps
         contact = np.asarray(contact_schedule)
         if contact.shape != (k, N_FEET):
             raise ValueError(f"contact_schedule must have shape {(k, N_FEET)}, got {contact.shape}")
@@ -201,7 +205,7 @@ class StanceController:
         body_height: float,
     ) -> StanceUpdate:
         cfg = self.config
-        mpc_cfg = cfg.mpc
+        mpc_cfg = self.mpc_config
         rpy = quat_xyzw_to_rpy(q_pin[3:7])
         if abs(rpy[1]) > MAX_ABS_PITCH:
             raise ValueError(f"base pitch {rpy[1]:.2f} rad is beyond the MPC model's range")
@@ -256,4 +260,3 @@ class StanceController:
         """
         q_pin = self.pin_configuration(base_pos, base_quat_xyzw, q)
         return self.mapper.torques(q_pin, self.forces, stance_mask)
-

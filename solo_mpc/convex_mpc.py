@@ -44,7 +44,18 @@ Decision vector ``z = [x_1 .. x_K, f_0 .. f_{K-1}]`` (24 K,). Constraint rows:
 The OSQP problem is built once with a fixed sparsity pattern covering every contact schedule
 (all force variables always exist; swing feet get zero bounds) and updated in place each solve
 (``q``, ``l``, ``u`` and the yaw/foothold dependent ``Ax`` entries through precomputed index
-maps into the CSC data array), warm-started from the previous solution.
+maps into the CSC data array), and warm-started with the previous primal/dual solution
+shifted by one step (the schedule advances by one step between solves), which cuts the
+median from ~50 to ~30 ADMM iterations on a trot. Settings (bench, horizon 16): eps 1e-4,
+polishing off, rho 0.1 adaptive, termination checked every 10 iterations, 3 Ruiz scaling
+passes (OSQP redoes the scaling on every ``Ax`` update: 10 passes cost ~0.13 ms more), the
+cost multiplied by ``cost_scale`` so that the absolute dual tolerance does not leave the
+forces loose, and a wall-time limit. An OSQP "solved inaccurate" answer is used only if its
+force-constraint violation is within ``inaccurate_tolerance``.
+
+On failure (time limit, iteration limit, infeasibility) the result carries the OSQP status
+and a fallback: the previous force horizon shifted by one step when the previous schedule,
+shifted, equals the new one; otherwise the weight shared equally over the stance feet.
 """
 
 from __future__ import annotations
@@ -63,14 +74,20 @@ GRAVITY = 9.81  # m/s^2
 SOLO12_MASS = 2.5  # kg, pinocchio total mass of Solo-12
 SOLO12_LUMPED_INERTIA = (0.0309, 0.0511, 0.0694)  # kg m^2, diag, base frame (SOLO12_FACTS)
 
-# Default state weights [roll pitch yaw, x y z, wx wy wz, vx vy vz] (unitless per SI unit²).
+# Default state weights [roll pitch yaw, x y z, wx wy wz, vx vy vz] (cost per SI unit²): the
+# weights of MIT Cheetah-Software's convex MPC (Di Carlo 2018) with roll/pitch raised from
+# 0.25 to 3. Closed loop on the Solo-12 MJCF at 50 Hz with held forces (crude swing PD), this
+# held pitch within ~0.03 rad trotting at 0.2 m/s (0.25: ~0.15 rad nose-up) and stood through
+# 15-20 N × 0.1 s pushes; 10 on roll/pitch/yaw with stiffer rates fell into a left/right force
+# limit cycle at 50 Hz.
 DEFAULT_STATE_WEIGHTS = (
-    10.0, 10.0, 10.0,
-    5.0, 5.0, 50.0,
-    0.1, 0.1, 0.3,
-    1.0, 1.0, 1.0,
+    3.0, 3.0, 10.0,
+    2.0, 2.0, 50.0,
+    0.0, 0.0, 0.3,
+    0.2, 0.2, 0.1,
 )  # fmt: skip
 DEFAULT_FORCE_WEIGHT = 1e-4  # 1/N^2
+DEFAULT_COST_SCALE = 1e3  # unitless factor on the whole cost (conditioning of OSQP tolerances)
 
 STATUS_SOLVED = "solved"
 STATUS_SOLVED_INACCURATE = "solved_inaccurate"  # accepted: constraints hold within tolerance
@@ -84,6 +101,14 @@ _OMEGA = slice(6, 9)
 _VEL = slice(9, 12)
 _YAW = 2
 _GRAVITY_STATE_VALUE = 1.0  # value of Di Carlo's constant 13th state
+# m, world frame, feet relative to the CoM in a stand; only used to give OSQP's setup
+# representative numbers (its first scaling), the pattern does not depend on them.
+_NOMINAL_FEET = (
+    (0.19, 0.15, -0.22),
+    (0.19, -0.15, -0.22),
+    (-0.19, 0.15, -0.22),
+    (-0.19, -0.15, -0.22),
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,9 +121,11 @@ class MpcConfig:
     foot, N (f_min must stay clearly above a 1 N contact-detection threshold).
     state_weights: (12,) diagonal of Q, same order as the state. force_weight: R = r I.
     eps_abs / eps_rel / max_iter / time_limit_s / rho / adaptive_rho / check_termination /
-    scaling: OSQP settings (time_limit_s in s, 0 disables it).
+    scaling: OSQP settings (time_limit_s in s, > 0; use a large value to disable it).
     inaccurate_tolerance: N, largest constraint violation with which an OSQP
     "solved inaccurate" answer is still used instead of the fallback.
+    cost_scale: factor on the whole cost; same minimiser, tighter force accuracy at a given
+    OSQP tolerance.
     """
 
     horizon_steps: int = 16
@@ -114,20 +141,23 @@ class MpcConfig:
     eps_rel: float = 1e-4
     max_iter: int = 1000
     time_limit_s: float = 0.005
-    rho: float = 0.03
+    rho: float = 0.1
     adaptive_rho: bool = True
     check_termination: int = 10
-    scaling: int = 10
+    scaling: int = 3  # Ruiz passes; each pass re-runs on every Ax update (~30 us)
     inaccurate_tolerance: float = 0.05
+    cost_scale: float = DEFAULT_COST_SCALE
 
     def __post_init__(self) -> None:
         if not isinstance(self.horizon_steps, int) or self.horizon_steps < 1:
             raise ValueError(f"horizon_steps must be a positive int, got {self.horizon_steps!r}")
-        for name in ("dt", "mass", "mu", "force_weight", "eps_abs", "eps_rel", "rho"):
+        for name in ("dt", "mass", "mu", "force_weight", "eps_abs", "eps_rel", "rho", "cost_scale"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-        for name in ("time_limit_s", "inaccurate_tolerance", "f_min"):
+        if not np.isfinite(self.time_limit_s) or self.time_limit_s <= 0.0:
+            raise ValueError(f"time_limit_s must be finite and > 0, got {self.time_limit_s!r}")
+        for name in ("inaccurate_tolerance", "f_min"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0.0:
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
@@ -222,9 +252,7 @@ def static_force_distribution(contact: np.ndarray, config: MpcConfig) -> np.ndar
     return forces
 
 
-def force_constraint_violation(
-    forces: np.ndarray, contact: np.ndarray, config: MpcConfig
-) -> float:
+def force_constraint_violation(forces: np.ndarray, contact: np.ndarray, config: MpcConfig) -> float:
     """Largest violation, N, of the pyramid, the normal bounds and the zero swing forces.
 
     ``forces`` (K, 4, 3) world frame N, ``contact`` (K, 4) bool.
@@ -258,11 +286,14 @@ class ConvexMpc:
         cfg, k = self.config, self._k
         dt = cfg.dt
         weights = np.asarray(cfg.state_weights, dtype=float)
-        # Cost ½ zᵀPz + qᵀz equals Σ‖x − x_ref‖²_Q + ‖f‖²_R up to a constant.
+        # Cost ½ zᵀPz + qᵀz equals cost_scale (Σ‖x − x_ref‖²_Q + ‖f‖²_R) up to a constant.
+        # The scale does not change the minimiser; it lifts the cost gradients well above
+        # OSQP's absolute dual tolerance, which otherwise leaves forces ~2 % off.
+        scale = 2.0 * cfg.cost_scale
         self._p_diag = np.concatenate(
-            [np.tile(2.0 * weights, k), np.full(self._n_x, 2.0 * cfg.force_weight)]
+            [np.tile(scale * weights, k), np.full(self._n_x, scale * cfg.force_weight)]
         )
-        self._q_weights = -2.0 * np.tile(weights, k)
+        self._q_weights = -scale * np.tile(weights, k)
         # Discrete gravity term g_d (12,): ½ g dt² on p_z, g dt on v_z.
         self._g_d = np.zeros(N_STATE)
         self._g_d[5] = -0.5 * GRAVITY * dt**2
@@ -290,7 +321,10 @@ class ConvexMpc:
 
         steps = np.arange(k)
         dyn_row0 = N_STATE * steps  # first dynamics row of step k
-        x_col = lambda j: N_STATE * (j - 1)  # noqa: E731 - column of x_j (j ≥ 1)
+
+        def x_col(j: np.ndarray) -> np.ndarray:
+            return N_STATE * (j - 1)  # first column of x_j (j ≥ 1)
+
         f_col0 = n_x + N_FORCE * steps  # first column of f_k
 
         # −x_{k+1}
@@ -346,9 +380,7 @@ class ConvexMpc:
              fr_row0 + 3, fr_row0 + 3], axis=-1,
         )  # fmt: skip
         fr_cols = np.stack([fc, fc + 2, fc, fc + 2, fc + 1, fc + 2, fc + 1, fc + 2], axis=-1)
-        fr_vals = np.broadcast_to(
-            np.array([1.0, -mu, 1.0, mu, 1.0, -mu, 1.0, mu]), fr_rows.shape
-        )
+        fr_vals = np.broadcast_to(np.array([1.0, -mu, 1.0, mu, 1.0, -mu, 1.0, mu]), fr_rows.shape)
         add("friction", fr_rows, fr_cols, fr_vals)
         self._m = n_dyn + n_box + 4 * N_FEET * k
         self._n_dyn = n_dyn
@@ -396,8 +428,7 @@ class ConvexMpc:
         # initial scaling is representative; the pattern does not depend on the values.
         k = self._k
         yaw = np.zeros(k)
-        feet = np.array([[0.19, 0.15, -0.22], [0.19, -0.15, -0.22],
-                         [-0.19, 0.15, -0.22], [-0.19, -0.15, -0.22]])  # fmt: skip
+        feet = np.asarray(_NOMINAL_FEET)
         self._fill_ax(yaw, np.broadcast_to(feet, (k, N_FEET, 3)))
         p_mat = spa.diags(self._p_diag, format="csc")
         a_mat = spa.csc_matrix((self._ax.copy(), self._a_indices, self._a_indptr),
@@ -511,11 +542,10 @@ class ConvexMpc:
         forces_h = None
         if status_val in (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE):
             forces_h = res.x[self._n_x :].reshape(k, N_FEET, 3)
-            states_h = res.x[: self._n_x].reshape(k, N_STATE)
-            violation = force_constraint_violation(forces_h, contact_arr, cfg)
+            states_h = res.x[: self._n_x].reshape(k, N_STATE).copy()  # own the memory
             if status_val == osqp.SolverStatus.OSQP_SOLVED:
                 status = STATUS_SOLVED
-            elif violation <= cfg.inaccurate_tolerance:
+            elif force_constraint_violation(forces_h, contact_arr, cfg) <= cfg.inaccurate_tolerance:
                 status = STATUS_SOLVED_INACCURATE
             else:
                 forces_h = None

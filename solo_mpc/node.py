@@ -27,6 +27,7 @@ from solo_msgs_py import convert, topics
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CONTROL_QOS
+from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
 
 
@@ -90,12 +91,10 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = None
     try:
-        from rclpy.experimental import EventsExecutor
-
         node = StanceNode()
-        executor = EventsExecutor()
+        executor = make_executor()
         executor.add_node(node)
-        executor.spin()
+        spin_until(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

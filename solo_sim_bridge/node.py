@@ -44,6 +44,7 @@ from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, CONTROL_QOS
 from solo_msgs_py.robot import TORQUE_LIMIT_NM
+from solo_msgs_py.spinning import make_executor, spin_until
 from solo_sim_bridge.config import SENSOR_NOISE, BridgeConfig
 from solo_sim_bridge.mjcf import SimConfig
 from solo_sim_bridge.scenario import Scenario, load_scenario
@@ -474,13 +475,10 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = None
     try:
-        from rclpy.experimental import EventsExecutor
-
         node = SimBridgeNode()
-        executor = EventsExecutor()
+        executor = make_executor()
         executor.add_node(node)
-        while rclpy.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
+        spin_until(executor, lambda: node.done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

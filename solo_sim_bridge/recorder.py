@@ -19,6 +19,7 @@ from solo_msgs_py import topics
 from solo_msgs_py.definitions import message_class
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import RECORDER_QOS
+from solo_msgs_py.spinning import make_executor, spin_until
 from solo_sim_bridge.bag import DEFAULT_FLUSH_INTERVAL_S, BagWriter, absolute_topic
 
 FLUSH_TIMER_S = DEFAULT_FLUSH_INTERVAL_S  # s wall: flush even when no message arrives
@@ -82,12 +83,10 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = None
     try:
-        from rclpy.experimental import EventsExecutor
-
         node = RecorderNode()
-        executor = EventsExecutor()
+        executor = make_executor()
         executor.add_node(node)
-        executor.spin()
+        spin_until(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -44,7 +44,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from solo_msgs_py.robot import GRAVITY, JOINT_NAMES, ROTOR_ARMATURE, load_pinocchio_model
+from solo_msgs_py.robot import GRAVITY, LEGS, ROTOR_ARMATURE, load_pinocchio_model
 from solo_swing.kinematics import (
     HAA_TO_HFE_Y,
     HFE_TO_KFE_Y,
@@ -83,6 +83,14 @@ PRODUCT_INERTIA_INDICES = np.array([i + 10 * k for k in range(N_LINKS) for i in 
 
 GRAVITY_BASE_DEFAULT = np.array([0.0, 0.0, -GRAVITY])  # m/s^2, gravity in a level base_link
 _LINK_OF_PARAM = np.repeat(np.arange(N_LINKS), PARAMS_PER_LINK)  # (30,)
+_JOINT = np.arange(N_JOINTS)
+# _IN_CHAIN[n, i]: joint i moves the link of parameter n (i <= k).
+_IN_CHAIN = (_JOINT[None, :] <= _LINK_OF_PARAM[:, None]).astype(float)  # (30, 3)
+# _DM_WEIGHT[n, l, i] = [i < l <= k]: joint l moves link k but not the screw of joint i.
+_DM_WEIGHT = (
+    (_JOINT[None, None, :] < _JOINT[None, :, None])
+    & (_JOINT[None, :, None] <= _LINK_OF_PARAM[:, None, None])
+).astype(float)  # (30, 3[l], 3[i])
 
 
 @functools.cache
@@ -90,7 +98,7 @@ def _urdf_parameters_cached(leg: int) -> tuple[float, ...]:
     model = load_pinocchio_model()
     values: list[float] = []
     for suffix in ("HAA", "HFE", "KFE"):
-        jid = model.getJointId(f"{JOINT_NAMES[3 * leg][:2]}_{suffix}")
+        jid = model.getJointId(f"{LEGS[leg]}_{suffix}")
         values.extend(float(v) for v in model.inertias[jid].toDynamicParameters())
     return tuple(values)
 
@@ -101,62 +109,65 @@ def urdf_parameters(leg: int | str) -> np.ndarray:
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
-    """[v]x for v (..., 3) -> (..., 3, 3)."""
-    z = np.zeros(v.shape[:-1])
-    return np.stack(
-        [
-            np.stack([z, -v[..., 2], v[..., 1]], -1),
-            np.stack([v[..., 2], z, -v[..., 0]], -1),
-            np.stack([-v[..., 1], v[..., 0], z], -1),
-        ],
-        -2,
-    )
+    """[v]x (3, 3) of a 3-vector."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def _motion_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Spatial motion cross product a x b for (..., 6) arrays (angular part first)."""
-    wa, va = a[..., :3], a[..., 3:]
-    wb, vb = b[..., :3], b[..., 3:]
-    return np.concatenate([np.cross(wa, wb), np.cross(wa, vb) + np.cross(va, wb)], -1)
-
-
-def _unit_parameter_arrays() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mass (10,), first moment (10, 3), inertia (10, 3, 3) for the 10 unit parameters."""
-    eye = np.eye(PARAMS_PER_LINK)
-    mass = eye[:, 0]
-    first = eye[:, 1:4]
-    ixx, ixy, iyy, ixz, iyz, izz = (eye[:, 4 + i] for i in range(6))
-    inertia = np.stack(
-        [
-            np.stack([ixx, ixy, ixz], -1),
-            np.stack([ixy, iyy, iyz], -1),
-            np.stack([ixz, iyz, izz], -1),
-        ],
-        -2,
-    )
-    return mass, first, inertia
-
-
-_UNIT_MASS, _UNIT_FIRST, _UNIT_INERTIA = _unit_parameter_arrays()
-
-
-def _spatial_inertia_basis(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    """(10, 6, 6) spatial inertias in base frame at the base origin of the unit parameters
-    of a link whose frame has orientation ``rot`` (3, 3) and origin ``pos`` (3,)."""
-    h = _UNIT_FIRST @ rot.T  # (10, 3) first moment about the link origin, base axes
-    i_o = rot @ _UNIT_INERTIA @ rot.T  # (10, 3, 3) about the link origin
-    h_b = h + _UNIT_MASS[:, None] * pos  # about the base origin
-    sp = _skew(pos)
-    sh = _skew(h)
-    # Parallel-axis shift of a rotational inertia from the link origin to the base origin.
-    i_b = i_o - _UNIT_MASS[:, None, None] * (sp @ sp) - sp @ sh - sh @ sp
-    sh_b = _skew(h_b)
-    out = np.zeros((PARAMS_PER_LINK, 6, 6))
-    out[:, :3, :3] = i_b
-    out[:, :3, 3:] = sh_b
-    out[:, 3:, :3] = np.swapaxes(sh_b, -1, -2)
-    out[:, 3:, 3:] = _UNIT_MASS[:, None, None] * np.eye(3)
+def _motion_cross_matrix(screw: np.ndarray) -> np.ndarray:
+    """(6, 6) matrix of ``screw x`` for spatial motion vectors (angular part first)."""
+    w = _skew(screw[:3])
+    out = np.zeros((6, 6))
+    out[:3, :3] = w
+    out[3:, 3:] = w
+    out[3:, :3] = _skew(screw[3:])
     return out
+
+
+def _unit_spatial_inertias() -> np.ndarray:
+    """(10, 6, 6) link-frame spatial inertias [[I_O, [h]x], [[h]x^T, m 1]] of the 10 unit
+    parameters (angular part first, about the link origin)."""
+    out = np.zeros((PARAMS_PER_LINK, 6, 6))
+    eye = np.eye(PARAMS_PER_LINK)
+    for n in range(PARAMS_PER_LINK):
+        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = eye[n]
+        h_skew = _skew(np.array([hx, hy, hz]))
+        out[n, :3, :3] = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
+        out[n, :3, 3:] = h_skew
+        out[n, 3:, :3] = h_skew.T
+        out[n, 3:, 3:] = m * np.eye(3)
+    return out
+
+
+_UNIT_SPATIAL = _unit_spatial_inertias()
+_UNIT_SPATIAL_ALL = np.tile(_UNIT_SPATIAL, (N_LINKS, 1, 1))  # (30, 6, 6)
+
+
+def _base_to_link_motion(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """(6, 6) Plucker transform of a twist from base coordinates (at the base origin) to the
+    coordinates of a link frame with orientation ``rot`` and origin ``pos`` in the base."""
+    out = np.zeros((6, 6))
+    out[:3, :3] = rot.T
+    out[3:, 3:] = rot.T
+    out[3:, :3] = -rot.T @ _skew(pos)
+    return out
+
+
+MIN_COM_INERTIA_EIGENVALUE = 1e-9  # kg m^2, floor for "physically consistent"
+
+
+def link_is_physical(link_params: np.ndarray) -> bool:
+    """True when 10 link parameters describe a real body: mass > 0 and a positive-definite
+    rotational inertia about the centre of mass (so the link's spatial inertia is positive
+    definite and M(q) - armature is positive semi-definite at every q)."""
+    p = np.asarray(link_params, dtype=float)
+    mass = p[0]
+    if not mass > 0.0:
+        return False
+    h = p[1:4]
+    i_o = np.array([[p[4], p[5], p[7]], [p[5], p[6], p[8]], [p[7], p[8], p[9]]])
+    sh = _skew(h)
+    i_com = i_o + sh @ sh / mass  # parallel axis: I_O = I_com - m [c]x [c]x
+    return bool(np.linalg.eigvalsh(i_com)[0] >= MIN_COM_INERTIA_EIGENVALUE)
 
 
 def _gravity_arg(gravity_base: np.ndarray | None) -> np.ndarray | None:
@@ -211,14 +222,21 @@ class LegDynamics:
         o_kfe = o_hfe + r_upper @ self._kfe_offset
         axes = np.array([[1.0, 0.0, 0.0], rx[:, 1], rx[:, 1]])
         origins = np.array([o_haa, o_hfe, o_kfe])
-        screws = np.concatenate([axes, np.cross(origins, axes)], -1)
-        inertias = np.concatenate(
-            [
-                _spatial_inertia_basis(rx, o_haa),
-                _spatial_inertia_basis(r_upper, o_hfe),
-                _spatial_inertia_basis(r_lower, o_kfe),
-            ]
-        )
+        moments = np.stack([_skew(o) @ w for o, w in zip(origins, axes, strict=True)])
+        screws = np.concatenate([axes, moments], -1)
+        # Kinetic energy is frame invariant: I_base = X^T I_link X with X base -> link.
+        transforms = np.repeat(
+            np.stack(
+                [
+                    _base_to_link_motion(rx, o_haa),
+                    _base_to_link_motion(r_upper, o_hfe),
+                    _base_to_link_motion(r_lower, o_kfe),
+                ]
+            ),
+            PARAMS_PER_LINK,
+            axis=0,
+        )  # (30, 6, 6)
+        inertias = np.swapaxes(transforms, 1, 2) @ _UNIT_SPATIAL_ALL @ transforms
         return screws, inertias
 
     def _basis(
@@ -226,32 +244,28 @@ class LegDynamics:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per-parameter M (30, 3, 3), dM/dq (30, 3[l], 3[i], 3[j]) and G (30, 3)."""
         screws, inertias = self._screws_and_inertias(q)
-        joint = np.arange(N_JOINTS)
-        # in_chain[n, i]: joint i moves the link of parameter n (i <= k).
-        in_chain = (joint[None, :] <= _LINK_OF_PARAM[:, None]).astype(float)
+        in_chain = _IN_CHAIN
         s_masked = screws[None, :, :] * in_chain[:, :, None]  # (30, 3, 6)
-        i_s = np.einsum("nab,njb->naj", inertias, s_masked)  # (30, 6, 3)
-        m_basis = np.einsum("nia,naj->nij", s_masked, i_s)
+        i_s = inertias @ np.swapaxes(s_masked, 1, 2)  # (30, 6, 3)
+        m_basis = s_masked @ i_s
         # cross[l, i] = S_l x S_i; weight [i < l <= k].
-        cross = _motion_cross(screws[:, None, :], screws[None, :, :])  # (3, 3, 6)
-        weight = (joint[None, None, :] < joint[None, :, None]) & (
-            joint[None, :, None] <= _LINK_OF_PARAM[:, None, None]
-        )  # (30, 3[l], 3[i])
-        b = -np.einsum("nli,lia,naj->nlij", weight.astype(float), cross, i_s)
+        crm = np.stack([_motion_cross_matrix(screw) for screw in screws])  # (3, 6, 6)
+        cross = np.swapaxes(crm @ screws.T, 1, 2)  # (3, 3, 6)
+        cross_i_s = (cross.reshape(9, 6) @ i_s).reshape(-1, 3, 3, 3)  # (30, 3[l], 3[i], 3[j])
+        b = -_DM_WEIGHT[:, :, :, None] * cross_i_s
         dm_basis = b + np.swapaxes(b, -1, -2)
         g_vec = GRAVITY_BASE_DEFAULT if gravity_base is None else gravity_base
         a_g = np.concatenate([np.zeros(3), -g_vec])
-        g_basis = np.einsum("nia,nab,b->ni", s_masked, inertias, a_g)
-        return m_basis, dm_basis, g_basis
+        g_basis = s_masked @ (inertias @ a_g)[:, :, None]
+        return m_basis, dm_basis, g_basis[:, :, 0]
 
     @staticmethod
     def _christoffel(dm_basis: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Per-parameter Coriolis matrices (30, 3, 3) from dM/dq (Christoffel symbols)."""
-        return 0.5 * (
-            np.einsum("nlij,l->nij", dm_basis, dq)
-            + np.einsum("njil,l->nij", dm_basis, dq)
-            - np.einsum("nijl,l->nij", dm_basis, dq)
-        )
+        # dm_basis[n, l, i, j] = dM_ij / dq_l.
+        d_dot = np.tensordot(dm_basis, dq, axes=([1], [0]))  # sum_l dM_ij/dq_l dq_l
+        d_last = dm_basis @ dq  # [n, a, b] = sum_l dM_bl/dq_a dq_l
+        return 0.5 * (d_dot + np.swapaxes(d_last, 1, 2) - d_last)
 
     # ------------------------------------------------------------------ public API
     def basis(

@@ -109,6 +109,13 @@ def check_vector(name: str, value: object, length: int) -> np.ndarray:
     return arr
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two (3,) vectors (np.cross is ~10x slower for single vectors)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
 def _rot_x(angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
@@ -147,7 +154,7 @@ def foot_jacobian(leg: int | str, q_leg: np.ndarray) -> np.ndarray:
     _, sy = leg_signs(leg)
     u, du2, du3 = _sagittal(q, sy)
     rx = _rot_x(q[0])
-    return np.column_stack([np.cross(_EX, rx @ u), rx @ du2, rx @ du3])
+    return np.column_stack([cross3(_EX, rx @ u), rx @ du2, rx @ du3])
 
 
 def foot_jacobian_dot(leg: int | str, q_leg: np.ndarray, dq_leg: np.ndarray) -> np.ndarray:
@@ -164,10 +171,10 @@ def foot_jacobian_dot(leg: int | str, q_leg: np.ndarray, dq_leg: np.ndarray) -> 
     s23, c23 = np.sin(q[1] + q[2]), np.cos(q[1] + q[2])
     d_du3 = np.array([SHANK_LENGTH * s23 * w23, 0.0, SHANK_LENGTH * c23 * w23])
     # d/dt (Rx v) = dq1 ex x (Rx v) + Rx dv.
-    p_dot = np.cross(_EX, rx @ u) * dq[0] + rx @ du
-    col1 = np.cross(_EX, p_dot)
-    col2 = dq[0] * np.cross(_EX, rx @ du2) + rx @ d_du2
-    col3 = dq[0] * np.cross(_EX, rx @ du3) + rx @ d_du3
+    p_dot = cross3(_EX, rx @ u) * dq[0] + rx @ du
+    col1 = cross3(_EX, p_dot)
+    col2 = dq[0] * cross3(_EX, rx @ du2) + rx @ d_du2
+    col3 = dq[0] * cross3(_EX, rx @ du3) + rx @ d_du3
     return np.column_stack([col1, col2, col3])
 
 

@@ -157,14 +157,14 @@ def leg_references(
 
     jac = kin.foot_jacobian(leg, q)
     rt = rot @ kin.foot_position(leg, q)  # (3,) world-aligned vector base origin -> foot
-    dq, damped_v = damped_solve(jac, rot.T @ (dx_f - v_b - np.cross(w_b, rt)), cfg)
+    dq, damped_v = damped_solve(jac, rot.T @ (dx_f - v_b - kin.cross3(w_b, rt)), cfg)
     r_jdq = rot @ (jac @ dq)
     acc_world = (
         ddx_f
         - a_b
-        - np.cross(alpha_b, rt)
-        - np.cross(w_b, np.cross(w_b, rt))
-        - 2.0 * np.cross(w_b, r_jdq)
+        - kin.cross3(alpha_b, rt)
+        - kin.cross3(w_b, kin.cross3(w_b, rt))
+        - 2.0 * kin.cross3(w_b, r_jdq)
     )
     rhs = rot.T @ acc_world - kin.foot_jacobian_dot(leg, q, dq) @ dq
     ddq, damped_a = damped_solve(jac, rhs, cfg)

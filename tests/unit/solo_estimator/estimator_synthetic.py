@@ -22,6 +22,7 @@ from solo_msgs_py.robot import (
 DT = 1e-3  # s, sample period of the synthetic sensors
 IK_TOLERANCE = 1e-10  # m
 IK_ITERATIONS = 20
+ROLL_ITERATIONS = 6
 
 
 @dataclass
@@ -69,17 +70,16 @@ class LegIk:
                 break
         return self.q[7:].copy()
 
-    def joint_velocity(self, q: np.ndarray, dr_body: np.ndarray) -> np.ndarray:
-        """(12,) rad/s giving foot velocities (4, 3) m/s relative to the base in base_link."""
+    def jacobians(self, q: np.ndarray) -> list[np.ndarray]:
+        """Per leg (6, 3) Jacobian of the foot twist relative to the base (base_link)."""
         qf = self.q.copy()
         qf[7:] = q
-        dq = np.zeros(12)
-        for i, fid in enumerate(self.fids):
-            jac = pin.computeFrameJacobian(
-                self.model, self.data, qf, fid, pin.LOCAL_WORLD_ALIGNED
-            )[:3, 6:][:, leg_slice(i)]
-            dq[leg_slice(i)] = np.linalg.solve(jac, dr_body[i])
-        return dq
+        return [
+            pin.computeFrameJacobian(self.model, self.data, qf, fid, pin.LOCAL_WORLD_ALIGNED)[
+                :, 6:
+            ][:, leg_slice(i)]
+            for i, fid in enumerate(self.fids)
+        ]
 
 
 def standing_feet_world() -> np.ndarray:
@@ -96,7 +96,7 @@ def standing_feet_world() -> np.ndarray:
 
 def make_stream(
     duration: float,
-    base_velocity: np.ndarray = np.zeros(3),
+    base_velocity: np.ndarray | None = None,
     feet_offset_x: float = 0.0,
     roll_amplitude: float = 0.0,
     roll_frequency_hz: float = 1.0,
@@ -104,10 +104,12 @@ def make_stream(
     swing_amplitude: float = 0.03,
     noise: dict[str, float] | None = None,
     seed: int = 0,
+    rolling: bool = True,
 ) -> SensorStream:
     """Base at (0, 0, standing height) + ``base_velocity`` (3,) m/s · t, optional roll
     oscillation (rad, Hz); feet fixed on the floor at the standing footprint shifted by
-    ``feet_offset_x`` m; optionally foot ``swing_foot`` moves on a circle (trust 0).
+    ``feet_offset_x`` m, their balls rolling without slip (``rolling``) or with fixed centres;
+    optionally foot ``swing_foot`` moves on a circle (trust 0).
     ``noise`` keys: q rad, dq rad/s, quat rad, gyro rad/s, accel m/s² (per-sample std)."""
     noise = noise or {}
     rng = np.random.default_rng(seed)
@@ -116,7 +118,7 @@ def make_stream(
     ik = LegIk()
     feet_w = standing_feet_world()
     feet_w[:, 0] += feet_offset_x
-    base_velocity = np.asarray(base_velocity, float)
+    base_velocity = np.zeros(3) if base_velocity is None else np.asarray(base_velocity, float)
     out = {k: [] for k in ("q", "dq", "quat", "gyro", "accel", "trust", "pos", "vel", "qt")}
     w_roll = 2 * np.pi * roll_frequency_hz
     for tk in t:
@@ -129,19 +131,31 @@ def make_stream(
         rot = quat_to_matrix(quat)
         omega = np.array([roll_rate, 0.0, 0.0])  # body = world for a pure roll about x
         feet_now = feet_w.copy()
-        dfeet = np.zeros((4, 3))
+        dfeet = np.zeros((4, 3))  # m/s foot ball-centre velocities, world
         trust = np.ones(4)
         if swing_foot is not None:
             ph = 2 * np.pi * 3.0 * tk
             feet_now[swing_foot] += swing_amplitude * np.array([np.sin(ph), 0.0, 1 - np.cos(ph)])
-            dfeet[swing_foot] = swing_amplitude * 2 * np.pi * 3.0 * np.array(
-                [np.cos(ph), 0.0, np.sin(ph)]
+            dfeet[swing_foot] = (
+                swing_amplitude * 2 * np.pi * 3.0 * np.array([np.cos(ph), 0.0, np.sin(ph)])
             )
             trust[swing_foot] = 0.0
         r = (feet_now - p) @ rot  # R^T (p_f - p), rows
-        dr = (dfeet - v) @ rot - np.cross(omega, r)
         q = ik.solve(r)
-        dq = ik.joint_velocity(q, dr)
+        jacs = ik.jacobians(q)
+        stance = trust > 0.0
+        dq = np.zeros(12)
+        # A stance ball rolls: its centre moves at (R (ω + ω_leg)) × (radius ẑ), and ω_leg
+        # depends on dq. Fixed-point iteration; contraction ≈ radius / leg length.
+        for _ in range(ROLL_ITERATIONS):
+            if rolling:
+                w_leg = np.array([jacs[i][3:] @ dq[leg_slice(i)] for i in range(4)])
+                v_roll = np.cross((w_leg + omega) @ rot.T, [0.0, 0.0, FOOT_RADIUS])
+                dfeet[stance] = v_roll[stance]
+            dr = (dfeet - v) @ rot - np.cross(omega, r)
+            for i in range(4):
+                dq[leg_slice(i)] = np.linalg.solve(jacs[i][:3], dr[i])
+        feet_w[stance] += dfeet[stance] * DT  # the ball centres roll along
         f_imu = rot.T @ (a + np.array([0.0, 0.0, GRAVITY]))
         quat_meas = quat_multiply(quat, quat_exp(rng.normal(0.0, noise.get("quat", 0.0), 3)))
         out["q"].append(q + rng.normal(0.0, noise.get("q", 0.0), 12))
@@ -155,8 +169,16 @@ def make_stream(
         out["qt"].append(quat)
     arr = {k: np.array(val) for k, val in out.items()}
     return SensorStream(
-        t, arr["q"], arr["dq"], arr["quat"], arr["gyro"], arr["accel"], arr["trust"],
-        arr["pos"], arr["vel"], arr["qt"],
+        t,
+        arr["q"],
+        arr["dq"],
+        arr["quat"],
+        arr["gyro"],
+        arr["accel"],
+        arr["trust"],
+        arr["pos"],
+        arr["vel"],
+        arr["qt"],
     )
 
 
@@ -164,8 +186,13 @@ def run(estimator, stream: SensorStream):
     """Feed the whole stream; returns the list of estimates."""
     return [
         estimator.step(
-            stream.t[k], stream.q[k], stream.dq[k], stream.quat[k], stream.gyro[k],
-            stream.accel[k], stream.trust[k],
+            stream.t[k],
+            stream.q[k],
+            stream.dq[k],
+            stream.quat[k],
+            stream.gyro[k],
+            stream.accel[k],
+            stream.trust[k],
         )
         for k in range(len(stream.t))
     ]

@@ -89,7 +89,10 @@ def test_config_rejects_bad_values(kwargs, name):
             "foot_vel_body",
         ),
         ((np.eye(3), np.zeros((4, 3)), np.zeros((4, 3)), np.zeros(2), np.ones(4)), "omega_body"),
-        ((np.eye(3), np.zeros((4, 3)), np.zeros((4, 3)), np.zeros(3), [1, 1, 1, 2]), "contact_trust"),
+        (
+            (np.eye(3), np.zeros((4, 3)), np.zeros((4, 3)), np.zeros(3), [1, 1, 1, 2]),
+            "contact_trust",
+        ),
     ],
 )
 def test_update_rejects_bad_input(args, name):

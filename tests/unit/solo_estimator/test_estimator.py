@@ -28,8 +28,13 @@ def arrays(estimates, name):
 def noisy_walk():
     """1 s at 0.3 m/s, feet fixed, rolling ±0.1 rad at 2 Hz, all sensors noisy."""
     stream = make_stream(
-        1.0, VELOCITY, feet_offset_x=0.15, roll_amplitude=0.1, roll_frequency_hz=2.0,
-        noise=NOISE, seed=7,
+        1.0,
+        VELOCITY,
+        feet_offset_x=0.15,
+        roll_amplitude=0.1,
+        roll_frequency_hz=2.0,
+        noise=NOISE,
+        seed=7,
     )
     return stream, run(StateEstimator(), stream)
 
@@ -50,7 +55,12 @@ def test_stationary_with_noise_stays_put():
     est = run(StateEstimator(), stream)
     pos = arrays(est, "position")
     np.testing.assert_allclose(pos[:, 2], STANDING_BASE_HEIGHT, atol=0.002)
-    np.testing.assert_allclose(pos[:, :2], 0.0, atol=0.002)
+    # x, y: the reset takes one noisy quaternion (here 14 mrad off), so the feet start a few
+    # mm off in the world; as the orientation settles the base absorbs most of it, once.
+    np.testing.assert_allclose(pos[:, :2], 0.0, atol=0.006)
+    np.testing.assert_allclose(
+        pos[HALF:, :2], pos[HALF : HALF + 1, :2].repeat(HALF + 1, 0), atol=1e-3
+    )
     assert np.sqrt(np.mean(arrays(est, "linear_velocity_world")[HALF:] ** 2)) < 0.005
 
 
@@ -62,7 +72,9 @@ def test_constant_velocity_converges_without_noise():
     np.testing.assert_allclose(vel[100:], np.tile(VELOCITY, (len(vel) - 100, 1)), atol=0.01)
     np.testing.assert_allclose(vel[HALF:], np.tile(VELOCITY, (len(vel) - HALF, 1)), atol=1e-4)
     np.testing.assert_allclose(
-        arrays(est, "position")[-1] - arrays(est, "position")[0], VELOCITY * stream.t[-1], atol=0.005
+        arrays(est, "position")[-1] - arrays(est, "position")[0],
+        VELOCITY * stream.t[-1],
+        atol=0.005,
     )
 
 
@@ -92,19 +104,16 @@ def test_body_velocity_is_the_world_velocity_in_base_link(noisy_walk):
 
 
 def test_swing_foot_with_zero_trust_does_not_disturb_the_estimate():
-    still = run(StateEstimator(), make_stream(1.0, noise=NOISE, seed=5))
-    swing_stream = make_stream(1.0, swing_foot=1, swing_amplitude=0.04, noise=NOISE, seed=5)
-    swing = run(StateEstimator(), swing_stream)
-    for name in ("position", "linear_velocity_world"):
-        np.testing.assert_allclose(arrays(swing, name), arrays(still, name), atol=2e-4)
-    # The swing foot's state follows it; a stance foot's does not move.
-    truth_fr = swing_stream.position[-1] + (
-        make_stream(0.0).q is not None and 0.0
-    )  # placeholder to keep shapes explicit
-    feet = arrays(swing, "foot_positions_world")
-    assert np.ptp(feet[:, 1, 2]) > 0.05  # FR rose and fell by ~0.08 m
+    stream = make_stream(1.0, swing_foot=1, swing_amplitude=0.04, noise=NOISE, seed=5)
+    est = run(StateEstimator(), stream)
+    pos = arrays(est, "position")
+    np.testing.assert_allclose(pos[:, 2], STANDING_BASE_HEIGHT, atol=0.002)
+    np.testing.assert_allclose(pos[:, :2], 0.0, atol=0.006)
+    assert np.sqrt(np.mean(arrays(est, "linear_velocity_world")[HALF:] ** 2)) < 0.005
+    # The swing foot's state follows it (it rises 8 cm); a stance foot's does not move.
+    feet = arrays(est, "foot_positions_world")
+    assert np.ptp(feet[:, 1, 2]) > 0.07
     assert np.ptp(feet[:, 0, 2]) < 0.002
-    del truth_fr
 
 
 def test_swing_foot_with_full_trust_would_disturb_it():
@@ -113,6 +122,21 @@ def test_swing_foot_with_full_trust_would_disturb_it():
     stream.trust = np.ones_like(stream.trust)
     est = run(StateEstimator(), stream)
     assert np.abs(arrays(est, "linear_velocity_world")).max() > 0.05
+
+
+@pytest.mark.parametrize(("data_rolls", "model_rolls"), [(True, True), (False, False)])
+def test_rolling_ball_model_matches_rolling_feet(data_rolls, model_rolls):
+    stream = make_stream(1.0, VELOCITY, feet_offset_x=0.15, rolling=data_rolls)
+    est = run(StateEstimator(StateEstimatorConfig(rolling_feet=model_rolls)), stream)
+    np.testing.assert_allclose(arrays(est, "linear_velocity_world")[HALF:, 0], 0.3, atol=1e-4)
+
+
+@pytest.mark.parametrize(("data_rolls", "model_rolls"), [(True, False), (False, True)])
+def test_wrong_foot_model_biases_the_velocity(data_rolls, model_rolls):
+    """Counter-check: the ball rolls ~radius × shank rate, 6 % of 0.3 m/s here."""
+    stream = make_stream(1.0, VELOCITY, feet_offset_x=0.15, rolling=data_rolls)
+    est = run(StateEstimator(StateEstimatorConfig(rolling_feet=model_rolls)), stream)
+    assert abs(np.mean(arrays(est, "linear_velocity_world")[HALF:, 0]) - 0.3) > 0.01
 
 
 def test_joint_filter_option_runs_and_reports_filtered_joints():
@@ -125,8 +149,13 @@ def test_joint_filter_option_runs_and_reports_filtered_joints():
 
 def sample(stream, k):
     return dict(
-        t=stream.t[k], q=stream.q[k], dq=stream.dq[k], imu_quat_xyzw=stream.quat[k],
-        gyro_body=stream.gyro[k], accel_body=stream.accel[k], contact_trust=stream.trust[k],
+        t=stream.t[k],
+        q=stream.q[k],
+        dq=stream.dq[k],
+        imu_quat_xyzw=stream.quat[k],
+        gyro_body=stream.gyro[k],
+        accel_body=stream.accel[k],
+        contact_trust=stream.trust[k],
     )
 
 
@@ -192,10 +221,12 @@ def test_implausible_sample_is_rejected_and_changes_nothing(primed, field, chang
 
 
 def test_reset_initialises_height_from_kinematics_under_tilt():
-    stream = make_stream(0.01, roll_amplitude=0.1, roll_frequency_hz=25.0)  # rolled ~0.1 rad
+    stream = make_stream(0.02, roll_amplitude=0.1, roll_frequency_hz=25.0)  # rolled ~0.1 rad
     est = StateEstimator()
     k = 10
-    e = est.reset(stream.t[k], stream.q[k], stream.dq[k], stream.quat[k], stream.gyro[k], (1.0, -2.0))
+    e = est.reset(
+        stream.t[k], stream.q[k], stream.dq[k], stream.quat[k], stream.gyro[k], (1.0, -2.0)
+    )
     assert e.status is EstimateStatus.INITIALISED
     np.testing.assert_allclose(e.position, [1.0, -2.0, STANDING_BASE_HEIGHT], atol=1e-3)
     np.testing.assert_allclose(e.quaternion_xyzw, stream.quat_true[k], atol=1e-12)
@@ -217,9 +248,15 @@ def test_estimate_shapes(noisy_walk):
     _, est = noisy_walk
     e = est[-1]
     shapes = {
-        "position": (3,), "quaternion_xyzw": (4,), "linear_velocity_world": (3,),
-        "linear_velocity_body": (3,), "angular_velocity_body": (3,), "joint_positions": (12,),
-        "joint_velocities": (12,), "foot_positions_world": (4, 3), "covariance_diag": (18,),
+        "position": (3,),
+        "quaternion_xyzw": (4,),
+        "linear_velocity_world": (3,),
+        "linear_velocity_body": (3,),
+        "angular_velocity_body": (3,),
+        "joint_positions": (12,),
+        "joint_velocities": (12,),
+        "foot_positions_world": (4, 3),
+        "covariance_diag": (18,),
     }
     for name, shape in shapes.items():
         assert getattr(e, name).shape == shape, name

@@ -31,8 +31,10 @@ def test_positions_match_floating_base_model_at_a_random_pose(seed):
     pin.framesForwardKinematics(model, data, q)
     base = data.oMi[1]
     expected = np.array(
-        [base.rotation.T @ (data.oMf[model.getFrameId(n)].translation - base.translation)
-         for n in FOOT_NAMES]
+        [
+            base.rotation.T @ (data.oMf[model.getFrameId(n)].translation - base.translation)
+            for n in FOOT_NAMES
+        ]
     )
     got = LegKinematics().feet(q[7:], np.zeros(12)).positions
     np.testing.assert_allclose(got, expected, atol=1e-12)

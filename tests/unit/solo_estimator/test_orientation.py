@@ -33,7 +33,8 @@ def test_quaternion_helpers_match_scipy(seed):
     np.testing.assert_allclose(quat_log(-quat_exp(rotvec)), rotvec, atol=1e-12)
 
 
-def run_filter(stream, config=None, gyro_bias=np.zeros(3)):
+def run_filter(stream, config=None, gyro_bias=None):
+    gyro_bias = np.zeros(3) if gyro_bias is None else gyro_bias
     filt = OrientationFilter(config)
     filt.reset(stream.quat[0], stream.gyro[0])
     return [
@@ -44,11 +45,17 @@ def run_filter(stream, config=None, gyro_bias=np.zeros(3)):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_tilt_error_under_noise_is_below_the_raw_quaternion(seed):
     stream = make_stream(
-        1.0, roll_amplitude=0.2, roll_frequency_hz=2.0, noise={"quat": 0.01, "gyro": 0.01}, seed=seed
+        1.0,
+        roll_amplitude=0.2,
+        roll_frequency_hz=2.0,
+        noise={"quat": 0.01, "gyro": 0.01},
+        seed=seed,
     )
     est = run_filter(stream)
     settle = 200  # samples
-    raw = [tilt_error(stream.quat[k], stream.quat_true[k]) for k in range(1 + settle, len(stream.t))]
+    raw = [
+        tilt_error(stream.quat[k], stream.quat_true[k]) for k in range(1 + settle, len(stream.t))
+    ]
     filt = [
         tilt_error(est[k - 1].quaternion_xyzw, stream.quat_true[k])
         for k in range(1 + settle, len(stream.t))
@@ -61,7 +68,9 @@ def test_tilt_error_under_noise_is_below_the_raw_quaternion(seed):
 def test_noise_free_motion_is_tracked_exactly_by_the_gyro():
     stream = make_stream(0.5, roll_amplitude=0.3, roll_frequency_hz=2.0)
     est = run_filter(stream)
-    errors = [tilt_error(e.quaternion_xyzw, qt) for e, qt in zip(est, stream.quat_true[1:])]
+    errors = [
+        tilt_error(e.quaternion_xyzw, qt) for e, qt in zip(est, stream.quat_true[1:], strict=True)
+    ]
     assert max(errors) < 1e-5  # rad; trapezoidal gyro integration at 1 kHz
 
 

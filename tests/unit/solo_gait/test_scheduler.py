@@ -109,9 +109,14 @@ def check_continuity(states):
         assert np.all(dphi >= rate_min * dt - 1e-9), (cur.t, dphi)
         lift = prev.in_stance & ~cur.in_stance
         touch = ~prev.in_stance & cur.in_stance
-        # A lift-off starts the swing at its very beginning, a touchdown ends it at its end.
-        assert np.all(cur.swing_progress[lift] <= rate_max * dt / (1 - cur.duty_factor) + 1e-9)
-        assert np.all(prev.swing_progress[touch] >= 1.0 - rate_max * dt / 0.2)
+        # A lift-off starts the swing at its very beginning, a touchdown ends it at its end:
+        # within one tick the progress can only move by the phase advance (plus the duty change).
+        d_beta = DUTY_RATE_FRACTION * dt / min(prev.step_period, cur.step_period)
+        assert abs(cur.duty_factor - prev.duty_factor) <= d_beta + 1e-12
+        lift_bound = (dphi + d_beta) / (1.0 - cur.duty_factor) + 1e-9
+        assert np.all(cur.swing_progress[lift] <= lift_bound[lift])
+        touch_bound = 1.0 - dphi / (1.0 - prev.duty_factor) - 1e-9
+        assert np.all(prev.swing_progress[touch] >= touch_bound[touch])
         both_swing = ~prev.in_stance & ~cur.in_stance
         assert np.all(cur.swing_progress[both_swing] >= prev.swing_progress[both_swing] - 1e-12)
 
@@ -258,3 +263,31 @@ def test_contact_schedule_bad_args(n, dt, match):
 def test_duty_rate_leaves_phase_ahead():
     # the continuity proof needs the duty factor to move slower than the phases
     assert OFFSET_RATE_FRACTION + DUTY_RATE_FRACTION < 1.0
+
+
+def test_auto_duty_factor():
+    from solo_gait.scheduler import auto_duty_factor
+
+    assert auto_duty_factor(0.0) == pytest.approx(0.75)
+    assert auto_duty_factor(0.3) == pytest.approx(0.625)
+    assert auto_duty_factor(-1.0) == pytest.approx(0.5)
+    speeds = np.linspace(0.0, 1.0, 50)
+    assert np.all(np.diff([auto_duty_factor(v) for v in speeds]) <= 0.0)
+    with pytest.raises(ValueError, match="speed"):
+        auto_duty_factor(float("nan"))
+    with pytest.raises(ValueError, match="slow_speed"):
+        auto_duty_factor(0.2, slow_speed=0.6, fast_speed=0.5)
+
+
+@pytest.mark.parametrize("alpha", [0.5 * math.pi, -0.5 * math.pi, math.pi])
+def test_crab_change_while_walking(alpha):
+    # the trot is invariant under the crab relabelling, the walk is not
+    scheduler = GaitScheduler(GaitConfig(gait="walk", step_period=0.5))
+    states = run(scheduler, 0.0, 1.5)
+    scheduler.set_params(crab_angle=alpha)
+    states += run(scheduler, 1.5, 2.0)
+    check_continuity(states)
+    rel_before = circ_step(states[700].phase, states[700].phase[0])
+    rel_after = circ_step(states[-1].phase, states[-1].phase[0])
+    assert not np.allclose(rel_before, rel_after, atol=1e-3)
+    assert states[-1].status == "walking"

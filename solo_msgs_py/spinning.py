@@ -1,0 +1,31 @@
+"""How every entry point spins: ``EventsExecutor.spin_once`` in a loop.
+
+Measured here (rclpy 7.1.6 from PyPI): ``EventsExecutor.spin()`` busy-waits at 100 % of a core
+while idle and does not return on SIGINT/SIGTERM, while a loop of ``spin_once(timeout_sec)``
+sleeps when idle and sees the shutdown that rclpy's signal handler triggers. Two cores cannot
+afford an idle executor burning one, so nothing here calls ``spin()``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+SPIN_TIMEOUT_S = 0.1  # s: longest idle wait before the loop re-checks its stop condition
+
+
+def make_executor(context: Any = None) -> Any:
+    """The executor every node runs in (``EventsExecutor``: 2-8x faster than the default)."""
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor(context=context) if context is not None else EventsExecutor()
+
+
+def spin_until(
+    executor: Any, stop: Callable[[], bool] = lambda: False, context: Any = None
+) -> None:
+    """Spin until ``stop()`` is true or the context shuts down (Ctrl-C, SIGTERM)."""
+    import rclpy
+
+    while rclpy.ok(context=context) and not stop():
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)

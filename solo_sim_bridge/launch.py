@@ -1,0 +1,457 @@
+"""``solo-launch``: bring up the whole graph for one scenario, record it, print a summary.
+
+The sim bridge and every control node run as their own process by default (the layout of a real
+robot, where a crashed controller does not take the driver down), or all in this one process with
+``--single-process`` (one ``EventsExecutor``; fastest). The recorder always runs in the launcher
+itself, so the recording sees every topic of the run from the first tick.
+
+Nothing here decides *what* happens in the run: the scenario file does (played by the sim
+bridge at exact sim times), and every node keeps its own defaults unless ``--params`` says
+otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import ctypes
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from solo_msgs_py import topics
+from solo_msgs_py.local_dds import configure_local_dds
+from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
+
+STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a child
+DRAIN_S = 0.5  # s wall: keep recording after the bridge finished, so the last ticks land
+POLL_S = 0.05  # s: executor spin granularity of the launcher
+EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of the graph: its name, the module run as ``python -m``, its factory."""
+
+    name: str
+    module: str
+    factory: Callable[..., Any]
+    sim_time: bool = True
+
+
+def _bridge_factory(**kw: Any) -> Any:
+    from solo_sim_bridge.node import SimBridgeNode
+
+    return SimBridgeNode(**kw)
+
+
+def _stance_factory(**kw: Any) -> Any:
+    from solo_mpc.node import StanceNode
+
+    return StanceNode(**kw)
+
+
+BRIDGE = NodeSpec(topics.SIM_BRIDGE_NODE, "solo_sim_bridge.node", _bridge_factory, sim_time=False)
+STANCE = NodeSpec(topics.STANCE_NODE, "solo_mpc.node", _stance_factory)
+
+GRAPHS: dict[str, tuple[NodeSpec, ...]] = {
+    # The robot stands on the standing controller alone: the foundation graph.
+    "stand": (STANCE,),
+}
+
+
+def graph_nodes(graph: str) -> tuple[NodeSpec, ...]:
+    return GRAPHS[graph]
+
+
+# --------------------------------------------------------------------------- parameters
+def node_parameters(
+    graph: str,
+    scenario_path: Path,
+    mode: str,
+    summary_path: Path,
+    user_params: dict[str, dict[str, Any]],
+) -> dict[str, dict[str, Any]]:
+    """Parameters of every node: the launcher's wiring, then the user's ``--params`` on top."""
+    controllers = graph_nodes(graph)
+    params: dict[str, dict[str, Any]] = {}
+    for spec in controllers:
+        params[spec.name] = {"use_sim_time": True}
+    if any(s.name == topics.STANCE_NODE for s in controllers):
+        params[topics.STANCE_NODE]["controller"] = "stand" if graph == "stand" else "mpc"
+    expected = [s.name for s in controllers] + [topics.RECORDER_NODE]
+    params[topics.SIM_BRIDGE_NODE] = {
+        "use_sim_time": False,
+        "mode": mode,
+        "scenario_path": str(scenario_path),
+        "summary_path": str(summary_path),
+        "expected_nodes": ",".join(expected),
+    }
+    for node, values in user_params.items():
+        if node not in params:
+            raise ValueError(f"--params: no node named {node!r} in the graph ({', '.join(params)})")
+        params[node].update(values)
+    return params
+
+
+def load_user_params(path: Path | None) -> dict[str, dict[str, Any]]:
+    """A ROS 2 params YAML (``node: {ros__parameters: {...}}``) as ``{node: {name: value}}``."""
+    if path is None:
+        return {}
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping of node names")
+    out: dict[str, dict[str, Any]] = {}
+    for node, section in data.items():
+        if not isinstance(section, dict) or "ros__parameters" not in section:
+            raise ValueError(f"{path}: {node}: expected a 'ros__parameters' mapping")
+        out[str(node).lstrip("/")] = dict(section["ros__parameters"])
+    return out
+
+
+def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> None:
+    path.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
+
+
+# --------------------------------------------------------------------------- children
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the launcher dies, so no process is left behind."""
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        pr_set_pdeathsig = 1
+        libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
+
+
+class Child:
+    """A node process; its output goes to a log file, warnings and errors also to stderr."""
+
+    def __init__(self, spec: NodeSpec, params_file: Path, log_dir: Path) -> None:
+        self.spec = spec
+        self.log_path = log_dir / f"{spec.name}.log"
+        cmd = [sys.executable, "-m", spec.module, "--ros-args", "--params-file", str(params_file)]
+        self.process = subprocess.Popen(
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            preexec_fn=_die_with_parent,
+            text=True,
+            bufsize=1,
+        )
+        self.warnings = 0
+        self.errors = 0
+        self._thread = threading.Thread(target=self._pump, daemon=True)
+        self._thread.start()
+
+    def _pump(self) -> None:
+        assert self.process.stdout is not None
+        with open(self.log_path, "w") as log:
+            for line in self.process.stdout:
+                log.write(line)
+                log.flush()
+                if "[ERROR]" in line or "Traceback" in line:
+                    self.errors += 1
+                    sys.stderr.write(f"[{self.spec.name}] {line}")
+                elif "[WARN]" in line:
+                    self.warnings += 1
+                    if self.warnings <= 20:
+                        sys.stderr.write(f"[{self.spec.name}] {line}")
+
+    def poll(self) -> int | None:
+        return self.process.poll()
+
+    def stop(self) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL, each after a grace period. Returns the exit code."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if self.process.poll() is not None:
+                break
+            with contextlib.suppress(ProcessLookupError):
+                self.process.send_signal(sig)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.process.wait(timeout=STOP_GRACE_S)
+        code = self.process.wait()
+        self._thread.join(timeout=1.0)
+        return code
+
+
+# --------------------------------------------------------------------------- summary
+def format_summary(summary: dict[str, Any]) -> str:
+    run = summary.get("bridge", {})
+    lines = [
+        f"solo-launch: {summary['scenario']} ({summary['mode']}, "
+        f"{'single process' if summary['single_process'] else 'one process per node'})",
+    ]
+    if not run:
+        lines.append("  the sim bridge wrote no summary (it failed to start or was killed)")
+    else:
+        sim, wall = run["sim_time_s"], run["wall_time_s"]
+        lines.append(
+            f"  sim time {sim:.3f} s   wall time {wall:.2f} s   "
+            f"real-time factor {run['real_time_factor']:.2f}"
+        )
+        fell = f"FELL at t = {run['fall_time_s']:.3f} s" if run["fell"] else "no fall"
+        lo, hi = run.get("base_height_min_m"), run.get("base_height_max_m")
+        heights = f"base height {lo:.4f}..{hi:.4f} m" if lo is not None else ""
+        lines.append(f"  robot: {fell}; {heights}")
+        lines.append(
+            f"  commands: {run['commands_accepted']} accepted, {run['commands_rejected']} "
+            f"rejected, {run['lockstep_timeouts']} lockstep timeouts, "
+            f"{run['watchdog_activations']} watchdog activations"
+        )
+        if run.get("gait_changes_sent") or run.get("gait_changes_failed"):
+            lines.append(
+                f"  gait changes: {run['gait_changes_sent']} applied, "
+                f"{run['gait_changes_failed']} failed; pushes: {run['pushes_applied']}"
+            )
+    record = summary.get("record")
+    lines.append(f"  recording: {record}" if record else "  recording: none (--record PATH)")
+    sim_time = run.get("sim_time_s", 0.0) if run else 0.0
+    lines.append(f"  {'topic':24s} {'messages':>9s} {'rate [Hz sim]':>14s}")
+    for topic, n in summary["topic_counts"].items():
+        rate = f"{n / sim_time:.1f}" if sim_time > 0 else "-"
+        lines.append(f"  {topic:24s} {n:9d} {rate:>14s}")
+    for name, info in summary.get("nodes", {}).items():
+        if info.get("errors") or info.get("exit_code") not in (0, None, -2, -15):
+            lines.append(
+                f"  node {name}: exit {info.get('exit_code')}, {info.get('errors', 0)} errors "
+                f"(log {info.get('log')})"
+            )
+    lines.append(f"  status: {summary['status']}")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- run
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="solo-launch",
+        description=(
+            "Start the MuJoCo sim bridge and the Solo-12 control nodes, play a scenario, "
+            "record every topic to MCAP and print a summary. Exits 0 when the run completed "
+            "(also when the robot fell: the summary says so), non-zero on an error."
+        ),
+        epilog=(
+            "examples:\n"
+            "  solo-launch --scenario scenarios/stand.yaml --record bags/stand.mcap\n"
+            "  solo-launch --scenario my.yaml --mode realtime --single-process\n"
+            "DDS stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a per-run "
+            "ROS_DOMAIN_ID) unless SOLO_ALLOW_NETWORK=1."
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--scenario", required=True, type=Path, help="scenario YAML file")
+    parser.add_argument("--record", type=Path, help="write the run to this MCAP file")
+    parser.add_argument(
+        "--mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="lockstep: deterministic, the sim waits for each command (default); "
+        "realtime: paced by the wall clock",
+    )
+    parser.add_argument(
+        "--single-process", action="store_true", help="run every node in this one process"
+    )
+    parser.add_argument(
+        "--graph",
+        choices=sorted(GRAPHS),
+        default="stand",
+        help="which controllers to start (default: %(default)s)",
+    )
+    parser.add_argument("--params", type=Path, help="ROS 2 params YAML to override node defaults")
+    parser.add_argument("--summary-json", type=Path, help="also write the summary as JSON here")
+    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: one per run)")
+    parser.add_argument("--log-dir", type=Path, help="where node logs go (default: a temp dir)")
+    return parser
+
+
+def run(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+        user_params = load_user_params(args.params)
+    except (ScenarioError, ValueError, OSError) as exc:
+        print(f"solo-launch: {exc}", file=sys.stderr)
+        return 2
+    configure_local_dds(domain_id=args.domain_id)
+    log_dir = args.log_dir or Path(tempfile.mkdtemp(prefix="solo-launch-"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    summary_path = log_dir / "bridge_summary.json"
+    with contextlib.suppress(FileNotFoundError):
+        summary_path.unlink()
+    try:
+        params = node_parameters(
+            args.graph, args.scenario.resolve(), args.mode, summary_path, user_params
+        )
+    except ValueError as exc:
+        print(f"solo-launch: {exc}", file=sys.stderr)
+        return 2
+    params_file = log_dir / "params.yaml"
+    write_params_file(params, params_file)
+    if args.record:
+        args.record.parent.mkdir(parents=True, exist_ok=True)
+    runner = _run_single if args.single_process else _run_multi
+    status, node_info, counts = runner(args, scenario, params, params_file, log_dir)
+    bridge = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    if status == "completed" and not bridge:
+        status = "error: the sim bridge ended without a summary"
+    if bridge.get("startup_failed"):
+        status = "error: the controllers never answered the first tick"
+    summary = {
+        "scenario": str(args.scenario),
+        "mode": args.mode,
+        "single_process": bool(args.single_process),
+        "graph": args.graph,
+        "domain_id": int(os.environ["ROS_DOMAIN_ID"]),
+        "record": str(args.record) if args.record else None,
+        "log_dir": str(log_dir),
+        "status": status,
+        "bridge": bridge,
+        "topic_counts": counts,
+        "nodes": node_info,
+    }
+    print(format_summary(summary))
+    if args.summary_json:
+        args.summary_json.write_text(json.dumps(summary, indent=2))
+    if status == "completed":
+        return EXIT_OK
+    return EXIT_INTERRUPTED if status == "interrupted" else EXIT_ERROR
+
+
+def _make_recorder(args: argparse.Namespace, **kw: Any) -> Any:
+    from solo_sim_bridge.recorder import RecorderNode
+
+    return RecorderNode(path=str(args.record) if args.record else "", **kw)
+
+
+def _overrides(values: dict[str, Any]) -> list[Any]:
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def _spin_for(executor: Any, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=POLL_S)
+
+
+def _run_single(
+    args: argparse.Namespace,
+    scenario: Scenario,
+    params: dict[str, dict[str, Any]],
+    params_file: Path,
+    log_dir: Path,
+) -> tuple[str, dict, dict]:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from solo_msgs_py.spinning import make_executor
+
+    rclpy.init()
+    nodes: list[Any] = []
+    recorder = None
+    status = "completed"
+    try:
+        recorder = _make_recorder(args)
+        nodes.append(recorder)
+        for spec in graph_nodes(args.graph):
+            nodes.append(spec.factory(parameter_overrides=_overrides(params[spec.name])))
+        bridge = BRIDGE.factory(parameter_overrides=_overrides(params[BRIDGE.name]))
+        nodes.append(bridge)
+        executor = make_executor()
+        for node in nodes:
+            executor.add_node(node)
+        while rclpy.ok() and not bridge.done:
+            executor.spin_once(timeout_sec=POLL_S)
+        if not bridge.done:
+            status = "interrupted"
+        _spin_for(executor, DRAIN_S)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        status = "interrupted"
+    except Exception as exc:  # noqa: BLE001 - reported in the summary, not a traceback
+        status = f"error: {type(exc).__name__}: {exc}"
+    finally:
+        counts = dict(recorder.counts) if recorder is not None else {}
+        if recorder is not None:
+            recorder.close()
+        for node in nodes:
+            if node.__class__.__name__ == "SimBridgeNode":
+                node._finish()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status, {}, counts
+
+
+def _run_multi(
+    args: argparse.Namespace,
+    scenario: Scenario,
+    params: dict[str, dict[str, Any]],
+    params_file: Path,
+    log_dir: Path,
+) -> tuple[str, dict, dict]:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from solo_msgs_py.spinning import make_executor
+
+    rclpy.init()
+    children: list[Child] = []
+    recorder = None
+    status = "completed"
+    info: dict[str, dict[str, Any]] = {}
+    try:
+        recorder = _make_recorder(args)
+        executor = make_executor()
+        executor.add_node(recorder)
+        for spec in graph_nodes(args.graph):
+            children.append(Child(spec, params_file, log_dir))
+        bridge = Child(BRIDGE, params_file, log_dir)
+        children.append(bridge)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=POLL_S)
+            if bridge.poll() is not None:
+                break
+            dead = [c for c in children if c.poll() is not None]
+            if dead:
+                status = f"error: node {dead[0].spec.name} exited with {dead[0].poll()}"
+                break
+        else:
+            status = "interrupted"
+        if status == "completed" and bridge.poll() not in (0, None):
+            status = f"error: the sim bridge exited with {bridge.poll()}"
+        _spin_for(executor, DRAIN_S)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        status = "interrupted"
+    finally:
+        counts = dict(recorder.counts) if recorder is not None else {}
+        for child in children:
+            code = child.stop()
+            info[child.spec.name] = {
+                "exit_code": code,
+                "errors": child.errors,
+                "warnings": child.warnings,
+                "log": str(child.log_path),
+            }
+        if recorder is not None:
+            recorder.close()
+            recorder.destroy_node()
+        rclpy.try_shutdown()
+    return status, info, counts
+
+
+def main(argv: list[str] | None = None) -> None:
+    sys.exit(run(argv))
+
+
+if __name__ == "__main__":
+    main()
