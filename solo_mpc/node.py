@@ -15,20 +15,34 @@ but the sim bridge and this node running.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import rclpy
+from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, JointState
 
+from solo_mpc.controller import StanceController, StanceControllerConfig
 from solo_mpc.standing import StandingConfig, StandingController
 from solo_msgs_py import convert, topics
+from solo_msgs_py.gait_plan import (
+    MPC_STATUS_CODES,
+    StanceForcesData,
+    gait_plan_from_msg,
+    stance_forces_to_msg,
+)
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CONTROL_QOS
+from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
+
+CONTROLLERS = ("stand", "mpc")
 
 
 class StanceNode(Node):
@@ -43,16 +57,36 @@ class StanceNode(Node):
     ) -> None:
         super().__init__(topics.STANCE_NODE, **node_kwargs)
         self.declare_parameter("controller", "stand")
+        self.mode = self.get_parameter("controller").value
+        if self.mode not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {self.mode!r}")
         self.standing = StandingController(
             declare_config(self, StandingConfig, defaults=standing, prefix="standing.")
+        )
+        self.stance = StanceController(
+            declare_config(self, StanceControllerConfig, prefix="stance.")
         )
         self._pub_command = self.create_publisher(
             JointState, topics.JOINT_COMMANDS.name, control_qos
         )
-        self._sync = StampSync(("joints", "imu"))
+        self._pub_forces = self.create_publisher(JointState, topics.STANCE_FORCES.name, control_qos)
+        required = (
+            ("joints", "imu") if self.mode == "stand" else ("joints", "estimate", "plan", "swing")
+        )
+        self._sync = StampSync(required)
         self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
-        self.create_subscription(Imu, topics.IMU.name, self._on_imu, control_qos)
+        if self.mode == "stand":
+            self.create_subscription(Imu, topics.IMU.name, self._on_imu, control_qos)
+        else:
+            self.create_subscription(
+                Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, control_qos
+            )
+            self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, control_qos)
+            self.create_subscription(
+                JointState, topics.SWING_TORQUES.name, self._on_swing, control_qos
+            )
         self.ticks = 0
+        self.mpc_failures = 0
 
     def _on_joints(self, msg: JointState) -> None:
         try:
@@ -75,11 +109,86 @@ class StanceNode(Node):
         if ready is not None:
             self._compute(stamp_ns, ready)
 
+    def _on_estimate(self, msg: Odometry) -> None:
+        self._decode("estimate", convert.odometry_from_msg, msg)
+
+    def _on_plan(self, msg: JointState) -> None:
+        self._decode("plan", gait_plan_from_msg, msg)
+
+    def _on_swing(self, msg: JointState) -> None:
+        try:
+            stamp, torques, mask = convert.partial_torques_from_msg(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f"swing/torques rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        self._offer("swing", stamp, (torques, mask))
+
+    def _decode(self, key: str, decoder, msg) -> None:
+        try:
+            value = decoder(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f"{key} rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        self._offer(key, value.stamp_ns, value)
+
     def _compute(self, stamp_ns: int, inputs: dict) -> None:
         joints: convert.JointArrays = inputs["joints"]
-        imu: convert.ImuArrays = inputs["imu"]
-        torques = self.standing.torques(joints.position, joints.velocity, imu.orientation_xyzw)
-        self._publish(stamp_ns, torques)
+        if self.mode == "stand":
+            imu: convert.ImuArrays = inputs["imu"]
+            torques = self.standing.torques(joints.position, joints.velocity, imu.orientation_xyzw)
+            self._publish(stamp_ns, torques)
+            return
+        estimate: convert.OdometryArrays = inputs["estimate"]
+        plan = inputs["plan"]
+        swing_torques, swing_mask = inputs["swing"]
+        # Fallback first: every joint on the standing controller, then overwrite what the MPC
+        # and the swing controller cover.
+        torques = self.standing.torques(
+            joints.position, joints.velocity, estimate.orientation_xyzw, plan.in_stance
+        )
+        t = convert.seconds(stamp_ns)
+        R = Rotation.from_quat(estimate.orientation_xyzw).as_matrix()
+        started = time.perf_counter()
+        try:
+            update = self.stance.update(
+                t,
+                estimate.position,
+                estimate.orientation_xyzw,
+                R @ estimate.linear_velocity_body,
+                R @ estimate.angular_velocity_body,
+                joints.position,
+                plan.contact_schedule,
+                plan.foothold,
+                plan.command,
+                plan.body_height,
+            )
+            stance = self.stance.torques(
+                joints.position, estimate.position, estimate.orientation_xyzw, plan.in_stance
+            )
+        except ValueError as exc:
+            self.mpc_failures += 1
+            self.get_logger().warning(
+                f"stance MPC failed at t = {t:.3f} s ({exc}); standing controller holds",
+                throttle_duration_sec=1.0,
+            )
+            self._publish(stamp_ns, torques)
+            return
+        stance_joints = np.repeat(np.asarray(plan.in_stance, dtype=bool), JOINTS_PER_LEG)
+        torques[stance_joints] = stance.tau[stance_joints]
+        torques[swing_mask & ~stance_joints] = swing_torques[swing_mask & ~stance_joints]
+        mpc = update.mpc
+        self._pub_forces.publish(
+            stance_forces_to_msg(
+                StanceForcesData(
+                    stamp_ns=stamp_ns,
+                    forces=update.forces,
+                    status=MPC_STATUS_CODES["fallback" if mpc.used_fallback else "solved"],
+                    solve_time_ms=(time.perf_counter() - started) * 1e3,
+                    used_fallback=bool(mpc.used_fallback),
+                )
+            )
+        )
+        self._publish(stamp_ns, np.clip(torques, -TORQUE_LIMIT_NM, TORQUE_LIMIT_NM))
 
     def _publish(self, stamp_ns: int, torques: np.ndarray) -> None:
         self._pub_command.publish(convert.joint_command_to_msg(stamp_ns, torques))

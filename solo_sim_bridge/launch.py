@@ -62,12 +62,35 @@ def _stance_factory(**kw: Any) -> Any:
     return StanceNode(**kw)
 
 
+def _estimator_factory(**kw: Any) -> Any:
+    from solo_estimator.node import EstimatorNode
+
+    return EstimatorNode(**kw)
+
+
+def _gait_factory(**kw: Any) -> Any:
+    from solo_gait.node import GaitNode
+
+    return GaitNode(**kw)
+
+
+def _swing_factory(**kw: Any) -> Any:
+    from solo_swing.node import SwingNode
+
+    return SwingNode(**kw)
+
+
 BRIDGE = NodeSpec(topics.SIM_BRIDGE_NODE, "solo_sim_bridge.node", _bridge_factory, sim_time=False)
 STANCE = NodeSpec(topics.STANCE_NODE, "solo_mpc.node", _stance_factory)
+ESTIMATOR = NodeSpec(topics.ESTIMATOR_NODE, "solo_estimator.node", _estimator_factory)
+GAIT = NodeSpec(topics.GAIT_NODE, "solo_gait.node", _gait_factory)
+SWING = NodeSpec(topics.SWING_NODE, "solo_swing.node", _swing_factory)
 
 GRAPHS: dict[str, tuple[NodeSpec, ...]] = {
     # The robot stands on the standing controller alone: the foundation graph.
     "stand": (STANCE,),
+    # The whole locomotion graph on estimated state: estimator, gait, swing, stance MPC.
+    "walk": (ESTIMATOR, GAIT, SWING, STANCE),
 }
 
 
@@ -82,6 +105,7 @@ def node_parameters(
     mode: str,
     summary_path: Path,
     user_params: dict[str, dict[str, Any]],
+    scenario_gait: str = "stand",
 ) -> dict[str, dict[str, Any]]:
     """Parameters of every node: the launcher's wiring, then the user's ``--params`` on top."""
     controllers = graph_nodes(graph)
@@ -90,6 +114,8 @@ def node_parameters(
         params[spec.name] = {"use_sim_time": True}
     if any(s.name == topics.STANCE_NODE for s in controllers):
         params[topics.STANCE_NODE]["controller"] = "stand" if graph == "stand" else "mpc"
+    if any(s.name == topics.GAIT_NODE for s in controllers):
+        params[topics.GAIT_NODE]["gait"] = scenario_gait
     expected = [s.name for s in controllers] + [topics.RECORDER_NODE]
     params[topics.SIM_BRIDGE_NODE] = {
         "use_sim_time": False,
@@ -264,8 +290,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--graph",
         choices=sorted(GRAPHS),
-        default="stand",
-        help="which controllers to start (default: %(default)s)",
+        default="walk",
+        help="which controllers to start: walk = estimator, gait, swing and stance MPC; "
+        "stand = the standing controller alone (default: %(default)s)",
     )
     parser.add_argument("--params", type=Path, help="ROS 2 params YAML to override node defaults")
     parser.add_argument("--summary-json", type=Path, help="also write the summary as JSON here")
@@ -290,7 +317,12 @@ def run(argv: list[str] | None = None) -> int:
         summary_path.unlink()
     try:
         params = node_parameters(
-            args.graph, args.scenario.resolve(), args.mode, summary_path, user_params
+            args.graph,
+            args.scenario.resolve(),
+            args.mode,
+            summary_path,
+            user_params,
+            scenario_gait=scenario.gait,
         )
     except ValueError as exc:
         print(f"solo-launch: {exc}", file=sys.stderr)

@@ -1,0 +1,197 @@
+"""The state estimator node: ``joint_states`` + ``imu`` (+ the gait plan's contact trust) ->
+``state_estimate``.
+
+Tick t's estimate uses the sensors of tick t and the contact trust of the gait plan of tick
+t − period (the plan of tick t is computed *from* this estimate). In lockstep the node waits for
+that plan once it has seen the gait node's first one, so the estimate does not depend on message
+timing. Before any plan arrives (start-up, ``stand``) every foot is trusted.
+
+Bad input is rejected with a logged reason and the last estimate stands: NaN or wrong-length data
+in the converters, implausible samples (:class:`~solo_estimator.estimator.SensorRejected`) in the
+core. A reset re-initialises the filter from the current sensors: the ``reset`` parameter
+(set it to true) or the ``~/reset`` service (std_srvs/Trigger).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
+
+from solo_estimator.estimator import (
+    SensorRejected,
+    StateEstimator,
+    StateEstimatorConfig,
+    contact_trust_from_schedule,
+)
+from solo_msgs_py import convert, topics
+from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_msg
+from solo_msgs_py.local_dds import configure_local_dds
+from solo_msgs_py.qos import CONTROL_QOS
+from solo_msgs_py.spinning import make_executor, spin_until
+from solo_msgs_py.sync import StampSync
+
+FULL_TRUST = np.ones(4)
+PLAN_MEMORY = 32  # plans kept, keyed by stamp
+
+
+class EstimatorNode(Node):
+    """See the module docstring."""
+
+    def __init__(
+        self,
+        config: StateEstimatorConfig | None = None,
+        *,
+        control_qos: QoSProfile = CONTROL_QOS,
+        **node_kwargs,
+    ) -> None:
+        super().__init__(topics.ESTIMATOR_NODE, **node_kwargs)
+        self.declare_parameter("control_period", 0.002)
+        self.declare_parameter("reset", False)
+        self._period_ns = convert.seconds_to_ns(self.get_parameter("control_period").value)
+        self.estimator = StateEstimator(config)
+        self._pub = self.create_publisher(Odometry, topics.STATE_ESTIMATE.name, control_qos)
+        self._sync = StampSync(("joints", "imu"))
+        self._plans: dict[int, GaitPlanData] = {}
+        self._seen_plan = False
+        self._pending: tuple[int, dict] | None = None
+        self._reset_requested = False
+        self.rejected = 0
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
+        self.create_subscription(Imu, topics.IMU.name, self._on_imu, control_qos)
+        self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, control_qos)
+        self.create_service(Trigger, "~/reset", self._on_reset_service)
+        self.add_on_set_parameters_callback(self._on_parameters)
+
+    # ------------------------------------------------------------------ inputs
+    def _on_joints(self, msg: JointState) -> None:
+        try:
+            joints = convert.joint_state_from_msg(msg)
+        except ValueError as exc:
+            return self._warn(f"joint_states rejected: {exc}")
+        self._offer("joints", joints.stamp_ns, joints)
+
+    def _on_imu(self, msg: Imu) -> None:
+        try:
+            imu = convert.imu_from_msg(msg)
+        except ValueError as exc:
+            return self._warn(f"imu rejected: {exc}")
+        self._offer("imu", imu.stamp_ns, imu)
+
+    def _on_plan(self, msg: JointState) -> None:
+        try:
+            plan = gait_plan_from_msg(msg)
+        except ValueError as exc:
+            return self._warn(f"gait/plan rejected: {exc}")
+        self._seen_plan = True
+        self._plans[plan.stamp_ns] = plan
+        while len(self._plans) > PLAN_MEMORY:
+            del self._plans[min(self._plans)]
+        if self._pending is not None and self._pending[0] - self._period_ns == plan.stamp_ns:
+            stamp, inputs = self._pending
+            self._pending = None
+            self._estimate(stamp, inputs, plan)
+
+    def _offer(self, key: str, stamp_ns: int, value: object) -> None:
+        ready = self._sync.add(key, stamp_ns, value)
+        if ready is None:
+            return
+        if self._pending is not None:
+            # A newer tick came while one waited for its plan (a lost plan): use what we have.
+            old_stamp, old_inputs = self._pending
+            self._pending = None
+            self._estimate(old_stamp, old_inputs, self._latest_plan())
+        plan = self._plans.get(stamp_ns - self._period_ns)
+        if plan is None and self._seen_plan:
+            self._pending = (stamp_ns, ready)
+            return
+        self._estimate(stamp_ns, ready, plan)
+
+    def _latest_plan(self) -> GaitPlanData | None:
+        return self._plans[max(self._plans)] if self._plans else None
+
+    # ------------------------------------------------------------------ estimate
+    def _estimate(self, stamp_ns: int, inputs: dict, plan: GaitPlanData | None) -> None:
+        joints: convert.JointArrays = inputs["joints"]
+        imu: convert.ImuArrays = inputs["imu"]
+        trust = (
+            FULL_TRUST
+            if plan is None
+            else contact_trust_from_schedule(
+                plan.in_stance, plan.stance_progress, plan.swing_progress
+            )
+        )
+        t = convert.seconds(stamp_ns)
+        args = (joints.position, joints.velocity, imu.orientation_xyzw, imu.angular_velocity)
+        try:
+            if self._reset_requested:
+                self._reset_requested = False
+                estimate = self.estimator.reset(t, *args)
+                self.get_logger().info(f"estimator reset at t = {t:.3f} s")
+            else:
+                estimate = self.estimator.step(t, *args, imu.linear_acceleration, trust)
+        except SensorRejected as exc:
+            self.rejected += 1
+            return self._warn(f"sensor sample at t = {t:.3f} s rejected: {exc}")
+        except ValueError as exc:
+            self.rejected += 1
+            return self._warn(f"sensor sample at t = {t:.3f} s rejected: {exc}")
+        self._pub.publish(
+            convert.odometry_to_msg(
+                stamp_ns,
+                topics.ODOM_FRAME,
+                estimate.position,
+                estimate.quaternion_xyzw,
+                estimate.linear_velocity_body,
+                estimate.angular_velocity_body,
+                pose_covariance_diag=np.concatenate([estimate.covariance_diag[:3], [1e-4] * 3]),
+                twist_covariance_diag=np.concatenate([estimate.covariance_diag[3:6], [1e-4] * 3]),
+            )
+        )
+
+    # ------------------------------------------------------------------ reset
+    def _on_reset_service(self, request: Trigger.Request, response: Trigger.Response):
+        self._reset_requested = True
+        response.success = True
+        response.message = "the estimator re-initialises from the next sensor sample"
+        return response
+
+    def _on_parameters(self, params: list) -> SetParametersResult:
+        for p in params:
+            if p.name == "reset" and p.value:
+                self._reset_requested = True
+            if p.name == "control_period":
+                return SetParametersResult(
+                    successful=False, reason="control_period is fixed at start-up"
+                )
+        return SetParametersResult(successful=True)
+
+    def _warn(self, text: str) -> None:
+        self.get_logger().warning(text, throttle_duration_sec=1.0)
+
+
+def main(args: list[str] | None = None) -> None:
+    configure_local_dds()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = EstimatorNode()
+        executor = make_executor()
+        executor.add_node(node)
+        spin_until(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,234 @@
+"""The gait scheduler node: ``state_estimate`` + ``joint_states`` + ``cmd_vel`` -> ``gait/plan``.
+
+Every control tick it advances the continuous gait generator, plans footholds and evaluates the
+swing trajectories (:class:`solo_gait.planner.GaitPlanner`) and publishes one ``gait/plan``
+(see :mod:`solo_msgs_py.gait_plan`), stamped with the tick it was computed from.
+
+Gait parameters are ROS parameters of this node, changed at run time through the standard
+parameter services: ``gait``, ``duty_factor``, ``crab_angle``, ``step_period``, ``swing_height``
+(and ``blend_time``). A rejected value keeps the old one and the reason is returned to the caller
+and logged. Changing ``gait`` alone takes that template's nominal duty factor.
+
+``cmd_vel`` is validated at the boundary and rate-limited (``max_linear_acceleration``,
+``max_yaw_acceleration``) so a step in the command does not kick the MPC.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import JointState
+
+from solo_gait.planner import GaitPlanner
+from solo_gait.scheduler import GaitConfig
+from solo_msgs_py import convert, topics
+from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_msg
+from solo_msgs_py.local_dds import configure_local_dds
+from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS
+from solo_msgs_py.spinning import make_executor, spin_until
+from solo_msgs_py.sync import StampSync
+from solo_swing.kinematics import all_foot_positions
+
+GAIT_PARAMETERS = ("gait", "duty_factor", "crab_angle", "step_period", "swing_height", "blend_time")
+HORIZON_STEPS = 16  # MPC horizon rows of the contact schedule
+HORIZON_DT = 0.02  # s per horizon row
+BODY_HEIGHT = 0.24  # m, base height the stance MPC tracks
+MAX_LINEAR_ACCELERATION = 1.0  # m/s^2, rate limit of the velocity command
+MAX_YAW_ACCELERATION = 3.0  # rad/s^2, rate limit of the yaw-rate command
+
+
+class GaitNode(Node):
+    """See the module docstring."""
+
+    def __init__(
+        self,
+        config: GaitConfig | None = None,
+        *,
+        control_qos: QoSProfile = CONTROL_QOS,
+        command_qos: QoSProfile = COMMAND_QOS,
+        **node_kwargs,
+    ) -> None:
+        super().__init__(topics.GAIT_NODE, **node_kwargs)
+        base = config or GaitConfig(gait="stand")
+        for name in GAIT_PARAMETERS:
+            self.declare_parameter(name, getattr(base, name))
+        self.declare_parameter("body_height", BODY_HEIGHT)
+        self.declare_parameter("horizon_steps", HORIZON_STEPS)
+        self.declare_parameter("horizon_dt", HORIZON_DT)
+        self.declare_parameter("max_linear_acceleration", MAX_LINEAR_ACCELERATION)
+        self.declare_parameter("max_yaw_acceleration", MAX_YAW_ACCELERATION)
+        values = {n: self.get_parameter(n).value for n in GAIT_PARAMETERS}
+        self.planner = GaitPlanner(GaitConfig(**values))
+        self._body_height = float(self.get_parameter("body_height").value)
+        self._horizon_steps = int(self.get_parameter("horizon_steps").value)
+        self._horizon_dt = float(self.get_parameter("horizon_dt").value)
+        self._max_lin_acc = float(self.get_parameter("max_linear_acceleration").value)
+        self._max_yaw_acc = float(self.get_parameter("max_yaw_acceleration").value)
+        self._syncing_parameters = False
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+
+        self._target_command = np.zeros(3)  # vx, vy [m/s], wz [rad/s], heading frame
+        self._command = np.zeros(3)  # rate-limited command in use
+        self._last_t: float | None = None
+        self._sync = StampSync(("joints", "estimate"))
+        self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, control_qos)
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
+        self.create_subscription(
+            Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, control_qos
+        )
+        self.create_subscription(Twist, topics.CMD_VEL.name, self._on_cmd_vel, command_qos)
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        if self._syncing_parameters:
+            return SetParametersResult(successful=True)
+        changes = {p.name: p.value for p in params if p.name in GAIT_PARAMETERS}
+        fixed = [p.name for p in params if p.name in ("horizon_steps", "horizon_dt")]
+        if fixed:
+            return SetParametersResult(successful=False, reason=f"{fixed[0]} is fixed at start-up")
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            config = self.planner.set_params(**changes)
+        except (ValueError, TypeError) as exc:
+            self.get_logger().warning(f"gait parameters {changes} rejected: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.get_logger().info(f"gait parameters now {config}")
+        return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, params: list[Parameter]) -> None:
+        """Keep the ROS parameters equal to the config in force (a gait change picks its own
+        nominal duty factor)."""
+        if self._syncing_parameters:
+            return
+        config = self.planner.config
+        stale = [
+            Parameter(n, value=getattr(config, n))
+            for n in GAIT_PARAMETERS
+            if self.get_parameter(n).value != getattr(config, n)
+        ]
+        if stale:
+            self._syncing_parameters = True
+            try:
+                self.set_parameters(stale)
+            finally:
+                self._syncing_parameters = False
+
+    # ------------------------------------------------------------------ inputs
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        try:
+            command = convert.twist_from_msg(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f"{exc}; keeping the previous command")
+            return
+        self._target_command = np.array(command, dtype=float)
+
+    def _on_joints(self, msg: JointState) -> None:
+        try:
+            joints = convert.joint_state_from_msg(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f"joint_states rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        self._offer("joints", joints.stamp_ns, joints)
+
+    def _on_estimate(self, msg: Odometry) -> None:
+        try:
+            estimate = convert.odometry_from_msg(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f"state_estimate rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        self._offer("estimate", estimate.stamp_ns, estimate)
+
+    def _offer(self, key: str, stamp_ns: int, value: object) -> None:
+        ready = self._sync.add(key, stamp_ns, value)
+        if ready is not None:
+            self._plan(stamp_ns, ready["joints"], ready["estimate"])
+
+    # ------------------------------------------------------------------ planning
+    def _ramp_command(self, t: float) -> np.ndarray:
+        dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
+        self._last_t = t
+        step = np.array([self._max_lin_acc, self._max_lin_acc, self._max_yaw_acc]) * dt
+        self._command = self._command + np.clip(self._target_command - self._command, -step, step)
+        return self._command
+
+    def _plan(
+        self, stamp_ns: int, joints: convert.JointArrays, estimate: convert.OdometryArrays
+    ) -> None:
+        t = convert.seconds(stamp_ns)
+        rotation = Rotation.from_quat(estimate.orientation_xyzw)
+        R = rotation.as_matrix()
+        yaw = float(rotation.as_euler("ZYX")[0])
+        v_world = R @ estimate.linear_velocity_body
+        feet_world = estimate.position + all_foot_positions(joints.position) @ R.T
+        command = self._ramp_command(t)
+        try:
+            plan = self.planner.step(
+                t,
+                estimate.position,
+                yaw,
+                v_world,
+                command,
+                feet_world,
+                horizon_steps=self._horizon_steps,
+                horizon_dt=self._horizon_dt,
+            )
+        except ValueError as exc:
+            self.get_logger().warning(f"no plan at t = {t:.3f} s: {exc}", throttle_duration_sec=1.0)
+            return
+        state, config = plan.state, self.planner.config
+        self._pub.publish(
+            gait_plan_to_msg(
+                GaitPlanData(
+                    stamp_ns=stamp_ns,
+                    phase=state.phase,
+                    in_stance=state.in_stance,
+                    stance_progress=state.stance_progress,
+                    swing_progress=state.swing_progress,
+                    time_to_switch=np.where(
+                        np.isfinite(state.time_to_switch), state.time_to_switch, -1.0
+                    ),
+                    contact_schedule=plan.contact_schedule,
+                    horizon_dt=self._horizon_dt,
+                    foot_position_ref=plan.foot_position_ref,
+                    foot_velocity_ref=plan.foot_velocity_ref,
+                    foot_acceleration_ref=plan.foot_acceleration_ref,
+                    foothold=plan.footholds,
+                    command=command,
+                    body_height=self._body_height,
+                    step_period=state.step_period,
+                    duty_factor=state.duty_factor,
+                    swing_height=config.swing_height,
+                )
+            )
+        )
+
+
+def main(args: list[str] | None = None) -> None:
+    configure_local_dds()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = GaitNode()
+        executor = make_executor()
+        executor.add_node(node)
+        spin_until(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

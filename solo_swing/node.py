@@ -1,0 +1,129 @@
+"""The swing node: legs in swing follow the planned foot trajectory under the adaptive
+computed-torque controller (:class:`solo_swing.controller.SwingController`).
+
+Inputs of tick t: ``joint_states``, ``state_estimate`` and ``gait/plan`` of that tick (paired by
+stamp). Output: ``swing/torques`` stamped t, with the torques of the joints of the legs in swing
+only (``name`` lists just those joints; an empty message when no leg swings, so the stance node
+knows this tick's swing part is done). The stance node merges it into ``joint_commands``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import JointState
+
+from solo_msgs_py import convert, topics
+from solo_msgs_py.gait_plan import gait_plan_from_msg
+from solo_msgs_py.local_dds import configure_local_dds
+from solo_msgs_py.qos import CONTROL_QOS
+from solo_msgs_py.robot import JOINTS_PER_LEG
+from solo_msgs_py.spinning import make_executor, spin_until
+from solo_msgs_py.sync import StampSync
+from solo_swing.controller import SwingController, SwingControllerConfig
+
+DEFAULT_DT = 0.002  # s, used for the first tick (no previous stamp yet)
+
+
+class SwingNode(Node):
+    """See the module docstring."""
+
+    def __init__(
+        self,
+        config: SwingControllerConfig | None = None,
+        *,
+        control_qos: QoSProfile = CONTROL_QOS,
+        **node_kwargs,
+    ) -> None:
+        super().__init__(topics.SWING_NODE, **node_kwargs)
+        self.declare_parameter("adapt", True)
+        base = config or SwingControllerConfig()
+        if not self.get_parameter("adapt").value:
+            from dataclasses import replace
+
+            base = replace(base, adapt_in_swing=False)
+        self.controller = SwingController(base)
+        self._sync = StampSync(("joints", "estimate", "plan"))
+        self._last_t: float | None = None
+        self._pub = self.create_publisher(JointState, topics.SWING_TORQUES.name, control_qos)
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
+        self.create_subscription(
+            Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, control_qos
+        )
+        self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, control_qos)
+
+    def _on_joints(self, msg: JointState) -> None:
+        self._decode("joints", convert.joint_state_from_msg, msg)
+
+    def _on_estimate(self, msg: Odometry) -> None:
+        self._decode("estimate", convert.odometry_from_msg, msg)
+
+    def _on_plan(self, msg: JointState) -> None:
+        self._decode("plan", gait_plan_from_msg, msg)
+
+    def _decode(self, key: str, decoder, msg) -> None:
+        try:
+            value = decoder(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f"{key} rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        ready = self._sync.add(key, value.stamp_ns, value)
+        if ready is not None:
+            self._control(value.stamp_ns, ready)
+
+    def _control(self, stamp_ns: int, inputs: dict) -> None:
+        joints, estimate, plan = inputs["joints"], inputs["estimate"], inputs["plan"]
+        t = convert.seconds(stamp_ns)
+        dt = DEFAULT_DT if self._last_t is None or t <= self._last_t else t - self._last_t
+        self._last_t = t
+        swing = ~np.asarray(plan.in_stance, dtype=bool)
+        mask = np.repeat(swing, JOINTS_PER_LEG)
+        torques = np.zeros(mask.size)
+        if swing.any():
+            R = Rotation.from_quat(estimate.orientation_xyzw).as_matrix()
+            try:
+                command = self.controller.step(
+                    dt,
+                    joints.position,
+                    joints.velocity,
+                    estimate.position,
+                    R,
+                    R @ estimate.linear_velocity_body,
+                    R @ estimate.angular_velocity_body,
+                    swing,
+                    plan.foot_position_ref,
+                    plan.foot_velocity_ref,
+                    plan.foot_acceleration_ref,
+                )
+                torques = command.torques
+            except ValueError as exc:
+                # No swing torques this tick: the stance node holds those joints (standing PD).
+                self.get_logger().warning(f"swing control failed: {exc}", throttle_duration_sec=1.0)
+                mask[:] = False
+        self._pub.publish(convert.partial_torques_to_msg(stamp_ns, torques, mask))
+
+
+def main(args: list[str] | None = None) -> None:
+    configure_local_dds()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SwingNode()
+        executor = make_executor()
+        executor.add_node(node)
+        spin_until(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
