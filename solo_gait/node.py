@@ -58,7 +58,12 @@ class GaitNode(Node):
     ) -> None:
         super().__init__(topics.GAIT_NODE, **node_kwargs)
         base = config or GaitConfig(gait="stand")
-        for name in GAIT_PARAMETERS:
+        # The template decides the defaults of the others (its nominal duty factor), so it is
+        # read first.
+        gait = self.declare_parameter("gait", base.gait).value
+        if gait != base.gait:
+            base = GaitConfig(gait=gait)
+        for name in GAIT_PARAMETERS[1:]:
             self.declare_parameter(name, getattr(base, name))
         self.declare_parameter("body_height", BODY_HEIGHT)
         self.declare_parameter("horizon_steps", HORIZON_STEPS)
