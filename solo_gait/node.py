@@ -27,6 +27,7 @@ from rclpy.qos import QoSProfile
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 
+from solo_gait.footstep import FootstepConfig
 from solo_gait.planner import GaitPlanner
 from solo_gait.scheduler import GaitConfig
 from solo_msgs_py import convert, topics
@@ -41,6 +42,9 @@ GAIT_PARAMETERS = ("gait", "duty_factor", "crab_angle", "step_period", "swing_he
 HORIZON_STEPS = 16  # MPC horizon rows of the contact schedule
 HORIZON_DT = 0.02  # s per horizon row
 BODY_HEIGHT = 0.24  # m, base height the stance MPC tracks
+# s, k of eq. 26: sqrt(h/g) at the body height, the capture-point gain of the MIT Cheetah
+# footstep heuristic; the planner's smaller default left a 0.1 m/s lateral drift when trotting.
+FOOTSTEP_FEEDBACK_GAIN = 0.15
 MAX_LINEAR_ACCELERATION = 1.0  # m/s^2, rate limit of the velocity command
 MAX_YAW_ACCELERATION = 3.0  # rad/s^2, rate limit of the yaw-rate command
 
@@ -68,10 +72,14 @@ class GaitNode(Node):
         self.declare_parameter("body_height", BODY_HEIGHT)
         self.declare_parameter("horizon_steps", HORIZON_STEPS)
         self.declare_parameter("horizon_dt", HORIZON_DT)
+        self.declare_parameter("footstep_feedback_gain", FOOTSTEP_FEEDBACK_GAIN)
         self.declare_parameter("max_linear_acceleration", MAX_LINEAR_ACCELERATION)
         self.declare_parameter("max_yaw_acceleration", MAX_YAW_ACCELERATION)
         values = {n: self.get_parameter(n).value for n in GAIT_PARAMETERS}
-        self.planner = GaitPlanner(GaitConfig(**values))
+        footsteps = FootstepConfig(
+            feedback_gain=float(self.get_parameter("footstep_feedback_gain").value)
+        )
+        self.planner = GaitPlanner(GaitConfig(**values), footsteps)
         self._body_height = float(self.get_parameter("body_height").value)
         self._horizon_steps = int(self.get_parameter("horizon_steps").value)
         self._horizon_dt = float(self.get_parameter("horizon_dt").value)

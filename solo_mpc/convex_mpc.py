@@ -74,17 +74,18 @@ GRAVITY = 9.81  # m/s^2
 SOLO12_MASS = 2.5  # kg, pinocchio total mass of Solo-12
 SOLO12_LUMPED_INERTIA = (0.0309, 0.0511, 0.0694)  # kg m^2, diag, base frame (SOLO12_FACTS)
 
-# Default state weights [roll pitch yaw, x y z, wx wy wz, vx vy vz] (cost per SI unit²): the
-# weights of MIT Cheetah-Software's convex MPC (Di Carlo 2018) with roll/pitch raised from
-# 0.25 to 3. Closed loop on the Solo-12 MJCF at 50 Hz with held forces (crude swing PD), this
-# held pitch within ~0.03 rad trotting at 0.2 m/s (0.25: ~0.15 rad nose-up) and stood through
-# 15-20 N × 0.1 s pushes; 10 on roll/pitch/yaw with stiffer rates fell into a left/right force
-# limit cycle at 50 Hz.
+# Default state weights [roll pitch yaw, x y z, wx wy wz, vx vy vz] (cost per SI unit²). Start:
+# MIT Cheetah-Software's convex MPC (Di Carlo 2018) with roll/pitch raised from 0.25 to 3 (at
+# 0.25 the Solo-12 pitched ~0.15 rad nose-up trotting; 10 on roll/pitch/yaw with stiffer rates
+# fell into a left/right force limit cycle at 50 Hz). Then, closed loop in the whole graph
+# (trot 0.3 s, estimated state), Cheetah's x/y 2 and vx/vy 0.2 let the MPC buy roll with
+# lateral force: a steady 0.1 m/s sideways drift and 80 % of the commanded speed. x/y 10 and
+# vx/vy 1 track 0.3 m/s to within 1 % with no drift.
 DEFAULT_STATE_WEIGHTS = (
     3.0, 3.0, 10.0,
-    2.0, 2.0, 50.0,
+    10.0, 10.0, 50.0,
     0.0, 0.0, 0.3,
-    0.2, 0.2, 0.1,
+    1.0, 1.0, 0.1,
 )  # fmt: skip
 DEFAULT_FORCE_WEIGHT = 1e-4  # 1/N^2
 DEFAULT_COST_SCALE = 1e3  # unitless factor on the whole cost (conditioning of OSQP tolerances)

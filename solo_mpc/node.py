@@ -27,6 +27,7 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, JointState
 
 from solo_mpc.controller import StanceController, StanceControllerConfig
+from solo_mpc.convex_mpc import MpcConfig
 from solo_mpc.standing import StandingConfig, StandingController
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import (
@@ -64,7 +65,8 @@ class StanceNode(Node):
             declare_config(self, StandingConfig, defaults=standing, prefix="standing.")
         )
         self.stance = StanceController(
-            declare_config(self, StanceControllerConfig, prefix="stance.")
+            declare_config(self, StanceControllerConfig, prefix="stance."),
+            declare_config(self, MpcConfig, prefix="mpc."),
         )
         self._pub_command = self.create_publisher(
             JointState, topics.JOINT_COMMANDS.name, control_qos

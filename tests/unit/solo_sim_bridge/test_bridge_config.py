@@ -1,0 +1,93 @@
+"""BridgeConfig: typed defaults, derived values, and validation that names the field."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from solo_sim_bridge.config import BridgeConfig
+
+
+def test_defaults() -> None:
+    cfg = BridgeConfig()
+    assert cfg.mode == "lockstep"
+    assert cfg.substeps == 2
+    assert cfg.control_period_ns == 2_000_000
+    assert cfg.expected_node_names == ()
+
+
+@pytest.mark.parametrize(
+    ("control_period", "physics_dt", "substeps", "period_ns"),
+    [(0.002, 0.001, 2, 2_000_000), (0.001, 0.001, 1, 1_000_000), (0.005, 0.0005, 10, 5_000_000)],
+)
+def test_substeps(control_period: float, physics_dt: float, substeps: int, period_ns: int) -> None:
+    cfg = BridgeConfig(control_period=control_period, physics_dt=physics_dt)
+    assert cfg.substeps == substeps
+    assert cfg.control_period_ns == period_ns
+
+
+@pytest.mark.parametrize(
+    ("text", "names"),
+    [
+        ("stance_controller,recorder", ("stance_controller", "recorder")),
+        (" a , ,b ,", ("a", "b")),
+        ("", ()),
+    ],
+)
+def test_expected_node_names(text: str, names: tuple[str, ...]) -> None:
+    assert BridgeConfig(expected_nodes=text).expected_node_names == names
+
+
+@pytest.mark.parametrize(
+    "field",
+    [
+        "control_period",
+        "physics_dt",
+        "lockstep_timeout",
+        "startup_timeout",
+        "watchdog_timeout",
+        "friction",
+        "fall_tilt",
+    ],
+)
+@pytest.mark.parametrize("value", [0.0, -0.1, math.nan, math.inf, "1"])
+def test_positive_fields(field: str, value: object) -> None:
+    with pytest.raises(ValueError, match=f"^{field} must be a finite number > 0"):
+        BridgeConfig(**{field: value})
+
+
+@pytest.mark.parametrize("field", ["watchdog_damping", "duration", "fall_height"])
+@pytest.mark.parametrize("value", [-1e-3, math.nan, math.inf, None])
+def test_non_negative_fields(field: str, value: object) -> None:
+    with pytest.raises(ValueError, match=f"^{field} must be a finite number >= 0"):
+        BridgeConfig(**{field: value})
+
+
+@pytest.mark.parametrize("field", ["watchdog_damping", "duration", "fall_height"])
+def test_non_negative_fields_accept_zero(field: str) -> None:
+    assert getattr(BridgeConfig(**{field: 0.0}), field) == 0.0
+
+
+@pytest.mark.parametrize("mode", ["", "LOCKSTEP", "sim", None])
+def test_bad_mode(mode: object) -> None:
+    with pytest.raises(ValueError, match="^mode must be one of"):
+        BridgeConfig(mode=mode)
+
+
+@pytest.mark.parametrize(("control_period", "physics_dt"), [(0.0025, 0.001), (0.0005, 0.001)])
+def test_control_period_must_be_whole_multiple(control_period: float, physics_dt: float) -> None:
+    with pytest.raises(ValueError, match="^control_period .* whole multiple of physics_dt"):
+        BridgeConfig(control_period=control_period, physics_dt=physics_dt)
+
+
+def test_negative_seed() -> None:
+    with pytest.raises(ValueError, match="^seed must be >= 0"):
+        BridgeConfig(seed=-1)
+
+
+def test_frozen() -> None:
+    cfg = BridgeConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.mode = "realtime"  # type: ignore[misc]
