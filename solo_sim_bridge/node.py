@@ -51,6 +51,10 @@ from solo_sim_bridge.scenario import Scenario, load_scenario
 from solo_sim_bridge.sim import SimReading, SoloSim
 
 STARTUP_REPUBLISH_S = 1.0  # s wall: re-send tick 0 while no controller has answered it
+# s wall: once every expected node is in the graph, wait this long before tick 0 so that their
+# endpoints have matched each other too (a tick-0 message sent to an unmatched reader is lost,
+# and the chain would stall on it).
+GRAPH_SETTLE_S = 1.0
 SUPERVISION_PERIOD_S = 0.01  # s wall: how often timeouts are checked
 PARAMETER_CALL_TIMEOUT_S = 2.0  # s wall: longest wait for the gait node to accept a change
 LOG_THROTTLE_S = 1.0  # s: repeated rejections are logged at most this often
@@ -122,6 +126,7 @@ class SimBridgeNode(Node):
         self._awaiting_since = time.monotonic()
         self._startup_began = time.monotonic()
         self._last_tick0_publish = 0.0
+        self._graph_complete_since: float | None = None
         self._pending_parameter_call = None
         self._pending_since = 0.0
         self._next_command = 0
@@ -386,8 +391,14 @@ class SimBridgeNode(Node):
     # ------------------------------------------------------------------ supervision
     def _graph_ready(self) -> bool:
         present = set(self.get_node_names())
-        missing = [n for n in self.config.expected_node_names if n not in present]
-        return not missing
+        if any(n not in present for n in self.config.expected_node_names):
+            self._graph_complete_since = None
+            return False
+        now = time.monotonic()
+        if self._graph_complete_since is None:
+            self._graph_complete_since = now
+        settle = GRAPH_SETTLE_S if self.config.expected_node_names else 0.0
+        return now - self._graph_complete_since >= settle
 
     def _supervise(self) -> None:
         now = time.monotonic()

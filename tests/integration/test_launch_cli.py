@@ -65,6 +65,8 @@ def test_launch_stands_and_records(
         os.environ["ROS_DOMAIN_ID"],
         "--log-dir",
         str(tmp_path / "logs"),
+        "--graph",
+        "stand",  # the foundation graph: sim bridge + standing controller
     ]
     if single_process:
         args.append("--single-process")
@@ -76,6 +78,7 @@ def test_launch_stands_and_records(
     summary = json.loads(summary_path.read_text())
     assert summary["status"] == "completed"
     assert summary["single_process"] is single_process
+    assert summary["graph"] == "stand"
     run = summary["bridge"]
     assert run["fell"] is False
     assert run["sim_time_s"] == pytest.approx(DURATION_S)

@@ -208,9 +208,7 @@ def test_bad_commands_are_rejected_and_the_robot_keeps_standing(
         nodes.append(StanceNode(context=ros_context))
         bad = BadCommander(context=ros_context)
         nodes.append(bad)
-        bridge = _bridge(
-            ros_context, _scenario(tmp_path, 1.0), "stance_controller,bad_commander"
-        )
+        bridge = _bridge(ros_context, _scenario(tmp_path, 1.0), "stance_controller,bad_commander")
         nodes.append(bridge)
         _run(ros_context, nodes, bridge, ros_spin_until)
         summary = bridge.summary()
@@ -238,9 +236,7 @@ class TickAnswerer(Node):
         self._until = answer_until_ns
         self._standing = StandingController()
         self._pub = self.create_publisher(JointState, topics.JOINT_COMMANDS.name, CONTROL_QOS)
-        self.create_subscription(
-            JointState, topics.JOINT_STATES.name, self._on_joints, CONTROL_QOS
-        )
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, CONTROL_QOS)
         self.states: dict[int, convert.JointArrays] = {}
         self.answered = 0
 

@@ -54,14 +54,18 @@ def _equilibrium_residual(
     fz = weight_distribution(feet, com, stance, pin.computeTotalMass(model) * GRAVITY)
     applied = np.concatenate([np.zeros(6), tau_ff])
     for i, name in enumerate(FOOT_NAMES):
-        jac = pin.computeFrameJacobian(model, data, q, model.getFrameId(name), pin.LOCAL_WORLD_ALIGNED)
+        jac = pin.computeFrameJacobian(
+            model, data, q, model.getFrameId(name), pin.LOCAL_WORLD_ALIGNED
+        )
         applied += jac[:3].T @ np.array([0.0, 0.0, fz[i]])
     return gravity - applied
 
 
 def test_zero_pd_error_at_the_standing_pose(controller: StandingController) -> None:
     tau = controller.torques(STANDING_JOINT_POSITIONS, np.zeros(12))
-    np.testing.assert_allclose(tau, controller.feedforward(STANDING_JOINT_POSITIONS, LEVEL, ALL_FEET))
+    np.testing.assert_allclose(
+        tau, controller.feedforward(STANDING_JOINT_POSITIONS, LEVEL, ALL_FEET)
+    )
     assert np.all(np.abs(tau) < TORQUE_LIMIT_NM)  # not clamped: the ff alone is well inside
     # Legs mirror: left and right HAA opposite, front and hind HFE/KFE opposite.
     np.testing.assert_allclose(tau[0], -tau[3], atol=1e-3)
@@ -109,7 +113,9 @@ def test_feedforward_with_wrong_forces_does_not_balance(controller: StandingCont
 
 def _feet_and_com(seed: int) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
-    feet = np.array([[0.19, 0.15, 0.0], [0.19, -0.15, 0.0], [-0.19, 0.15, 0.0], [-0.19, -0.15, 0.0]])
+    feet = np.array(
+        [[0.19, 0.15, 0.0], [0.19, -0.15, 0.0], [-0.19, 0.15, 0.0], [-0.19, -0.15, 0.0]]
+    )
     feet += rng.uniform(-0.03, 0.03, (4, 3))
     com = np.array([*rng.uniform(-0.03, 0.03, 2), 0.22])
     return feet, com
@@ -138,7 +144,6 @@ def test_weight_distribution_carries_the_weight_with_no_moment(
 
 
 def test_weight_distribution_symmetric_stand_is_even() -> None:
-    feet, _ = _feet_and_com(0)
     feet = np.array([[0.2, 0.15, 0.0], [0.2, -0.15, 0.0], [-0.2, 0.15, 0.0], [-0.2, -0.15, 0.0]])
     f = weight_distribution(feet, np.array([0.0, 0.0, 0.2]), ALL_FEET, 20.0)
     np.testing.assert_allclose(f, 5.0)

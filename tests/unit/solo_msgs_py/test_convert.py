@@ -308,7 +308,11 @@ def test_imu_rejects_nan_orientation_and_wrong_length() -> None:
 
 # --------------------------------------------------------------------------- odometry
 def test_odometry_round_trip_with_covariance() -> None:
-    pos, lin, ang = np.array([1.0, -2.0, 0.24]), np.array([0.3, 0.1, -0.05]), np.array([0.0, 0.1, 1.2])
+    pos, lin, ang = (
+        np.array([1.0, -2.0, 0.24]),
+        np.array([0.3, 0.1, -0.05]),
+        np.array([0.0, 0.1, 1.2]),
+    )
     pose_cov, twist_cov = np.arange(1.0, 7.0), np.arange(7.0, 13.0)
     msg = convert.odometry_to_msg(
         STAMP_NS, "odom", pos, QUAT, lin, ang, pose_cov, twist_cov, child_frame_id="base_link"

@@ -86,7 +86,12 @@ def _sample(type_name: str) -> object:
             4_000_000, QUAT, [0.1, 0.2, 0.3], [0.0, 0.0, 9.81]
         ),
         "nav_msgs/msg/Odometry": convert.odometry_to_msg(
-            6_000_000, "world", [1.0, 2.0, 0.24], QUAT, [0.5, 0.0, 0.0], [0.0, 0.0, 0.2],
+            6_000_000,
+            "world",
+            [1.0, 2.0, 0.24],
+            QUAT,
+            [0.5, 0.0, 0.0],
+            [0.0, 0.0, 0.2],
             pose_covariance_diag=np.arange(1.0, 7.0),
         ),
         "geometry_msgs/msg/Twist": convert.twist_to_msg(0.5, -0.1, 0.25),

@@ -132,7 +132,7 @@ def test_explicit_log_time_overrides_the_stamp(tmp_path: Path) -> None:
     assert writer.write("/clock", data, receive_time_ns=55, log_time_ns=99) == 99
     writer.close()
     with open(path, "rb") as f:
-        (_, _, message), = make_reader(f, validate_crcs=True).iter_messages()
+        ((_, _, message),) = make_reader(f, validate_crcs=True).iter_messages()
     assert (message.log_time, message.publish_time) == (99, 55)
 
 
@@ -148,10 +148,14 @@ def test_rosbags_reads_and_deserialises(tmp_path: Path) -> None:
         }
         got: dict[str, list] = {}
         for connection, timestamp, raw in reader.messages():
-            got.setdefault(connection.topic, []).append((timestamp, reader.deserialize(raw, connection.msgtype)))
+            got.setdefault(connection.topic, []).append(
+                (timestamp, reader.deserialize(raw, connection.msgtype))
+            )
     assert {t: len(v) for t, v in got.items()} == {t: len(v) for t, v in expected.items()}
     for k, (timestamp, js) in enumerate(got["/joint_states"]):
-        original = deserialize_message(expected["/joint_states"][k], message_class(topics.JOINT_STATES.type_name))
+        original = deserialize_message(
+            expected["/joint_states"][k], message_class(topics.JOINT_STATES.type_name)
+        )
         assert timestamp == START_NS + k * TICK_NS
         assert list(js.name) == list(original.name)
         np.testing.assert_array_equal(js.position, original.position)
@@ -209,7 +213,8 @@ def test_recover_makes_a_complete_file(tmp_path: Path) -> None:
         summary = reader.get_summary()
         assert summary is not None and summary.statistics.message_count == len(readable)
         records = [
-            (c.topic, m.log_time, bytes(m.data)) for _, c, m in reader.iter_messages(log_time_order=False)
+            (c.topic, m.log_time, bytes(m.data))
+            for _, c, m in reader.iter_messages(log_time_order=False)
         ]
     assert records == readable
     with AnyReader([fixed]) as reader:

@@ -175,7 +175,11 @@ def test_malformed_value_is_named(case: str, data: Any, match: str) -> None:
         ("commands", [{"t": 2.0, "vx": 0.1}, {"t": 1.0, "vx": 0.2}], r"commands\[1\]\.t"),
         (
             "gait_changes",
-            [{"t": 3.0, "step_period": 0.3}, {"t": 4.0, "gait": "walk"}, {"t": 3.5, "gait": "trot"}],
+            [
+                {"t": 3.0, "step_period": 0.3},
+                {"t": 4.0, "gait": "walk"},
+                {"t": 3.5, "gait": "trot"},
+            ],
             r"gait_changes\[2\]\.t",
         ),
         (
@@ -194,7 +198,9 @@ def test_unsorted_times_rejected(section: str, entries: list, key: str) -> None:
 
 
 def test_equal_times_are_allowed() -> None:
-    sc = parse_scenario({"duration": 2.0, "commands": [{"t": 1.0, "vx": 0.1}, {"t": 1.0, "vx": 0.2}]})
+    sc = parse_scenario(
+        {"duration": 2.0, "commands": [{"t": 1.0, "vx": 0.1}, {"t": 1.0, "vx": 0.2}]}
+    )
     assert sc.command_at(1.0).vx == 0.2
 
 

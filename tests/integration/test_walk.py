@@ -1,0 +1,165 @@
+"""The whole locomotion graph in one executor: Solo-12 trots on estimated state.
+
+Each test builds the walk graph (estimator, gait, swing, stance MPC, sim bridge, recorder) in a
+fresh rclpy context and runs a short lockstep scenario to its end, bounded by a deadline.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rcl_interfaces.srv import SetParameters
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from solo_estimator.node import EstimatorNode
+from solo_gait.node import GaitNode
+from solo_mpc.node import StanceNode
+from solo_msgs_py import topics
+from solo_msgs_py.spinning import make_executor
+from solo_sim_bridge.node import SimBridgeNode, _parameter_msg
+from solo_sim_bridge.recorder import RecorderNode
+from solo_swing.node import SwingNode
+
+RUN_DEADLINE_S = 240.0  # s wall: a 2 s trot takes ~10 s here; generous for a loaded CI machine
+LOCKSTEP_TIMEOUT_S = 5.0  # s wall: never step on without a command (keeps runs deterministic)
+
+
+def _write_scenario(path: Path, duration: float, vx: float) -> Path:
+    path.write_text(
+        f"duration: {duration}\ngait: trot\ncommands:\n"
+        f"  - {{t: 0.0, vx: 0.0}}\n  - {{t: 0.3, vx: {vx}}}\nsensor_noise: true\n"
+    )
+    return path
+
+
+def _run_walk_graph(context, spin_until, scenario: Path, record: Path) -> SimBridgeNode:
+    controllers = [
+        EstimatorNode(context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]),
+        GaitNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("use_sim_time", value=True),
+                Parameter("gait", value="trot"),
+            ],
+        ),
+        SwingNode(context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]),
+        StanceNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("use_sim_time", value=True),
+                Parameter("controller", value="mpc"),
+            ],
+        ),
+    ]
+    recorder = RecorderNode(path=str(record), context=context)
+    expected = ",".join([n.get_name() for n in controllers] + [topics.RECORDER_NODE])
+    bridge = SimBridgeNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("scenario_path", value=str(scenario)),
+            Parameter("expected_nodes", value=expected),
+            Parameter("lockstep_timeout", value=LOCKSTEP_TIMEOUT_S),
+        ],
+    )
+    nodes = [*controllers, recorder, bridge]
+    executor = make_executor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: bridge.done, RUN_DEADLINE_S), "run did not finish"
+        spin_until(executor, lambda: False, 0.3)  # drain the last ticks into the recorder
+    finally:
+        recorder.close()
+        for node in nodes:
+            executor.remove_node(node)
+            node.destroy_node()
+    return bridge
+
+
+def _read(path: Path, topic: str) -> list[tuple[int, object]]:
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return [
+            (msg.log_time, decoded)
+            for _, _, msg, decoded in reader.iter_decoded_messages(topics=[topic])
+        ]
+
+
+def test_trot_moves_forward_on_estimated_state(ros_context, ros_spin_until, tmp_path):
+    scenario = _write_scenario(tmp_path / "trot.yaml", duration=2.0, vx=0.3)
+    bridge = _run_walk_graph(ros_context, ros_spin_until, scenario, tmp_path / "trot.mcap")
+    assert not bridge.fell
+    assert bridge.stats["lockstep_timeouts"] == 0
+    truth = _read(tmp_path / "trot.mcap", "/sim/ground_truth")
+    x = np.array([m.pose.pose.position.x for _, m in truth])
+    y = np.array([m.pose.pose.position.y for _, m in truth])
+    z = np.array([m.pose.pose.position.z for _, m in truth])
+    assert x[-1] > 0.25, f"moved only {x[-1]:.3f} m forward"
+    assert abs(y[-1]) < 0.1
+    assert z.min() > 0.2
+    estimate = _read(tmp_path / "trot.mcap", "/state_estimate")
+    assert len(estimate) == len(truth)
+    est_z = np.array([m.pose.pose.position.z for _, m in estimate])
+    np.testing.assert_allclose(est_z, z[: len(est_z)], atol=0.01)
+    contacts = np.array([m.effort for _, m in _read(tmp_path / "trot.mcap", "/sim/foot_contacts")])
+    # Feet really leave the ground: each foot is unloaded for a good part of the run.
+    unloaded = (contacts < 1.0).mean(axis=0)
+    assert np.all(unloaded > 0.2), f"fraction of time each foot is in the air: {unloaded}"
+
+
+def test_walk_is_deterministic_in_lockstep(ros_context, ros_spin_until, tmp_path):
+    scenario = _write_scenario(tmp_path / "trot.yaml", duration=0.8, vx=0.3)
+    runs = []
+    for k in range(2):
+        bag = tmp_path / f"run{k}.mcap"
+        _run_walk_graph(ros_context, ros_spin_until, scenario, bag)
+        runs.append(
+            [(t, tuple(m.position), tuple(m.effort)) for t, m in _read(bag, "/joint_states")]
+        )
+    assert len(runs[0]) == len(runs[1]) > 300
+    assert runs[0] == runs[1]
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "accepted"),
+    [
+        ("duty_factor", 0.65, True),
+        ("duty_factor", 1.5, False),
+        ("step_period", 0.01, False),
+        ("gait", "gallop", False),
+        ("gait", "walk", True),
+    ],
+)
+def test_gait_parameters_through_the_parameter_service(
+    ros_context, ros_spin_until, name, value, accepted
+):
+    gait = GaitNode(context=ros_context, parameter_overrides=[Parameter("gait", value="trot")])
+    client_node = Node("param_client", context=ros_context)
+    client = client_node.create_client(SetParameters, f"{topics.GAIT_NODE}/set_parameters")
+    executor = make_executor(context=ros_context)
+    executor.add_node(gait)
+    executor.add_node(client_node)
+    try:
+        assert ros_spin_until(executor, client.service_is_ready, 10.0)
+        before = gait.planner.config
+        future = client.call_async(SetParameters.Request(parameters=[_parameter_msg(name, value)]))
+        assert ros_spin_until(executor, future.done, 10.0)
+        result = future.result().results[0]
+        assert result.successful is accepted
+        if accepted:
+            assert getattr(gait.planner.config, name) == value
+            if name == "gait":  # a new template brings its nominal duty factor along
+                assert gait.get_parameter("duty_factor").value == 0.75
+        else:
+            assert name in result.reason
+            assert gait.planner.config == before
+            assert gait.get_parameter(name).value == getattr(before, name)
+    finally:
+        for node in (gait, client_node):
+            executor.remove_node(node)
+            node.destroy_node()
