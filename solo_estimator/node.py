@@ -8,8 +8,12 @@ timing. Before any plan arrives (start-up, ``stand``) every foot is trusted.
 
 Bad input is rejected with a logged reason and the last estimate stands: NaN or wrong-length data
 in the converters, implausible samples (:class:`~solo_estimator.estimator.SensorRejected`) in the
-core. A reset re-initialises the filter from the current sensors: the ``reset`` parameter
-(set it to true) or the ``~/reset`` service (std_srvs/Trigger).
+core. A reset re-initialises the filter from the current sensors: the ``reset`` parameter (set
+it to true) or the ``~/reset`` service (std_srvs/Trigger).
+
+With the ``ground_truth_passthrough`` parameter (a cheat mode for controller tests only) the
+node republishes ``sim/ground_truth`` as ``state_estimate`` instead, with the same stamps, so the
+controllers can be tested on perfect state.
 """
 
 from __future__ import annotations
@@ -54,6 +58,8 @@ class EstimatorNode(Node):
         super().__init__(topics.ESTIMATOR_NODE, **node_kwargs)
         self.declare_parameter("control_period", 0.002)
         self.declare_parameter("reset", False)
+        self.declare_parameter("ground_truth_passthrough", False)
+        self.passthrough = bool(self.get_parameter("ground_truth_passthrough").value)
         self._period_ns = convert.seconds_to_ns(self.get_parameter("control_period").value)
         self.estimator = StateEstimator(config)
         self._pub = self.create_publisher(Odometry, topics.STATE_ESTIMATE.name, control_qos)
@@ -63,13 +69,28 @@ class EstimatorNode(Node):
         self._pending: tuple[int, dict] | None = None
         self._reset_requested = False
         self.rejected = 0
-        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
-        self.create_subscription(Imu, topics.IMU.name, self._on_imu, control_qos)
-        self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, control_qos)
+        if self.passthrough:
+            self.get_logger().warning(
+                "ground_truth_passthrough: publishing the simulator's ground truth as the "
+                "state estimate (cheat mode, for controller tests only)"
+            )
+            self.create_subscription(
+                Odometry, topics.GROUND_TRUTH.name, self._on_ground_truth, control_qos
+            )
+        else:
+            self.create_subscription(
+                JointState, topics.JOINT_STATES.name, self._on_joints, control_qos
+            )
+            self.create_subscription(Imu, topics.IMU.name, self._on_imu, control_qos)
+            self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, control_qos)
         self.create_service(Trigger, "~/reset", self._on_reset_service)
         self.add_on_set_parameters_callback(self._on_parameters)
 
     # ------------------------------------------------------------------ inputs
+    def _on_ground_truth(self, msg: Odometry) -> None:
+        msg.header.frame_id = topics.ODOM_FRAME  # odom starts equal to world
+        self._pub.publish(msg)
+
     def _on_joints(self, msg: JointState) -> None:
         try:
             joints = convert.joint_state_from_msg(msg)
