@@ -59,6 +59,7 @@ WALKING_COMMAND_THRESHOLD = 1e-6  # m/s and rad/s: a plan command above this mea
 N_FEET = 4
 FULL_TRUST = np.ones(N_FEET)  # before the first gait plan every foot is trusted, as in the node
 EXIT_INPUT_ERROR = 2  # process exit code for a missing/unusable bag or a bad option
+SETTLING_TIME_S = 0.1  # s after the first tick: a filter started mid-run has caught up by then
 PLOT_DPI = 110  # dots per inch of the --plot PNG
 PLOT_SIZE_IN = (12.0, 11.0)  # inches, width x height of the --plot figure
 
@@ -100,9 +101,9 @@ class Trajectory:
     linear_velocity_body: np.ndarray
 
     def __post_init__(self) -> None:
-        n = np.shape(self.stamp_ns)[0] if np.ndim(self.stamp_ns) == 1 else -1
-        if n < 0:
+        if np.ndim(self.stamp_ns) != 1:
             raise ValueError(f"stamp_ns must be 1-D, got shape {np.shape(self.stamp_ns)}")
+        n = len(self)
         for name, width in (
             ("position", 3),
             ("quaternion_xyzw", 4),
@@ -289,7 +290,12 @@ def load_recording(path: str | Path) -> Recording:
                     raise ReplayInputError(
                         f"{raw.topic} has type {raw.type_name!r}, expected {expected_type!r}"
                     )
-                msg = decoders[expected_type](raw.data)
+                try:
+                    msg = decoders[expected_type](raw.data)
+                except Exception as exc:  # the CDR decoder raises many kinds on bad bytes
+                    raise ReplayInputError(
+                        f"{path}: undecodable {raw.topic} message: {exc!r}"
+                    ) from exc
                 try:
                     if raw.topic == _JOINT_STATES:
                         sample = convert.joint_state_from_msg(msg)
@@ -307,13 +313,9 @@ def load_recording(path: str | Path) -> Recording:
                         sample = convert.odometry_from_msg(msg)
                         odometry[raw.topic][sample.stamp_ns] = sample
                 except ValueError:
-                    skipped += 1
+                    skipped += 1  # the node rejects such a message and carries on
     except (McapError, OSError) as exc:
         raise ReplayInputError(f"cannot read {path}: {exc}") from exc
-    except (ValueError, IndexError, KeyError) as exc:  # undecodable CDR
-        if isinstance(exc, ReplayInputError):
-            raise
-        raise ReplayInputError(f"cannot decode {path}: {exc}") from exc
 
     for topic, found in (
         (_JOINT_STATES, joints),
@@ -490,10 +492,13 @@ def compute_metrics(
     )
 
 
-def compare_estimates(a: Trajectory, b: Trajectory) -> EstimateDifference:
-    """Largest difference between estimates ``a`` and ``b`` over their common stamps (see
-    ``EstimateDifference``). Raises ``ValueError`` if they share no stamp."""
-    common, ia, ib = _common(a, b, None)
+def compare_estimates(
+    a: Trajectory, b: Trajectory, t_from_s: float | None = None
+) -> EstimateDifference:
+    """Largest difference between estimates ``a`` and ``b`` over their common stamps at or
+    after ``t_from_s`` (s; None: all), see ``EstimateDifference``. Raises ``ValueError`` if
+    they share no such stamp."""
+    common, ia, ib = _common(a, b, t_from_s)
     if common.size == 0:
         raise ValueError("the two estimates share no stamp")
     pa, pb = a.position[ia].copy(), b.position[ib].copy()
@@ -520,7 +525,9 @@ def replay_report(
 ) -> dict:
     """All metrics as a JSON-ready dict: offline and recorded estimates, whole run and walking
     part (from ``walking_from_s`` s, default the first non-zero plan command; absent if none),
-    and the offline-vs-recorded difference (None without ``/state_estimate``)."""
+    and the offline-vs-recorded difference (None without ``/state_estimate``), over all ticks
+    and from ``SETTLING_TIME_S`` after the first one (a bag cut from a longer run starts the
+    offline filter afresh where the live one had history: expect a short start-up transient)."""
     walk_from = walking_start_s(recording.plans) if walking_from_s is None else walking_from_s
 
     def score(estimate: Trajectory) -> dict:
@@ -533,6 +540,16 @@ def replay_report(
         return scores
 
     recorded = recording.recorded_estimate
+    difference = settled = None
+    if recorded is not None:
+        difference = compare_estimates(result.estimate, recorded).as_dict()
+        first_tick_s = convert.seconds(int(recording.sensors.stamp_ns[0]))
+        try:
+            settled = compare_estimates(
+                result.estimate, recorded, first_tick_s + SETTLING_TIME_S
+            ).as_dict()
+        except ValueError:
+            settled = None  # the bag is shorter than the settling time
     return {
         "bag": recording.path,
         "velocity_frame": "base_link",
@@ -546,9 +563,10 @@ def replay_report(
         "walking_from_s": walk_from,
         "offline": score(result.estimate),
         "recorded": score(recorded) if recorded is not None else None,
-        "offline_vs_recorded": (
-            compare_estimates(result.estimate, recorded).as_dict() if recorded is not None else None
-        ),
+        "first_tick_s": convert.seconds(int(recording.sensors.stamp_ns[0])),
+        "offline_vs_recorded": difference,
+        "offline_vs_recorded_settled": settled,
+        "settling_time_s": SETTLING_TIME_S,
     }
 
 
@@ -600,14 +618,27 @@ def format_report(report: dict) -> str:
         text = "-" if metrics is None else f"{metrics['t_start_s']:.3f}..{metrics['t_end_s']:.3f}"
         row += f"{text:>22s}"
     lines.append(row)
-    diff = report["offline_vs_recorded"]
-    if diff is not None:
-        lines += [
-            "",
-            f"offline vs recorded /state_estimate over {diff['n_samples']} ticks: max |Δp| "
-            f"{diff['max_position_m']:.3g} m, max |Δv| {diff['max_velocity_m_s']:.3g} m/s, "
-            f"max rotation {diff['max_orientation_rad']:.3g} rad",
-        ]
+    if report["offline_vs_recorded"] is not None:
+        lines.append("")
+        lines.append("offline vs recorded /state_estimate (xy relative to the first tick):")
+        for label, diff in (
+            ("all ticks", report["offline_vs_recorded"]),
+            (
+                f"from first tick + {report['settling_time_s']} s",
+                report["offline_vs_recorded_settled"],
+            ),
+        ):
+            if diff is not None:
+                lines.append(
+                    f"  {label} ({diff['n_samples']} ticks): max |Δp| {diff['max_position_m']:.3g}"
+                    f" m, max |Δv| {diff['max_velocity_m_s']:.3g} m/s, max rotation "
+                    f"{diff['max_orientation_rad']:.3g} rad"
+                )
+        if report["first_tick_s"] > 0.0:
+            lines.append(
+                f"  (the bag starts at t = {report['first_tick_s']:.3f} s: the offline filter "
+                "starts afresh there, the live one had history)"
+            )
     return "\n".join(lines)
 
 
@@ -626,10 +657,10 @@ def plot_replay(
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    series = [("truth", truth, "k", 2.0)]
-    series.append(("offline", offline, "tab:blue", 1.2))
+    series = [("truth", truth, "k", 2.0, "-")]
+    series.append(("offline", offline, "tab:blue", 1.4, "-"))
     if recorded is not None:
-        series.append(("recorded", recorded, "tab:orange", 1.0))
+        series.append(("recorded", recorded, "tab:orange", 1.0, "--"))
     fig, axes = plt.subplots(4, 2, figsize=PLOT_SIZE_IN, sharex=True)
     panels = (
         ("x [m]", lambda tr: tr.position[:, 0]),
@@ -641,7 +672,7 @@ def plot_replay(
         ("roll [deg]", lambda tr: np.degrees(roll_pitch_yaw(tr.quaternion_xyzw)[:, 0])),
         ("pitch [deg]", lambda tr: np.degrees(roll_pitch_yaw(tr.quaternion_xyzw)[:, 1])),
     )
-    for label, trajectory, colour, width in series:
+    for label, trajectory, colour, width, style in series:
         shown = trajectory
         if trajectory is not truth and len(trajectory):
             common, ie, it = _common(trajectory, truth, None)
@@ -649,8 +680,10 @@ def plot_replay(
                 offset = np.zeros(3)
                 offset[:2] = truth.position[it[0], :2] - trajectory.position[ie[0], :2]
                 shown = dataclasses.replace(trajectory, position=trajectory.position + offset)
-        for ax, (title, value) in zip(axes.ravel(), panels, strict=True):
-            ax.plot(shown.t, value(shown), color=colour, linewidth=width, label=label)
+        for ax, (_, value) in zip(axes.ravel(), panels, strict=True):
+            ax.plot(
+                shown.t, value(shown), color=colour, linewidth=width, linestyle=style, label=label
+            )
     for ax, (title, _) in zip(axes.ravel(), panels, strict=True):
         ax.set_ylabel(title)
         ax.grid(True, alpha=0.3)
@@ -711,7 +744,9 @@ def apply_config_overrides(
         key, sep, text = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise ValueError(f"--config-override {item!r}: expected key=value")
+            raise ValueError(
+                f"--config-override {item!r}: expected key=value (put BAG before the overrides)"
+            )
         config = _override(config, key.split("."), text, key)  # type: ignore[assignment]
     return config
 
@@ -721,17 +756,21 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m solo_estimator.replay",
         description=(
-            "Re-run the state estimator offline on a recording's /joint_states + /imu (contact "
-            "trust from the previous tick's /gait/plan, as the live node does) and print its "
-            "error against /sim/ground_truth, next to the error of the recorded "
-            "/state_estimate. Velocities are compared in base_link; xy drift is the error of "
-            "the displacement over the scored interval."
+            "Re-run the state estimator offline on a recording's /joint_states + /imu\n"
+            "(contact trust from the previous tick's /gait/plan, as the live node does) and\n"
+            "print its error against /sim/ground_truth next to the error of the recorded\n"
+            "/state_estimate, for the whole run and for the walking part, and the largest\n"
+            "offline-vs-recorded difference.\n\n"
+            "Metrics: base velocity RMSE in base_link (the Odometry twist convention), height\n"
+            "RMSE, xy drift at the end (error of the displacement over the interval: odom\n"
+            "starts at the reset point), roll and pitch RMSE (ZYX Euler angles)."
         ),
         epilog=(
             "examples:\n"
             "  python -m solo_estimator.replay bags/trot.mcap --plot /tmp/trot.png\n"
             "  python -m solo_estimator.replay bags/trot.mcap --json "
             "--config-override base.accel_noise_density=0.5 rolling_feet=false\n"
+            "Put BAG before --config-override (which takes several values).\n"
             "exit status: 0 ok, 2 missing/unusable bag or bad option."
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,

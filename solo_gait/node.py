@@ -9,11 +9,19 @@ parameter services: ``gait``, ``duty_factor``, ``crab_angle``, ``step_period``, 
 (and ``blend_time``). A rejected value keeps the old one and the reason is returned to the caller
 and logged. Changing ``gait`` alone takes that template's nominal duty factor.
 
+Swing-time guard: a leg's swing lasts (1 − β)·T. Raising β at a fixed period shortens the swing
+(a walk at β 0.75 and T 0.3 s would swing in 75 ms, beyond what the 2.7 Nm motors can track),
+so the node lengthens the period in force to keep the swing at least ``min_swing_duration``:
+T = max(T_requested, min_swing_duration / (1 − β)). The change goes through the scheduler like
+any other, so it is blended and no phase jumps; ``step_period`` then reads the period in force.
+
 ``cmd_vel`` is validated at the boundary and rate-limited (``max_linear_acceleration``,
 ``max_yaw_acceleration``) so a step in the command does not kick the MPC.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import rclpy
@@ -29,7 +37,7 @@ from sensor_msgs.msg import JointState
 
 from solo_gait.footstep import FootstepConfig
 from solo_gait.planner import GaitPlanner
-from solo_gait.scheduler import GaitConfig
+from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_msg
 from solo_msgs_py.local_dds import configure_local_dds
@@ -45,6 +53,7 @@ BODY_HEIGHT = 0.24  # m, base height the stance MPC tracks
 # s, k of eq. 26: sqrt(h/g) at the body height, the capture-point gain of the MIT Cheetah
 # footstep heuristic; the planner's smaller default left a 0.1 m/s lateral drift when trotting.
 FOOTSTEP_FEEDBACK_GAIN = 0.15
+MIN_SWING_DURATION = 0.15  # s, shortest swing the guard allows (a 0.3 s trot swings 0.15 s)
 MAX_LINEAR_ACCELERATION = 1.0  # m/s^2, rate limit of the velocity command
 MAX_YAW_ACCELERATION = 3.0  # rad/s^2, rate limit of the yaw-rate command
 
@@ -73,9 +82,13 @@ class GaitNode(Node):
         self.declare_parameter("horizon_steps", HORIZON_STEPS)
         self.declare_parameter("horizon_dt", HORIZON_DT)
         self.declare_parameter("footstep_feedback_gain", FOOTSTEP_FEEDBACK_GAIN)
+        self.declare_parameter("min_swing_duration", MIN_SWING_DURATION)
         self.declare_parameter("max_linear_acceleration", MAX_LINEAR_ACCELERATION)
         self.declare_parameter("max_yaw_acceleration", MAX_YAW_ACCELERATION)
         values = {n: self.get_parameter(n).value for n in GAIT_PARAMETERS}
+        self._min_swing = float(self.get_parameter("min_swing_duration").value)
+        self._requested_period = float(values["step_period"])
+        values["step_period"] = self._guarded_period(GaitConfig(**values).duty_factor)
         footsteps = FootstepConfig(
             feedback_gain=float(self.get_parameter("footstep_feedback_gain").value)
         )
@@ -110,13 +123,39 @@ class GaitNode(Node):
             return SetParametersResult(successful=False, reason=f"{fixed[0]} is fixed at start-up")
         if not changes:
             return SetParametersResult(successful=True)
+        requested = dict(changes)
         try:
+            if "step_period" in changes or "duty_factor" in changes or "gait" in changes:
+                changes["step_period"] = self._guarded_period(
+                    self._target_duty_factor(changes), changes.get("step_period")
+                )
             config = self.planner.set_params(**changes)
         except (ValueError, TypeError) as exc:
-            self.get_logger().warning(f"gait parameters {changes} rejected: {exc}")
+            self.get_logger().warning(f"gait parameters {requested} rejected: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
+        if "step_period" in requested:
+            self._requested_period = float(requested["step_period"])
         self.get_logger().info(f"gait parameters now {config}")
         return SetParametersResult(successful=True)
+
+    def _target_duty_factor(self, changes: dict) -> float:
+        """The duty factor that ``changes`` lead to (a new template brings its own)."""
+        if "duty_factor" in changes:
+            return float(changes["duty_factor"])
+        if "gait" in changes:
+            return GaitConfig(gait=changes["gait"]).duty_factor
+        return float(self.planner.config.duty_factor)
+
+    def _guarded_period(self, duty_factor: float, requested: object = None) -> float:
+        """Period in force: the requested one, lengthened so the swing lasts long enough."""
+        period = self._requested_period if requested is None else requested
+        if isinstance(period, bool) or not isinstance(period, (int, float)):
+            raise ValueError(f"step_period must be a number, got {period!r}")
+        if requested is not None:  # the user's own value must be valid before the guard acts
+            replace(self.planner.config, step_period=float(period))
+        if duty_factor >= 1.0:
+            return float(period)
+        return float(min(max(period, self._min_swing / (1.0 - duty_factor)), MAX_STEP_PERIOD))
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
         """Keep the ROS parameters equal to the config in force (a gait change picks its own

@@ -7,6 +7,7 @@ only here, so a bag is self-describing and a reader never depends on positions.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,41 +108,50 @@ def gait_plan_to_msg(plan: GaitPlanData) -> JointState:
     return labelled_vector_to_msg(plan.stamp_ns, gait_plan_labels(schedule.shape[0]), values)
 
 
+@functools.cache
+def _labels_tuple(horizon_steps: int) -> tuple[str, ...]:
+    return tuple(gait_plan_labels(horizon_steps))
+
+
+_N_HEAD = len(_SCALARS) + len(_COMMAND)
+_N_PER_LEG = len(_PER_LEG_SCALARS) + 3 * len(_PER_LEG_VECTORS)
+
+
 def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
-    """Decode ``gait/plan``; ``ValueError`` naming the field on a malformed message."""
+    """Decode ``gait/plan``; ``ValueError`` naming the field on a malformed message.
+
+    Labels in the order :func:`gait_plan_labels` writes them take a fast path (one slice per
+    field); any other order is reordered by name first.
+    """
     n_schedule = sum(1 for n in msg.name if n.startswith("schedule/"))
     if n_schedule == 0 or n_schedule % N_LEGS:
         raise ValueError(f"gait/plan.name: {n_schedule} schedule labels, not a multiple of 4")
     horizon = n_schedule // N_LEGS
-    labels = gait_plan_labels(horizon)
+    labels = _labels_tuple(horizon)
     _, values = labelled_vector_from_msg(msg, labels, "gait/plan")
-    at = dict(zip(labels, values, strict=True))
-
-    def leg_scalar(name: str) -> np.ndarray:
-        return np.array([at[f"{leg}/{name}"] for leg in LEGS])
-
-    def leg_vector(name: str) -> np.ndarray:
-        return np.array([[at[f"{leg}/{name}/{a}"] for a in _XYZ] for leg in LEGS])
-
-    schedule = np.array([[at[f"schedule/k{k:02d}/{leg}"] for leg in LEGS] for k in range(horizon)])
+    head = values[:_N_HEAD]
+    legs = values[_N_HEAD : _N_HEAD + N_LEGS * _N_PER_LEG].reshape(N_LEGS, _N_PER_LEG)
+    n_scalars = len(_PER_LEG_SCALARS)
+    vectors = legs[:, n_scalars:].reshape(N_LEGS, len(_PER_LEG_VECTORS), 3)
+    schedule = values[_N_HEAD + N_LEGS * _N_PER_LEG :].reshape(horizon, N_LEGS)
     return GaitPlanData(
         stamp_ns=stamp_ns_of(msg.header.stamp),
-        phase=leg_scalar("phase"),
-        in_stance=leg_scalar("in_stance") > 0.5,
-        stance_progress=leg_scalar("stance_progress"),
-        swing_progress=leg_scalar("swing_progress"),
-        time_to_switch=leg_scalar("time_to_switch"),
+        phase=legs[:, 0].copy(),
+        in_stance=legs[:, 1] > 0.5,
+        stance_progress=legs[:, 2].copy(),
+        swing_progress=legs[:, 3].copy(),
+        time_to_switch=legs[:, 4].copy(),
         contact_schedule=schedule > 0.5,
-        horizon_dt=at["horizon_dt"],
-        foot_position_ref=leg_vector("foot_position_ref"),
-        foot_velocity_ref=leg_vector("foot_velocity_ref"),
-        foot_acceleration_ref=leg_vector("foot_acceleration_ref"),
-        foothold=leg_vector("foothold"),
-        command=np.array([at[c] for c in _COMMAND]),
-        body_height=at["body_height"],
-        step_period=at["step_period"],
-        duty_factor=at["duty_factor"],
-        swing_height=at["swing_height"],
+        horizon_dt=float(head[0]),
+        foot_position_ref=vectors[:, 0].copy(),
+        foot_velocity_ref=vectors[:, 1].copy(),
+        foot_acceleration_ref=vectors[:, 2].copy(),
+        foothold=vectors[:, 3].copy(),
+        command=head[len(_SCALARS) :].copy(),
+        body_height=float(head[1]),
+        step_period=float(head[2]),
+        duty_factor=float(head[3]),
+        swing_height=float(head[4]),
     )
 
 

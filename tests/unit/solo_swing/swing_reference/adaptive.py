@@ -1,0 +1,403 @@
+"""Adaptive computed-torque control of one swing leg (paper §IV-C, eq. 28-40, derived).
+
+Two laws share one parameter vector ``theta_hat`` (30,) (:mod:`solo_swing.dynamics`; the
+adapted subset is the full set by default or the paper's three axis inertias):
+
+**Slotine-Li (default, ``law="slotine_li"``)** - needs no joint acceleration:
+
+    e = q - q_des,  s = de + Lambda e,  dq_r = dq_des - Lambda e,  ddq_r = ddq_des - Lambda de
+    tau = M_hat ddq_r + C_hat(q, dq) dq_r + G_hat - K_D s = Y(q, dq, dq_r, ddq_r) theta_hat
+          + armature * ddq_r - K_D s
+    d theta_hat / dt = -Gamma^-1 Y^T s
+
+Closed loop ``M ds + (C + K_D) s = Y theta_tilde`` with ``theta_tilde = theta_hat - theta``;
+``V = 1/2 s^T M s + 1/2 theta_tilde^T Gamma theta_tilde`` gives ``dV = -s^T K_D s`` because
+``dM - 2C`` is skew (Christoffel C).
+
+**Paper's computed torque (``law="computed_torque"``)**, eq. 28-40 with the typos fixed
+(eq. 28 adds G, it does not subtract it):
+
+    tau = M_hat U + C_hat dq + G_hat,   U = ddq_des - Kp e - Kd de
+    dde + Kd de + Kp e = M_hat^-1 Y(q, dq, ddq) theta_tilde = Phi theta_tilde
+    x = [e; de],  dx = A x + B Phi theta_tilde,  A = [[0, I], [-Kp, -Kd]],  B = [0; I]
+    A^T P + P A = -Q,   d theta_hat / dt = -Gamma^-1 Phi^T B^T P x
+
+(from ``V = x^T P x + theta_tilde^T Gamma theta_tilde``). ``Y`` needs the measured joint
+acceleration: pass ``ddq`` to :meth:`AdaptiveComputedTorque.step`, or the controller
+differentiates ``dq`` and low-pass filters it (time constant ``acceleration_filter_tau``).
+
+``Gamma`` is diagonal, ``Gamma^-1 = gamma * diag(scale^2)`` with a typical magnitude
+``scale`` per parameter kind (mass, first moment, inertia), so one scalar ``gamma`` tunes
+parameters of very different sizes. Robustness: (1) box projection after every step keeps
+the estimates physical (masses and diagonal inertias positive and bounded, first moments and
+products bounded) - with a diagonal Gamma the clip is the exact projection in the Gamma
+metric, so V still does not increase; (2) a dead zone: no adaptation while the tracking
+error norm (``|s|`` for Slotine-Li, ``|x|`` for computed torque) is below ``dead_zone``,
+so sensor noise alone cannot make the estimates drift; (3) an update that would make
+``M_hat(q)`` at the current q nearly singular (smallest eigenvalue below half the
+armature) is refused; optionally (``physical_consistency=True``) a link whose updated
+parameters are not a physical body (mass > 0, positive-definite inertia about its centre of
+mass, :func:`solo_swing.dynamics.link_is_physical`) keeps its previous estimate, which makes
+``M_hat(q) >= armature`` at every q. It is off by default: with a fixed base several
+parameters do not affect the dynamics at all (e.g. the shoulder mass), stay at their wrong
+initial values, and then block the identifiable ones (bench leg after 30 cycles: rms
+error 0.029 rad with it, 0.003 rad without); (4) optional sigma-modification
+``- sigma (theta_hat - theta_0)`` (default off). The rotor armature is known and not adapted.
+Torques are not clipped here (the facade clips them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import scipy.linalg
+
+from swing_reference import dynamics as dyn
+from swing_reference.kinematics import check_vector
+
+LAW_SLOTINE_LI = "slotine_li"
+LAW_COMPUTED_TORQUE = "computed_torque"
+LAWS = (LAW_SLOTINE_LI, LAW_COMPUTED_TORQUE)
+ADAPT_FULL = "full"  # all 30 standard parameters
+ADAPT_AXIS_INERTIAS = "axis_inertias"  # the paper's alpha = (I1, I2, I3)
+ADAPTED_SETS = (ADAPT_FULL, ADAPT_AXIS_INERTIAS)
+
+STATUS_ADAPTED = "adapted"
+STATUS_DEAD_ZONE = "dead_zone"  # error inside the dead zone: estimates kept
+STATUS_FROZEN = "frozen"  # adaptation not requested this step
+STATUS_SATURATED = "saturated"  # torque beyond the given limit: the plant did not get it
+STATUS_REJECTED = "rejected"  # update (or a link's part of it) refused, see module doc
+
+# An update is refused when the smallest eigenvalue of M_hat(q) at the current q would
+# drop below this fraction of the smallest rotor armature (keeps M_hat(q) invertible).
+MIN_MASS_EIGENVALUE_FRACTION = 0.5  # dimensionless
+
+# Typical magnitudes per parameter kind, for the adaptation-gain scaling.
+MASS_SCALE = 0.1  # kg
+FIRST_MOMENT_SCALE = 0.01  # kg m
+INERTIA_SCALE = 1e-3  # kg m^2
+# Default physical bounds of a Solo-12 leg link (generous: the whole robot is 2.5 kg).
+MASS_BOUNDS = (1e-3, 1.0)  # kg
+FIRST_MOMENT_BOUND = 0.2  # kg m, |m c| (1 kg at 0.2 m)
+DIAGONAL_INERTIA_BOUNDS = (1e-7, 0.02)  # kg m^2, about the joint origin
+PRODUCT_INERTIA_BOUND = 0.02  # kg m^2
+
+
+def default_bounds() -> tuple[np.ndarray, np.ndarray]:
+    """(lower (30,), upper (30,)) default parameter bounds, units of theta."""
+    lower = np.empty(dyn.N_PARAMS)
+    upper = np.empty(dyn.N_PARAMS)
+    lower[dyn.MASS_INDICES], upper[dyn.MASS_INDICES] = MASS_BOUNDS
+    lower[dyn.FIRST_MOMENT_INDICES] = -FIRST_MOMENT_BOUND
+    upper[dyn.FIRST_MOMENT_INDICES] = FIRST_MOMENT_BOUND
+    lower[dyn.DIAGONAL_INERTIA_INDICES] = DIAGONAL_INERTIA_BOUNDS[0]
+    upper[dyn.DIAGONAL_INERTIA_INDICES] = DIAGONAL_INERTIA_BOUNDS[1]
+    lower[dyn.PRODUCT_INERTIA_INDICES] = -PRODUCT_INERTIA_BOUND
+    upper[dyn.PRODUCT_INERTIA_INDICES] = PRODUCT_INERTIA_BOUND
+    return lower, upper
+
+
+def parameter_scales() -> np.ndarray:
+    """(30,) typical magnitude of each parameter (units of theta)."""
+    scale = np.full(dyn.N_PARAMS, INERTIA_SCALE)
+    scale[dyn.MASS_INDICES] = MASS_SCALE
+    scale[dyn.FIRST_MOMENT_INDICES] = FIRST_MOMENT_SCALE
+    return scale
+
+
+def _vec3(name: str, value: tuple[float, ...], positive: bool) -> None:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected 3 finite values, got {value}")
+    if positive and np.any(arr <= 0.0):
+        raise ValueError(f"{name}: must be > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class AdaptiveConfig:
+    """Gains and adaptation settings (per-joint tuples in HAA, HFE, KFE order).
+
+    Computed-torque law: ``kp`` 1/s^2, ``kd`` 1/s (outer loop, eq. 29), ``q_lyapunov``
+    (6,) diagonal of Q in eq. 39 (dimensionless, positive). Slotine-Li law: ``lambda_``
+    1/s (sliding-surface slope), ``kd_slotine`` Nm s/rad (damping on s). ``gamma`` /
+    ``gamma_ct``: scalar adaptation gain of the Slotine-Li / computed-torque law
+    (Gamma^-1 = gamma * diag(scale^2); the computed-torque law goes unstable above ~10 in
+    the bench because its regressor uses a filtered, lagging acceleration). ``lower_bounds`` /
+    ``upper_bounds``: (30,) projection box in units of theta, empty = :func:`default_bounds`.
+    ``dead_zone``: rad/s for |s| (Slotine-Li) or the norm of x = [e; de] (computed torque,
+    mixed rad and rad/s); ``physical_consistency``: refuse per-link updates that are not
+    a physical body (see the module docstring); ``sigma`` 1/s leakage toward the initial
+    estimate; ``dt`` s, nominal control period; ``acceleration_filter_tau`` s, low-pass
+    time constant of the differentiated joint velocity (computed-torque law only).
+    """
+
+    law: str = LAW_SLOTINE_LI
+    adapted: str = ADAPT_FULL
+    kp: tuple[float, float, float] = (400.0, 400.0, 400.0)  # 1/s^2
+    kd: tuple[float, float, float] = (40.0, 40.0, 40.0)  # 1/s
+    q_lyapunov: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)  # dimensionless
+    lambda_: tuple[float, float, float] = (20.0, 20.0, 20.0)  # 1/s
+    kd_slotine: tuple[float, float, float] = (0.08, 0.08, 0.03)  # Nm s/rad
+    gamma: float = 50.0  # Slotine-Li adaptation gain, after scaling
+    gamma_ct: float = 3.0  # computed-torque adaptation gain, after scaling
+    lower_bounds: tuple[float, ...] = field(default_factory=tuple)
+    upper_bounds: tuple[float, ...] = field(default_factory=tuple)
+    dead_zone: float = 0.05  # rad/s (Slotine-Li) or norm of [rad; rad/s]
+    physical_consistency: bool = False  # refuse per-link updates that are not a real body
+    sigma: float = 0.0  # 1/s
+    dt: float = 0.001  # s
+    acceleration_filter_tau: float = 0.005  # s
+
+    def __post_init__(self) -> None:
+        if self.law not in LAWS:
+            raise ValueError(f"law: expected one of {LAWS}, got {self.law!r}")
+        if self.adapted not in ADAPTED_SETS:
+            raise ValueError(f"adapted: expected one of {ADAPTED_SETS}, got {self.adapted!r}")
+        for name in ("kp", "kd", "lambda_", "kd_slotine"):
+            _vec3(name, getattr(self, name), positive=True)
+        q_lyap = np.asarray(self.q_lyapunov, dtype=float)
+        if q_lyap.shape != (6,) or not np.all(np.isfinite(q_lyap)) or np.any(q_lyap <= 0):
+            raise ValueError(f"q_lyapunov: expected 6 finite values > 0, got {self.q_lyapunov}")
+        for name in ("gamma", "gamma_ct", "dead_zone", "sigma"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name}: must be finite and >= 0, got {value}")
+        for name in ("dt", "acceleration_filter_tau"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name}: must be finite and > 0, got {value}")
+        for name in ("lower_bounds", "upper_bounds"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.size not in (0, dyn.N_PARAMS) or not np.all(np.isfinite(value)):
+                raise ValueError(f"{name}: expected () or {dyn.N_PARAMS} finite values")
+        lower, upper = self.bounds()
+        if np.any(lower > upper):
+            raise ValueError("lower_bounds: must not exceed upper_bounds")
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower (30,), upper (30,)) projection box, units of theta."""
+        lower_d, upper_d = default_bounds()
+        lower = np.asarray(self.lower_bounds, dtype=float) if self.lower_bounds else lower_d
+        upper = np.asarray(self.upper_bounds, dtype=float) if self.upper_bounds else upper_d
+        return lower, upper
+
+    def lyapunov_matrix(self) -> np.ndarray:
+        """P (6, 6) solving A^T P + P A = -Q for the computed-torque error dynamics."""
+        kp, kd = np.diag(self.kp), np.diag(self.kd)
+        a = np.block([[np.zeros((3, 3)), np.eye(3)], [-kp, -kd]])
+        return scipy.linalg.solve_continuous_lyapunov(a.T, -np.diag(self.q_lyapunov))
+
+
+class AdaptiveStep(NamedTuple):
+    """One control step: ``torque`` (3,) Nm (unclipped), ``params`` (30,) estimates after
+    the step, ``status`` ``"adapted"``, ``"dead_zone"``, ``"frozen"``, ``"saturated"`` or
+    ``"rejected"``."""
+
+    torque: np.ndarray
+    params: np.ndarray
+    status: str
+
+
+class AdaptiveComputedTorque:
+    """Adaptive computed-torque controller of one leg with the base treated as fixed.
+
+    ``leg``: index 0..3 or name; ``config``: :class:`AdaptiveConfig`; ``initial_params``:
+    (30,) initial estimate theta_0 (units of theta), must lie inside the bounds. Joint
+    arrays are (3,) in rad, rad/s, rad/s^2; ``gravity_base`` (3,) m/s^2 in base_link
+    (default: level base).
+    """
+
+    def __init__(
+        self,
+        leg: int | str,
+        config: AdaptiveConfig | None = None,
+        initial_params: np.ndarray | None = None,
+    ) -> None:
+        self.config = config if config is not None else AdaptiveConfig()
+        self.dynamics = dyn.LegDynamics(leg)
+        theta0 = (
+            dyn.urdf_parameters(leg)
+            if initial_params is None
+            else check_vector("initial_params", initial_params, dyn.N_PARAMS)
+        )
+        self._lower, self._upper = self.config.bounds()
+        for k in range(dyn.N_LINKS):
+            if not dyn.link_is_physical(
+                theta0[dyn.PARAMS_PER_LINK * k : dyn.PARAMS_PER_LINK * (k + 1)]
+            ):
+                raise ValueError(f"initial_params: link {dyn.LINK_NAMES[k]} is not physical")
+        if np.any(theta0 < self._lower) or np.any(theta0 > self._upper):
+            bad = [
+                dyn.PARAM_NAMES[i]
+                for i in np.flatnonzero((theta0 < self._lower) | (theta0 > self._upper))
+            ]
+            raise ValueError(f"initial_params: outside the bounds for {bad}")
+        self._theta0 = theta0.copy()
+        if self.config.adapted == ADAPT_FULL:
+            self.adapted_indices = np.arange(dyn.N_PARAMS)
+        else:
+            self.adapted_indices = dyn.AXIS_INERTIA_INDICES.copy()
+        gamma = self.config.gamma if self.config.law == LAW_SLOTINE_LI else self.config.gamma_ct
+        self._gain = gamma * parameter_scales()[self.adapted_indices] ** 2
+        self._min_mass_eig = MIN_MASS_EIGENVALUE_FRACTION * float(np.min(self.dynamics.armature))
+        self._kp = np.asarray(self.config.kp, dtype=float)
+        self._kd = np.asarray(self.config.kd, dtype=float)
+        self._lambda = np.asarray(self.config.lambda_, dtype=float)
+        self._kd_sl = np.asarray(self.config.kd_slotine, dtype=float)
+        self._bt_p = self.config.lyapunov_matrix()[3:, :]  # B^T P, (3, 6)
+        self.reset()
+
+    @property
+    def params(self) -> np.ndarray:
+        """(30,) current parameter estimates (copy), units of theta."""
+        return self._theta.copy()
+
+    def reset(self, params: np.ndarray | None = None) -> None:
+        """Back to the initial estimate (or ``params`` (30,)); clears the acceleration filter."""
+        if params is None:
+            self._theta = self._theta0.copy()
+        else:
+            theta = check_vector("params", params, dyn.N_PARAMS)
+            self._theta = np.clip(theta, self._lower, self._upper)
+        self._dq_prev: np.ndarray | None = None
+        self._ddq_filtered = np.zeros(3)
+
+    def torque(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_des: np.ndarray,
+        dq_des: np.ndarray,
+        ddq_des: np.ndarray,
+        gravity_base: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(3,) Nm control torque with the current estimates (no adaptation, no state change)."""
+        return self._evaluate(q, dq, q_des, dq_des, ddq_des, gravity_base)[0]
+
+    def adapt(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_des: np.ndarray,
+        dq_des: np.ndarray,
+        ddq_des: np.ndarray,
+        dt: float,
+        ddq: np.ndarray | None = None,
+        gravity_base: np.ndarray | None = None,
+    ) -> str:
+        """Advance the estimates by ``dt`` s; returns the status. ``ddq`` (3,) rad/s^2: measured
+        acceleration for the computed-torque law (else estimated from ``dq``)."""
+        return self.step(
+            q, dq, q_des, dq_des, ddq_des, dt, ddq=ddq, gravity_base=gravity_base
+        ).status
+
+    def step(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_des: np.ndarray,
+        dq_des: np.ndarray,
+        ddq_des: np.ndarray,
+        dt: float | None = None,
+        adapt: bool = True,
+        ddq: np.ndarray | None = None,
+        gravity_base: np.ndarray | None = None,
+        torque_limit: float | None = None,
+    ) -> AdaptiveStep:
+        """Torque with the current estimates, then one adaptation step of ``dt`` s
+        (default ``config.dt``). ``adapt=False`` only computes the torque (and keeps the
+        acceleration filter running). ``torque_limit`` (Nm): when any torque exceeds it
+        the motors will saturate, so this step does not adapt (status ``"saturated"``)."""
+        step_dt = self.config.dt if dt is None else float(dt)
+        if not (np.isfinite(step_dt) and step_dt > 0.0):
+            raise ValueError(f"dt: must be finite and > 0, got {dt}")
+        tau, basis, e, de, dq_r, ddq_r = self._evaluate(q, dq, q_des, dq_des, ddq_des, gravity_base)
+        dq_arr = np.asarray(dq, dtype=float)
+        ddq_meas = self._acceleration(dq_arr, step_dt, ddq)
+        if not adapt:
+            return AdaptiveStep(tau, self.params, STATUS_FROZEN)
+        if torque_limit is not None and np.max(np.abs(tau)) > torque_limit:
+            return AdaptiveStep(tau, self.params, STATUS_SATURATED)
+        idx = self.adapted_indices
+        if self.config.law == LAW_SLOTINE_LI:
+            s = de + self._lambda * e
+            if np.linalg.norm(s) < self.config.dead_zone:
+                return AdaptiveStep(tau, self.params, STATUS_DEAD_ZONE)
+            y = self._regressor(basis, dq_r, ddq_r)
+            drive = y[:, idx].T @ s
+        else:
+            x = np.concatenate([e, de])
+            if np.linalg.norm(x) < self.config.dead_zone:
+                return AdaptiveStep(tau, self.params, STATUS_DEAD_ZONE)
+            y = self._regressor(basis, dq_arr, ddq_meas)
+            mass_hat = np.tensordot(self._theta, basis.mass, 1) + np.diag(self.dynamics.armature)
+            if np.linalg.eigvalsh(mass_hat)[0] < self._min_mass_eig:
+                return AdaptiveStep(tau, self.params, STATUS_REJECTED)  # Phi undefined
+            phi = np.linalg.solve(mass_hat, y[:, idx])
+            drive = phi.T @ (self._bt_p @ x)
+        rate = -self._gain * drive - self.config.sigma * (self._theta[idx] - self._theta0[idx])
+        theta = self._theta.copy()
+        theta[idx] += step_dt * rate
+        theta = np.clip(theta, self._lower, self._upper)
+        status = STATUS_ADAPTED
+        if self.config.physical_consistency:
+            for k in range(dyn.N_LINKS):
+                block = slice(dyn.PARAMS_PER_LINK * k, dyn.PARAMS_PER_LINK * (k + 1))
+                if not dyn.link_is_physical(theta[block]):
+                    theta[block] = self._theta[block]  # keep this link's previous estimate
+                    status = STATUS_REJECTED
+        mass_new = np.tensordot(theta, basis.mass, 1) + np.diag(self.dynamics.armature)
+        if np.linalg.eigvalsh(mass_new)[0] < self._min_mass_eig:
+            return AdaptiveStep(tau, self.params, STATUS_REJECTED)
+        self._theta = theta
+        return AdaptiveStep(tau, self.params, status)
+
+    # ------------------------------------------------------------------ internals
+    @staticmethod
+    def _regressor(basis: dyn.DynamicsBasis, dq_r: np.ndarray, ddq_r: np.ndarray) -> np.ndarray:
+        return (basis.mass @ ddq_r + basis.coriolis @ dq_r + basis.gravity).T
+
+    def _acceleration(self, dq: np.ndarray, dt: float, ddq: np.ndarray | None) -> np.ndarray:
+        if ddq is not None:
+            return check_vector("ddq", ddq, 3)
+        if self._dq_prev is not None:
+            raw = (dq - self._dq_prev) / dt
+            alpha = dt / (self.config.acceleration_filter_tau + dt)
+            self._ddq_filtered = self._ddq_filtered + alpha * (raw - self._ddq_filtered)
+        self._dq_prev = dq.copy()
+        return self._ddq_filtered
+
+    def _evaluate(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_des: np.ndarray,
+        dq_des: np.ndarray,
+        ddq_des: np.ndarray,
+        gravity_base: np.ndarray | None,
+    ) -> tuple[np.ndarray, dyn.DynamicsBasis, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(tau, basis, e, de, dq_r, ddq_r); dq_r/ddq_r are the Slotine-Li references
+        (dq and U for the computed-torque law)."""
+        q = check_vector("q", q, 3)
+        dq = check_vector("dq", dq, 3)
+        q_des = check_vector("q_des", q_des, 3)
+        dq_des = check_vector("dq_des", dq_des, 3)
+        ddq_des = check_vector("ddq_des", ddq_des, 3)
+        e, de = q - q_des, dq - dq_des
+        basis = self.dynamics.basis(q, dq, gravity_base)
+        arm = self.dynamics.armature
+        if self.config.law == LAW_SLOTINE_LI:
+            dq_r = dq_des - self._lambda * e
+            ddq_r = ddq_des - self._lambda * de
+            s = de + self._lambda * e
+            y = self._regressor(basis, dq_r, ddq_r)
+            tau = y @ self._theta + arm * ddq_r - self._kd_sl * s
+        else:
+            dq_r = dq
+            ddq_r = ddq_des - self._kp * e - self._kd * de  # U of eq. 29
+            # M_hat U + C_hat dq + G_hat = Y(q, dq, dq, U) theta_hat + armature U.
+            y = self._regressor(basis, dq_r, ddq_r)
+            tau = y @ self._theta + arm * ddq_r
+        return tau, basis, e, de, dq_r, ddq_r
