@@ -177,7 +177,6 @@ class FootstepPlanner:
         ``cmd_yaw_rate`` [rad/s]; ``stance_duration`` [s] of the coming stance;
         ``time_to_touchdown`` [s] until this leg lands; ``base_height`` h [m] above the ground.
         """
-        cfg = self._config
         i = check_leg_index(leg_index)
         p = finite_array(base_position_world, (3,), "base_position_world")
         yaw = finite_scalar(base_yaw, "base_yaw")
@@ -194,20 +193,44 @@ class FootstepPlanner:
         if h < 0.0:
             raise ValueError(f"base_height must be >= 0, got {h}")
 
+        return self._plan(i, p, yaw, v, v_cmd, wz, t_stance, t_td, h)
+
+    def _plan(
+        self,
+        i: int,
+        p: np.ndarray,
+        yaw: float,
+        v: np.ndarray,
+        v_cmd: np.ndarray,
+        wz: float,
+        t_stance: float,
+        t_td: float,
+        h: float,
+    ) -> Foothold:
+        """``plan`` on validated inputs (the planner's per-tick path): ``p`` (>= 2,) [m],
+        ``v`` and ``v_cmd`` (>= 2,) [m/s] (only x, y used), the rest as in ``plan``."""
+        cfg = self._config
         last = self._last[i]
         if t_td < cfg.lock_time and last is not None:
             return Foothold(last.copy(), STATUS_LOCKED)
 
-        base_xy, yaw_td = predict_base_xy(p[:2], yaw, v_cmd, wz, t_td)
+        base_xy, yaw_td = predict_base_xy(p[:2], yaw, v_cmd[:2], wz, t_td)
         shoulder = base_xy + rot_z(yaw_td) @ self._hips[i]
-        symmetry = 0.5 * t_stance * v + cfg.feedback_gain * (v - v_cmd)
-        centrifugal = 0.5 * math.sqrt(h / cfg.gravity) * np.array([v[1] * wz, -v[0] * wz])
-        step = symmetry + centrifugal
+        vx, vy = float(v[0]), float(v[1])
+        cx, cy = float(v_cmd[0]), float(v_cmd[1])
+        # Scalar arithmetic, the same operations as the former (2,)-array expressions.
+        k, half_stance = cfg.feedback_gain, 0.5 * t_stance
+        centrifugal = 0.5 * math.sqrt(h / cfg.gravity)
+        step_x = half_stance * vx + k * (vx - cx) + centrifugal * (vy * wz)
+        step_y = half_stance * vy + k * (vy - cy) + centrifugal * (-vx * wz)
         status = STATUS_PLANNED
-        length = float(np.linalg.norm(step))
+        length = math.sqrt(step_x * step_x + step_y * step_y)
         if length > cfg.max_step_radius:
-            step = step * (cfg.max_step_radius / length)
+            scale = cfg.max_step_radius / length
+            step_x, step_y = step_x * scale, step_y * scale
             status = STATUS_CLIPPED
-        target = np.array([*(shoulder + step), cfg.ground_height + cfg.foot_radius])
+        target = np.array(
+            [shoulder[0] + step_x, shoulder[1] + step_y, cfg.ground_height + cfg.foot_radius]
+        )
         self._last[i] = target
         return Foothold(target.copy(), status)

@@ -22,6 +22,7 @@ for a leg held by the ``stand`` gait it is the latched stance position.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,6 +112,8 @@ class GaitPlanner:
         command = finite_array(cmd, (3,), "cmd")
         feet = finite_array(foot_positions_world, (N_LEGS, 3), "foot_positions_world")
 
+        # The inputs are validated once above; the per-leg calls below use the modules'
+        # unchecked entry points (same computations as the public, validating methods).
         state = self._scheduler.update(t)
         schedule = self._scheduler.contact_schedule(horizon_steps, horizon_dt)
         v_cmd = np.array([*(rot_z(yaw) @ command[:2]), 0.0])
@@ -126,28 +129,35 @@ class GaitPlanner:
         vel = np.zeros((N_LEGS, 3))
         acc = np.zeros((N_LEGS, 3))
         footholds = np.zeros((N_LEGS, 3))
+        in_stance = state.in_stance.tolist()
+        was_stance = self._was_stance.tolist()
+        time_to_switch = state.time_to_switch.tolist()
+        plan = self._footsteps._plan
         for i in range(N_LEGS):
-            stance = bool(state.in_stance[i])
-            if stance and not self._was_stance[i]:
+            stance = in_stance[i]
+            if stance and not was_stance[i]:
                 self._stance_pos[i] = feet[i]  # touchdown: latch where the foot landed
             if stance:
                 pos[i] = self._stance_pos[i]
-                to_next_td = state.time_to_switch[i] + state.swing_duration
-                if np.isfinite(to_next_td):
-                    footholds[i] = self._plan(
-                        i, p_base, yaw, v_base, v_cmd, wz, state, to_next_td, height
-                    )
+                to_next_td = time_to_switch[i] + state.swing_duration
+                if math.isfinite(to_next_td):
+                    footholds[i] = plan(
+                        i, p_base, yaw, v_base, v_cmd, wz, state.stance_duration, to_next_td,
+                        height,
+                    ).position  # fmt: skip
                 else:
                     footholds[i] = self._stance_pos[i]
                 continue
-            ttd = float(state.time_to_switch[i])
-            target = self._plan(i, p_base, yaw, v_base, v_cmd, wz, state, ttd, height)
+            ttd = time_to_switch[i]
+            target = plan(
+                i, p_base, yaw, v_base, v_cmd, wz, state.stance_duration, ttd, height
+            ).position
             swing = self._swings[i]
-            if self._was_stance[i]:
-                swing.start(feet[i], t, max(ttd, _MIN_SWING), target, cfg.swing_height)
+            if was_stance[i]:
+                swing._start(feet[i], t, max(ttd, _MIN_SWING), target, cfg.swing_height)
             else:
-                swing.update_target(target, t, t + ttd)
-            ref = swing.evaluate(t)
+                swing._update_target(target, t, t + ttd)
+            ref = swing._evaluate(t)
             pos[i], vel[i], acc[i] = ref.position, ref.velocity, ref.acceleration
             footholds[i] = swing.target
         self._was_stance = state.in_stance.copy()
@@ -162,20 +172,3 @@ class GaitPlanner:
             yaw_rate_cmd=wz,
             status=state.status,
         )
-
-    def _plan(
-        self,
-        i: int,
-        p_base: np.ndarray,
-        yaw: float,
-        v_base: np.ndarray,
-        v_cmd: np.ndarray,
-        wz: float,
-        state: GaitState,
-        time_to_touchdown: float,
-        height: float,
-    ) -> np.ndarray:
-        foothold = self._footsteps.plan(
-            i, p_base, yaw, v_base, v_cmd, wz, state.stance_duration, time_to_touchdown, height
-        )
-        return foothold.position

@@ -304,8 +304,11 @@ class GaitScheduler:
             raise ValueError(f"dt must be positive, got {dt}")
         if self._core is None:
             raise ValueError("contact_schedule needs a prior update(t)")
+        core, cfg = self._core, self._config
+        if cfg.gait == STAND or self._is_settled(core, cfg, self._shift):
+            return self._fixed_pattern_schedule(core, n_steps, dt, cfg)
+        # Blending (offsets or duty factor still moving): integrate a copy step by step.
         schedule = np.zeros((n_steps, N_LEGS), dtype=bool)
-        core = self._core
         for k in range(n_steps):
             if k > 0:
                 core = self._advance(core, dt, self._config, self._shift)
@@ -313,6 +316,42 @@ class GaitScheduler:
         return schedule
 
     # ------------------------------------------------------------------ internals
+
+    @staticmethod
+    def _is_settled(core: _Core, cfg: GaitConfig, shift: float) -> bool:
+        """True when ``_advance`` keeps the offsets and beta of ``core`` for good (the common
+        steady-gait case): both already equal their targets exactly (a moving template)."""
+        return core.beta == float(cfg.duty_factor) and np.array_equal(
+            core.offsets, _target_offsets(cfg.gait, core.beta, cfg.crab_angle, shift)
+        )
+
+    def _fixed_pattern_schedule(
+        self, core: _Core, n_steps: int, dt: float, cfg: GaitConfig
+    ) -> np.ndarray:
+        """``contact_schedule`` when only the global phase and the holds evolve (stand, or a
+        settled gait), vectorised over the horizon.
+
+        It reproduces the step-by-step ``_advance`` integration exactly: the global phase is
+        accumulated with the same floating-point additions and wraps, the leg phases and
+        stance tests are the same elementwise operations, and the holds follow their
+        recurrences (stand: a leg is held from its first stance tick on; gait: a held leg is
+        released at its first stance tick) as cumulative or/and along the horizon.
+        """
+        rate = dt / cfg.step_period  # cycles per horizon step
+        thetas = np.empty(n_steps)
+        theta = core.theta
+        thetas[0] = theta
+        for k in range(1, n_steps):
+            theta = (theta + rate) % 1.0  # == float(np.mod(theta + rate, 1.0)) for theta >= 0
+            thetas[k] = theta
+        stance = np.mod(thetas[:, None] - core.offsets, 1.0) < core.beta  # (n_steps, 4)
+        held = np.empty((n_steps, N_LEGS), dtype=bool)
+        held[0] = core.held
+        if cfg.gait == STAND:
+            held[1:] = core.held | np.logical_or.accumulate(stance[1:], axis=0)
+        else:
+            held[1:] = core.held & np.logical_and.accumulate(~stance[1:], axis=0)
+        return held | stance
 
     def _initial_core(self) -> _Core:
         cfg = self._config

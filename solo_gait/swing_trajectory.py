@@ -36,11 +36,11 @@ After touchdown time the reference holds the target horizontally and continues v
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numpy.polynomial import polynomial as npoly
 
 from solo_gait._checks import finite_array, finite_scalar
 
@@ -111,23 +111,48 @@ def quintic_coefficients(
     return np.array([x0, v0, 0.5 * a0, c3, c4, c5])
 
 
-def _with_derivatives(coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Coefficients of a polynomial and of its first two derivatives (computed once per fit)."""
-    first = _derivative(coeffs)
-    return coeffs, first, _derivative(first)
+# One axis of a polynomial in increasing powers, with the coefficients of its first and second
+# derivative: plain float tuples, evaluated by Horner's rule in Python floats. Per tick only a
+# handful of scalars are needed, and numpy.polynomial.polyval costs microseconds of dispatch per
+# call; the Horner loop below performs exactly polyval's operations in the same order, so the
+# results are bit-identical to the former polyval evaluation.
+_Axis = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
 
 
-def _derivative(coeffs: np.ndarray) -> np.ndarray:
-    """Coefficients (increasing powers, along axis 0) of the derivative polynomial."""
-    powers = np.arange(1, coeffs.shape[0], dtype=float)
-    return coeffs[1:] * powers.reshape((-1,) + (1,) * (coeffs.ndim - 1))
+def _axis(coeffs: Sequence[float]) -> _Axis:
+    """A polynomial (increasing powers) and its first two derivatives, fitted once per plan."""
+    value = tuple(float(c) for c in coeffs)
+    first = tuple(c * float(k) for k, c in enumerate(value[1:], start=1))
+    second = tuple(c * float(k) for k, c in enumerate(first[1:], start=1))
+    return value, first, second
 
 
-def _eval_poly(
-    poly: tuple[np.ndarray, np.ndarray, np.ndarray], x: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Value, first and second derivative at ``x`` of a ``_with_derivatives`` triple."""
-    return npoly.polyval(x, poly[0]), npoly.polyval(x, poly[1]), npoly.polyval(x, poly[2])
+def _horner(coeffs: tuple[float, ...], x: float) -> float:
+    """Value at ``x`` of the polynomial ``coeffs`` (increasing powers), polyval's recurrence."""
+    acc = coeffs[-1]
+    for c in coeffs[-2::-1]:
+        acc = c + acc * x
+    return acc
+
+
+def _eval_axis(axis: _Axis, x: float) -> tuple[float, float, float]:
+    """Value, first and second derivative at ``x`` of an ``_axis``."""
+    return _horner(axis[0], x), _horner(axis[1], x), _horner(axis[2], x)
+
+
+def _quintic_axis(
+    x0: float, v0: float, a0: float, xf: float, vf: float, af: float, d: float
+) -> _Axis:
+    """``_axis`` of the quintic of ``quintic_coefficients`` for one scalar axis (same formula,
+    same operation order, in Python floats)."""
+    dx = xf - x0
+    c3 = (20.0 * dx - (8.0 * vf + 12.0 * v0) * d - (3.0 * a0 - af) * d**2) / (2.0 * d**3)
+    c4 = (-30.0 * dx + (14.0 * vf + 16.0 * v0) * d + (3.0 * a0 - 2.0 * af) * d**2) / (2.0 * d**4)
+    c5 = (12.0 * dx - 6.0 * (vf + v0) * d - (a0 - af) * d**2) / (2.0 * d**5)
+    return _axis((x0, v0, 0.5 * a0, c3, c4, c5))
+
+
+_ZERO_AXIS = _axis((0.0,) * 6)
 
 
 class SwingTrajectory:
@@ -139,14 +164,14 @@ class SwingTrajectory:
         self._started = False
         self._t0 = 0.0
         self._base_duration = 1.0  # s, T of the base vertical curve
-        self._base_z = _with_derivatives(np.zeros(7))  # z_b in s and its derivatives
+        self._base_z = _axis((0.0,) * 7)  # z_b in s and its derivatives
         self._base_z1 = 0.0  # m, z_b at s = 1
         self._t_end = 1.0  # s, current touchdown time
         self._target = np.zeros(3)
         self._t_xy = 0.0  # s, start of the current horizontal quintic
-        self._xy = _with_derivatives(np.zeros((6, 2)))
+        self._xy = (_ZERO_AXIS, _ZERO_AXIS)  # x and y quintics in t - t_xy
         self._t_e = 0.0  # s, start of the current vertical correction quintic
-        self._e = _with_derivatives(np.zeros((6, 1)))
+        self._e = _ZERO_AXIS  # vertical correction quintic in t - t_e
         self._t_last = 0.0  # s, last evaluate() time
 
     @property
@@ -180,6 +205,12 @@ class SwingTrajectory:
         h = finite_scalar(h, "swing_height")
         if not 0.0 <= h <= MAX_SWING_HEIGHT:
             raise ValueError(f"swing_height must be in [0, {MAX_SWING_HEIGHT}] m, got {h}")
+        self._start(p0, t0, duration, goal, h)
+
+    def _start(
+        self, p0: np.ndarray, t0: float, duration: float, goal: np.ndarray, h: float
+    ) -> None:
+        """``start`` on already validated inputs (the planner's per-tick path)."""
         z0, z1 = float(p0[2]), float(goal[2])
         bump = max(z0, z1) + h - 0.5 * (z0 + z1)
         v_td = self._config.touchdown_velocity
@@ -189,17 +220,17 @@ class SwingTrajectory:
         self._started = True
         self._t0 = t0
         self._base_duration = duration
-        self._base_z = _with_derivatives(base)
+        self._base_z = _axis(base.tolist())
         self._base_z1 = z1
         self._t_end = t0 + duration
-        self._target = goal.copy()
-        zero2 = np.zeros(2)
+        self._target = np.array(goal, dtype=float)
         self._t_xy = t0
-        self._xy = _with_derivatives(
-            quintic_coefficients(p0[:2], zero2, zero2, goal[:2], zero2, zero2, duration)
+        self._xy = (
+            _quintic_axis(float(p0[0]), 0.0, 0.0, float(goal[0]), 0.0, 0.0, duration),
+            _quintic_axis(float(p0[1]), 0.0, 0.0, float(goal[1]), 0.0, 0.0, duration),
         )
         self._t_e = t0
-        self._e = _with_derivatives(np.zeros((6, 1)))
+        self._e = _ZERO_AXIS
         self._t_last = t0
 
     def update_target(
@@ -218,41 +249,52 @@ class SwingTrajectory:
             raise ValueError("update_target needs a prior start()")
         goal = finite_array(target, (3,), "target")
         t_now = self._t_last if t is None else finite_scalar(t, "t")
-        t_now = max(t_now, self._t0)
         new_end = (
             self._t_end
             if touchdown_time is None
             else finite_scalar(touchdown_time, "touchdown_time")
         )
+        return self._update_target(goal, t_now, new_end)
+
+    def _update_target(self, goal: np.ndarray, t_now: float, new_end: float) -> bool:
+        """``update_target`` on validated inputs, after ``start``: ``goal`` (3,) [m], re-plan
+        time ``t_now`` [s], requested touchdown time ``new_end`` [s]."""
+        t_now = max(t_now, self._t0)
         min_gap = self._config.min_replan_time
         if self._t_end - t_now < min_gap:
             return False
         new_end = max(new_end, t_now + max(min_gap, MIN_DURATION))
-        moved = np.max(np.abs(goal - self._target)) > TARGET_TOLERANCE
+        gx, gy, gz = float(goal[0]), float(goal[1]), float(goal[2])
+        old = self._target
+        moved = max(abs(gx - old[0]), abs(gy - old[1]), abs(gz - old[2])) > TARGET_TOLERANCE
         retimed = abs(new_end - self._t_end) > TIME_TOLERANCE
         if not (moved or retimed):
             return False
         remaining = new_end - t_now
-        p, v, a = _eval_poly(self._xy, t_now - self._t_xy)
-        zero2 = np.zeros(2)
-        self._xy = _with_derivatives(
-            quintic_coefficients(p, v, a, goal[:2], zero2, zero2, remaining)
+        tau = t_now - self._t_xy
+        px, vx, ax = _eval_axis(self._xy[0], tau)
+        py, vy, ay = _eval_axis(self._xy[1], tau)
+        self._xy = (
+            _quintic_axis(px, vx, ax, gx, 0.0, 0.0, remaining),
+            _quintic_axis(py, vy, ay, gy, 0.0, 0.0, remaining),
         )
         self._t_xy = t_now
-        e, de, dde = _eval_poly(self._e, t_now - self._t_e)
+        e, de, dde = _eval_axis(self._e, t_now - self._t_e)
         zb, dzb, ddzb = self._base_vertical(new_end)
         v_td = self._config.touchdown_velocity
-        end = np.array([goal[2] - zb]), np.array([v_td - dzb]), np.array([-ddzb])
-        self._e = _with_derivatives(quintic_coefficients(e, de, dde, *end, remaining))
+        self._e = _quintic_axis(e, de, dde, gz - zb, v_td - dzb, -ddzb, remaining)
         self._t_e = t_now
         self._t_end = new_end
-        self._target = goal.copy()
+        self._target = np.array([gx, gy, gz])
         return True
 
     def evaluate(self, t: float) -> SwingReference:
         """Reference at time ``t`` [s]: position (3,) [m], velocity (3,) [m/s], acceleration
         (3,) [m/s^2], world frame. Before ``t0`` it is the lift-off point at rest."""
-        t = finite_scalar(t, "t")
+        return self._evaluate(finite_scalar(t, "t"))
+
+    def _evaluate(self, t: float) -> SwingReference:
+        """``evaluate`` at a validated time ``t`` [s]."""
         if not self._started:
             zero = np.zeros(3)
             return SwingReference(zero, zero.copy(), zero.copy(), STATUS_IDLE)
@@ -264,13 +306,15 @@ class SwingTrajectory:
             pos[2] += v_td * (t - self._t_end)
             vel = np.array([0.0, 0.0, v_td])
             return SwingReference(pos, vel, np.zeros(3), STATUS_DONE)
-        p, v, a = _eval_poly(self._xy, t - self._t_xy)
+        tau = t - self._t_xy
+        px, vx, ax = _eval_axis(self._xy[0], tau)
+        py, vy, ay = _eval_axis(self._xy[1], tau)
         zb, dzb, ddzb = self._base_vertical(t)
-        e, de, dde = _eval_poly(self._e, t - self._t_e)
+        e, de, dde = _eval_axis(self._e, t - self._t_e)
         return SwingReference(
-            np.array([p[0], p[1], zb + e[0]]),
-            np.array([v[0], v[1], dzb + de[0]]),
-            np.array([a[0], a[1], ddzb + dde[0]]),
+            np.array([px, py, zb + e]),
+            np.array([vx, vy, dzb + de]),
+            np.array([ax, ay, ddzb + dde]),
             STATUS_SWINGING,
         )
 
@@ -281,6 +325,5 @@ class SwingTrajectory:
         if s >= 1.0:
             v_td = self._config.touchdown_velocity
             return self._base_z1 + v_td * (s - 1.0) * T, v_td, 0.0
-        z, dz, ddz = _eval_poly(self._base_z, s)
-        dz, ddz = dz / T, ddz / T**2
-        return float(z), float(dz), float(ddz)
+        z, dz, ddz = _eval_axis(self._base_z, s)
+        return z, dz / T, ddz / T**2

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from solo_msgs_py.convert import as_vector
 from solo_msgs_py.robot import (
     FOOT_NAMES,
     GRAVITY,
@@ -126,13 +127,20 @@ class StandingController:
         ``stance`` (4,) bool feet on the ground (all if ``None``).
         """
         cfg = self.config
-        tau = cfg.kp * (self._q_des - joint_positions) - cfg.kd * joint_velocities
+        q = as_vector(joint_positions, N_JOINTS, "joint_positions")
+        dq = as_vector(joint_velocities, N_JOINTS, "joint_velocities")
+        tau = cfg.kp * (self._q_des - q) - cfg.kd * dq
         if cfg.gravity_feedforward:
             quat = (
                 np.array([0.0, 0.0, 0.0, 1.0])
                 if base_quaternion_xyzw is None
-                else base_quaternion_xyzw
+                else as_vector(base_quaternion_xyzw, 4, "base_quaternion_xyzw")
             )
-            mask = np.ones(N_LEGS, dtype=bool) if stance is None else stance
+            if not 0.9 < float(np.linalg.norm(quat)) < 1.1:
+                raise ValueError("base_quaternion_xyzw: not a unit quaternion")
+            mask = np.ones(N_LEGS, dtype=bool) if stance is None else np.asarray(stance, bool)
+            if mask.shape != (N_LEGS,):
+                raise ValueError(f"stance: expected 4 flags, got shape {mask.shape}")
+            joint_positions = q
             tau = tau + self.feedforward(joint_positions, quat, mask)
         return np.clip(tau, -cfg.torque_limit, cfg.torque_limit)

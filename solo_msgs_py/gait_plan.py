@@ -80,13 +80,12 @@ def gait_plan_to_msg(plan: GaitPlanData) -> JointState:
     schedule = np.asarray(plan.contact_schedule, dtype=bool)
     if schedule.ndim != 2 or schedule.shape[1] != N_LEGS or schedule.shape[0] < 1:
         raise ValueError(f"contact_schedule: expected shape (K, 4), got {schedule.shape}")
-    values: list[float] = [
-        float(plan.horizon_dt),
-        float(plan.body_height),
-        float(plan.step_period),
-        float(plan.duty_factor),
-        float(plan.swing_height),
-    ]
+    values: list[float] = []
+    for name in _SCALARS:
+        value = float(getattr(plan, name))
+        if not np.isfinite(value):
+            raise ValueError(f"{name}: not finite ({value})")
+        values.append(value)
     values += as_vector(plan.command, 3, "command").tolist()
     per_leg_scalars = {
         "phase": as_vector(plan.phase, N_LEGS, "phase"),

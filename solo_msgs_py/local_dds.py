@@ -55,5 +55,10 @@ def configure_local_dds(
         env["ROS_DOMAIN_ID"] = str(domain_id)
     elif not env.get("ROS_DOMAIN_ID", "").strip():
         env["ROS_DOMAIN_ID"] = str(pick_domain_id())
+    else:
+        user = env["ROS_DOMAIN_ID"].strip()
+        if not user.isdigit() or not 0 <= int(user) <= 232:
+            raise ValueError(f"ROS_DOMAIN_ID must be an integer in [0, 232], got {user!r}")
+        env["ROS_DOMAIN_ID"] = user
     chosen["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     return chosen

@@ -8,7 +8,6 @@ for one stamp are present. Pure Python (no rclpy), so it is unit-tested directly
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from collections.abc import Iterable
 from typing import Any
 
@@ -26,8 +25,10 @@ class StampSync:
         self.required = tuple(required)
         if not self.required:
             raise ValueError("required: give at least one input key")
+        if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
+            raise ValueError(f"keep: must be an integer >= 1, got {keep!r}")
         self._keep = keep
-        self._samples: dict[str, OrderedDict[int, Any]] = {k: OrderedDict() for k in self.required}
+        self._samples: dict[str, dict[int, Any]] = {k: {} for k in self.required}
         self.last_fired_ns = -1
 
     def add(self, key: str, stamp_ns: int, value: Any) -> dict[str, Any] | None:
@@ -39,7 +40,7 @@ class StampSync:
         samples = self._samples[key]
         samples[stamp_ns] = value
         while len(samples) > self._keep:
-            samples.popitem(last=False)
+            del samples[min(samples)]  # the oldest stamp, even when samples came out of order
         if all(stamp_ns in self._samples[k] for k in self.required):
             result = {k: self._samples[k][stamp_ns] for k in self.required}
             self.last_fired_ns = stamp_ns

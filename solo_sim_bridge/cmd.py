@@ -477,10 +477,11 @@ def run_teleop(
     next_tick = wall_start
     sent = 0
 
-    def show() -> None:
-        out.write(f"\r\x1b[K{format_command(command)}   [{TELEOP_HELP}]")
+    def show() -> None:  # one short line, so that "\r" + clear-line redraws it in any width
+        out.write(f"\r\x1b[K{format_command(command)}")
         out.flush()
 
+    out.write(f"{TELEOP_HELP}\r\n")  # raw mode: "\n" alone does not return the carriage
     show()
     status, reason = EXIT_OK, "quit"
     running = True
@@ -667,7 +668,7 @@ def build_parser() -> argparse.ArgumentParser:
         "time; fails if no clock arrives within --wait-timeout",
     )
 
-    teleop = modes.add_parser(
+    modes.add_parser(  # only the common options
         "teleop",
         parents=[common],
         help=f"keyboard teleop in this terminal ({TELEOP_HELP})",
@@ -676,7 +677,6 @@ def build_parser() -> argparse.ArgumentParser:
             "±0.05 m/s, q/e wz ±0.1 rad/s, space stop, x or Ctrl-C quit."
         ),
     )
-    del teleop  # only the common options
     return parser
 
 

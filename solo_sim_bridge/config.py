@@ -43,11 +43,15 @@ class BridgeConfig:
         )
         for name in positive:
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if isinstance(value, bool) or not (
+                isinstance(value, (int, float)) and math.isfinite(value) and value > 0
+            ):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         for name in ("watchdog_damping", "duration", "fall_height"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            if isinstance(value, bool) or not (
+                isinstance(value, (int, float)) and math.isfinite(value) and value >= 0
+            ):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         ratio = self.control_period / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -55,8 +59,13 @@ class BridgeConfig:
                 f"control_period ({self.control_period}) must be a whole multiple of "
                 f"physics_dt ({self.physics_dt})"
             )
-        if self.seed < 0:
-            raise ValueError(f"seed must be >= 0, got {self.seed}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be >= 0 and an integer, got {self.seed!r}")
+        for name in ("scenario_path", "summary_path", "expected_nodes"):
+            if not isinstance(getattr(self, name), str):
+                raise ValueError(f"{name} must be a string, got {getattr(self, name)!r}")
+        if not isinstance(self.sensor_noise, bool):
+            raise ValueError(f"sensor_noise must be true or false, got {self.sensor_noise!r}")
 
     @property
     def substeps(self) -> int:

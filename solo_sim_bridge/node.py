@@ -54,7 +54,7 @@ STARTUP_REPUBLISH_S = 1.0  # s wall: re-send tick 0 while no controller has answ
 # s wall: once every expected node is in the graph, wait this long before tick 0 so that their
 # endpoints have matched each other too (a tick-0 message sent to an unmatched reader is lost,
 # and the chain would stall on it).
-GRAPH_SETTLE_S = 1.0
+GRAPH_SETTLE_S = 0.3
 SUPERVISION_PERIOD_S = 0.01  # s wall: how often timeouts are checked
 PARAMETER_CALL_TIMEOUT_S = 2.0  # s wall: longest wait for the gait node to accept a change
 LOG_THROTTLE_S = 1.0  # s: repeated rejections are logged at most this often
@@ -127,6 +127,7 @@ class SimBridgeNode(Node):
         self._startup_began = time.monotonic()
         self._last_tick0_publish = 0.0
         self._graph_complete_since: float | None = None
+        self._last_reading: SimReading = self.sim.read()
         self._pending_parameter_call = None
         self._pending_since = 0.0
         self._next_command = 0
@@ -189,6 +190,7 @@ class SimBridgeNode(Node):
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
         reading: SimReading = self.sim.read()
+        self._last_reading = reading
         stamp = self.stamp_ns
         self._pub_clock.publish(convert.clock_to_msg(stamp))
         self._pub_imu.publish(
@@ -365,7 +367,9 @@ class SimBridgeNode(Node):
                     f"{self.config.watchdog_timeout * 1e3:.0f} ms at t = {self.sim_time:.3f} s; "
                     "damping the joints"
                 )
-            velocities = self.sim.read().joint_velocities
+            # Damp on the velocities last published (what a driver's encoders read), so the
+            # watchdog neither draws extra sensor noise nor runs an extra forward pass.
+            velocities = self._last_reading.joint_velocities
             return -self.config.watchdog_damping * np.asarray(velocities)
         return self._torques
 
@@ -398,7 +402,11 @@ class SimBridgeNode(Node):
         if self._graph_complete_since is None:
             self._graph_complete_since = now
         settle = GRAPH_SETTLE_S if self.config.expected_node_names else 0.0
-        return now - self._graph_complete_since >= settle
+        matched = (
+            self._pub_joints.get_subscription_count() >= 1
+            and self.count_publishers(topics.JOINT_COMMANDS.name) >= 1
+        )
+        return matched and now - self._graph_complete_since >= settle
 
     def _supervise(self) -> None:
         now = time.monotonic()

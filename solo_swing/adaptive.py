@@ -48,6 +48,7 @@ Torques are not clipped here (the facade clips them).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -247,6 +248,8 @@ class AdaptiveComputedTorque:
         self._lambda = np.asarray(self.config.lambda_, dtype=float)
         self._kd_sl = np.asarray(self.config.kd_slotine, dtype=float)
         self._bt_p = self.config.lyapunov_matrix()[3:, :]  # B^T P, (3, 6)
+        # All parameters adapted: plain vector updates instead of fancy indexing.
+        self._adapt_all = self.config.adapted == ADAPT_FULL
         self.reset()
 
     @property
@@ -274,7 +277,8 @@ class AdaptiveComputedTorque:
         gravity_base: np.ndarray | None = None,
     ) -> np.ndarray:
         """(3,) Nm control torque with the current estimates (no adaptation, no state change)."""
-        return self._evaluate(q, dq, q_des, dq_des, ddq_des, gravity_base)[0]
+        joints = _check_joints(q, dq, q_des, dq_des, ddq_des)
+        return self._evaluate(*joints, dyn._gravity_arg(gravity_base))[0]
 
     def adapt(
         self,
@@ -313,33 +317,59 @@ class AdaptiveComputedTorque:
         step_dt = self.config.dt if dt is None else float(dt)
         if not (np.isfinite(step_dt) and step_dt > 0.0):
             raise ValueError(f"dt: must be finite and > 0, got {dt}")
-        tau, basis, e, de, dq_r, ddq_r = self._evaluate(q, dq, q_des, dq_des, ddq_des, gravity_base)
-        dq_arr = np.asarray(dq, dtype=float)
-        ddq_meas = self._acceleration(dq_arr, step_dt, ddq)
+        joints = _check_joints(q, dq, q_des, dq_des, ddq_des)
+        gravity = dyn._gravity_arg(gravity_base)
+        ddq_arr = None if ddq is None else check_vector("ddq", ddq, 3)
+        return self._step_unchecked(*joints, step_dt, adapt, ddq_arr, gravity, torque_limit)
+
+    # ------------------------------------------------------------------ internals
+    def _step_unchecked(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_des: np.ndarray,
+        dq_des: np.ndarray,
+        ddq_des: np.ndarray,
+        dt: float,
+        adapt: bool,
+        ddq: np.ndarray | None,
+        gravity_base: np.ndarray | None,
+        torque_limit: float | None,
+    ) -> AdaptiveStep:
+        """:meth:`step` on validated float arrays (the hot path of the swing controller)."""
+        tau, y, link_screws, e, de = self._evaluate(q, dq, q_des, dq_des, ddq_des, gravity_base)
+        ddq_meas = self._acceleration(dq, dt, ddq)
         if not adapt:
             return AdaptiveStep(tau, self.params, STATUS_FROZEN)
-        if torque_limit is not None and np.max(np.abs(tau)) > torque_limit:
+        if torque_limit is not None and float(np.max(np.abs(tau))) > torque_limit:
             return AdaptiveStep(tau, self.params, STATUS_SATURATED)
         idx = self.adapted_indices
         if self.config.law == LAW_SLOTINE_LI:
             s = de + self._lambda * e
-            if np.linalg.norm(s) < self.config.dead_zone:
+            if math.sqrt(float(s @ s)) < self.config.dead_zone:
                 return AdaptiveStep(tau, self.params, STATUS_DEAD_ZONE)
-            y = self._regressor(basis, dq_r, ddq_r)
-            drive = y[:, idx].T @ s
+            drive = (y.T if self._adapt_all else y[:, idx].T) @ s
         else:
             x = np.concatenate([e, de])
-            if np.linalg.norm(x) < self.config.dead_zone:
+            if math.sqrt(float(x @ x)) < self.config.dead_zone:
                 return AdaptiveStep(tau, self.params, STATUS_DEAD_ZONE)
-            y = self._regressor(basis, dq_arr, ddq_meas)
-            mass_hat = np.tensordot(self._theta, basis.mass, 1) + np.diag(self.dynamics.armature)
-            if np.linalg.eigvalsh(mass_hat)[0] < self._min_mass_eig:
+            y_meas, _ = self.dynamics._regressor_fast(q, dq, dq, ddq_meas, gravity_base)
+            mass_hat = self.dynamics._mass_fast(link_screws, self._theta)
+            if _min_eigenvalue_below(mass_hat, self._min_mass_eig):
                 return AdaptiveStep(tau, self.params, STATUS_REJECTED)  # Phi undefined
-            phi = np.linalg.solve(mass_hat, y[:, idx])
+            phi = np.linalg.solve(mass_hat, y_meas if self._adapt_all else y_meas[:, idx])
             drive = phi.T @ (self._bt_p @ x)
-        rate = -self._gain * drive - self.config.sigma * (self._theta[idx] - self._theta0[idx])
-        theta = self._theta.copy()
-        theta[idx] += step_dt * rate
+        if self._adapt_all:
+            rate = -self._gain * drive
+            if self.config.sigma != 0.0:
+                rate = rate - self.config.sigma * (self._theta - self._theta0)
+            theta = self._theta + dt * rate
+        else:
+            rate = -self._gain * drive - self.config.sigma * (
+                self._theta[idx] - self._theta0[idx]
+            )
+            theta = self._theta.copy()
+            theta[idx] += dt * rate
         theta = np.clip(theta, self._lower, self._upper)
         status = STATUS_ADAPTED
         if self.config.physical_consistency:
@@ -348,20 +378,16 @@ class AdaptiveComputedTorque:
                 if not dyn.link_is_physical(theta[block]):
                     theta[block] = self._theta[block]  # keep this link's previous estimate
                     status = STATUS_REJECTED
-        mass_new = np.tensordot(theta, basis.mass, 1) + np.diag(self.dynamics.armature)
-        if np.linalg.eigvalsh(mass_new)[0] < self._min_mass_eig:
+        mass_new = self.dynamics._mass_fast(link_screws, theta)
+        if _min_eigenvalue_below(mass_new, self._min_mass_eig):
             return AdaptiveStep(tau, self.params, STATUS_REJECTED)
         self._theta = theta
         return AdaptiveStep(tau, self.params, status)
 
-    # ------------------------------------------------------------------ internals
-    @staticmethod
-    def _regressor(basis: dyn.DynamicsBasis, dq_r: np.ndarray, ddq_r: np.ndarray) -> np.ndarray:
-        return (basis.mass @ ddq_r + basis.coriolis @ dq_r + basis.gravity).T
-
     def _acceleration(self, dq: np.ndarray, dt: float, ddq: np.ndarray | None) -> np.ndarray:
+        """Measured (validated ``ddq``) or filtered finite-difference joint acceleration."""
         if ddq is not None:
-            return check_vector("ddq", ddq, 3)
+            return ddq
         if self._dq_prev is not None:
             raw = (dq - self._dq_prev) / dt
             alpha = dt / (self.config.acceleration_filter_tau + dt)
@@ -377,27 +403,44 @@ class AdaptiveComputedTorque:
         dq_des: np.ndarray,
         ddq_des: np.ndarray,
         gravity_base: np.ndarray | None,
-    ) -> tuple[np.ndarray, dyn.DynamicsBasis, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(tau, basis, e, de, dq_r, ddq_r); dq_r/ddq_r are the Slotine-Li references
-        (dq and U for the computed-torque law)."""
-        q = check_vector("q", q, 3)
-        dq = check_vector("dq", dq, 3)
-        q_des = check_vector("q_des", q_des, 3)
-        dq_des = check_vector("dq_des", dq_des, 3)
-        ddq_des = check_vector("ddq_des", ddq_des, 3)
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(tau (3,), Y (3, 30), link screws, e, de) on validated arrays; Y is the regressor
+        at the Slotine-Li references (dq and U for the computed-torque law)."""
         e, de = q - q_des, dq - dq_des
-        basis = self.dynamics.basis(q, dq, gravity_base)
         arm = self.dynamics.armature
         if self.config.law == LAW_SLOTINE_LI:
             dq_r = dq_des - self._lambda * e
             ddq_r = ddq_des - self._lambda * de
             s = de + self._lambda * e
-            y = self._regressor(basis, dq_r, ddq_r)
+            y, link_screws = self.dynamics._regressor_fast(q, dq, dq_r, ddq_r, gravity_base)
             tau = y @ self._theta + arm * ddq_r - self._kd_sl * s
         else:
-            dq_r = dq
             ddq_r = ddq_des - self._kp * e - self._kd * de  # U of eq. 29
             # M_hat U + C_hat dq + G_hat = Y(q, dq, dq, U) theta_hat + armature U.
-            y = self._regressor(basis, dq_r, ddq_r)
+            y, link_screws = self.dynamics._regressor_fast(q, dq, dq, ddq_r, gravity_base)
             tau = y @ self._theta + arm * ddq_r
-        return tau, basis, e, de, dq_r, ddq_r
+        return tau, y, link_screws, e, de
+
+
+def _check_joints(
+    q: object, dq: object, q_des: object, dq_des: object, ddq_des: object
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The five (3,) joint arguments of :meth:`AdaptiveComputedTorque.step` as finite floats."""
+    return (
+        check_vector("q", q, 3),
+        check_vector("dq", dq, 3),
+        check_vector("q_des", q_des, 3),
+        check_vector("dq_des", dq_des, 3),
+        check_vector("ddq_des", ddq_des, 3),
+    )
+
+
+def _min_eigenvalue_below(mass: np.ndarray, bound: float) -> bool:
+    """True when the smallest eigenvalue of the symmetric (3, 3) ``mass`` is below ``bound``,
+    by Sylvester's criterion on ``mass - bound * I`` (the leading minors are all positive
+    exactly when every eigenvalue exceeds ``bound``); no eigen-decomposition per tick."""
+    (a, b, c), (_, d, e), (_, _, f) = mass.tolist()
+    a, d, f = a - bound, d - bound, f - bound
+    minor2 = a * d - b * b
+    det = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c)
+    return not (a > 0.0 and minor2 > 0.0 and det > 0.0)

@@ -143,14 +143,24 @@ class SwingController:
         rot = _check_array("base_R", base_R, (3, 3))
         v_b = _check_array("base_lin_vel_world", base_lin_vel_world, (3,))
         w_b = _check_array("base_ang_vel_world", base_ang_vel_world, (3,))
+        # Inputs are validated once above; the per-leg work below uses unchecked helpers
+        # on plain floats (the hot path of the whole lockstep graph).
+        if mask.any():
+            wbik._check_rotation("base_R", rot)
         gravity_base = rot.T @ _GRAVITY_WORLD
-        zeros = np.zeros(3)
+        step_dt = float(dt)
+        rot_t = tuple(rot.ravel().tolist())
+        base_t = tuple(base_pos.tolist())
+        v_t, w_t = tuple(v_b.tolist()), tuple(w_b.tolist())
+        q_list = q.tolist()
+        zeros = (0.0, 0.0, 0.0)
 
         torques = np.zeros(N_JOINTS)
         q_des = q.copy()
         dq_des = np.zeros(N_JOINTS)
         leg_status: list[str] = []
         limit = self.config.torque_limit
+        adapt = self.config.adapt_in_swing
         for i in range(len(LEGS)):
             if not mask[i]:
                 leg_status.append(LEG_STANCE)
@@ -159,19 +169,19 @@ class SwingController:
             if not self._was_swing[i]:
                 # New swing: restart the acceleration filter, keep the estimates.
                 self._legs[i].reset(self._legs[i].params)
-            ref = wbik.leg_references(
-                base_pos, rot, v_b, w_b, zeros, zeros,
-                p_ref[i], v_ref[i], a_ref[i], i, q[sl], self.config.ik,
+            ref = wbik._leg_references_unchecked(
+                i, rot_t, base_t, v_t, w_t, zeros, zeros,
+                tuple(p_ref[i].tolist()), tuple(v_ref[i].tolist()), tuple(a_ref[i].tolist()),
+                tuple(q_list[3 * i : 3 * i + 3]), self.config.ik,
             )  # fmt: skip
-            out = self._legs[i].step(
-                q[sl], dq[sl], ref.q, ref.dq, ref.ddq, dt,
-                adapt=self.config.adapt_in_swing, gravity_base=gravity_base, torque_limit=limit,
-            )  # fmt: skip
+            out = self._legs[i]._step_unchecked(
+                q[sl], dq[sl], ref.q, ref.dq, ref.ddq, step_dt, adapt, None, gravity_base, limit
+            )
             torques[sl] = np.clip(out.torque, -limit, limit)
             q_des[sl] = ref.q
             dq_des[sl] = ref.dq
             status = ref.status
-            if np.max(np.abs(out.torque)) > limit:
+            if float(np.max(np.abs(out.torque))) > limit:
                 status += "+saturated"
             leg_status.append(status)
         self._was_swing = mask.copy()

@@ -40,6 +40,7 @@ about their own joint axes: ``I_xx`` of the shoulder and ``I_yy`` of upper and l
 from __future__ import annotations
 
 import functools
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -141,6 +142,15 @@ def _unit_spatial_inertias() -> np.ndarray:
 _UNIT_SPATIAL = _unit_spatial_inertias()
 _UNIT_SPATIAL_ALL = np.tile(_UNIT_SPATIAL, (N_LINKS, 1, 1))  # (30, 6, 6)
 
+# Fast-path constants (see LegDynamics._regressor_fast).
+# a^T I(theta_link) b = vec(a b^T) @ _UNIT_FLAT.T @ theta_link, (10, 36).
+_UNIT_FLAT = _UNIT_SPATIAL.reshape(PARAMS_PER_LINK, 36)
+# (a x) as a 6x6 matrix = (a @ _CROSS_TENSOR).reshape(6, 6), (6, 36).
+_CROSS_TENSOR = np.stack([_motion_cross_matrix(e).ravel() for e in np.eye(6)])
+# _LINK_HAS_JOINT[k, i] = [i <= k]: joint i moves link k; _STRICT_LOWER[l, j] = [j < l].
+_LINK_HAS_JOINT = (_JOINT[None, :] <= _JOINT[:, None]).astype(float)  # (3, 3)
+_STRICT_LOWER = (_JOINT[None, :] < _JOINT[:, None]).astype(float)  # (3, 3)
+
 
 def _base_to_link_motion(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
     """(6, 6) Plucker transform of a twist from base coordinates (at the base origin) to the
@@ -204,6 +214,11 @@ class LegDynamics:
         self._hip = hip_position(self.leg)
         self._hfe_offset = np.array([0.0, sy * HAA_TO_HFE_Y, 0.0])  # m, in the HAA frame
         self._kfe_offset = np.array([0.0, sy * HFE_TO_KFE_Y, -THIGH_LENGTH])  # m, HFE frame
+        # Plain-float copies for the fast path.
+        self._hip_tuple = tuple(self._hip.tolist())
+        self._hfe_offset_y = sy * HAA_TO_HFE_Y  # m
+        self._kfe_offset_y = sy * HFE_TO_KFE_Y  # m
+        self._armature_diag = np.diag(self.armature)
 
     # ------------------------------------------------------------------ basis terms
     def _screws_and_inertias(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -266,6 +281,120 @@ class LegDynamics:
         d_dot = np.tensordot(dm_basis, dq, axes=([1], [0]))  # sum_l dM_ij/dq_l dq_l
         d_last = dm_basis @ dq  # [n, a, b] = sum_l dM_bl/dq_a dq_l
         return 0.5 * (d_dot + np.swapaxes(d_last, 1, 2) - d_last)
+
+    # ------------------------------------------------------------------ fast path
+    def _screws_and_transforms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint screws S (3, 6) in base coordinates and the Plucker transforms (3, 6, 6)
+        base -> link frame of shoulder, upper and lower leg (same geometry as
+        :meth:`_screws_and_inertias`, written out with scalar trigonometry)."""
+        q1, q2, q3 = q.tolist()
+        c1, s1 = math.cos(q1), math.sin(q1)
+        c2, s2 = math.cos(q2), math.sin(q2)
+        c23, s23 = math.cos(q2 + q3), math.sin(q2 + q3)
+        hip_x, hip_y, _ = self._hip_tuple
+        a_y = self._hfe_offset_y  # HAA -> HFE, y of the HAA frame
+        b_y = self._kfe_offset_y  # HFE -> KFE, y of the HFE frame (z is -THIGH_LENGTH)
+        hfe = (hip_x, hip_y + c1 * a_y, s1 * a_y)
+        kfe = (
+            hfe[0] - THIGH_LENGTH * s2,
+            hfe[1] + c1 * b_y + s1 * c2 * THIGH_LENGTH,
+            hfe[2] + s1 * b_y - c1 * c2 * THIGH_LENGTH,
+        )
+        # Joint axes: x for HAA, Rx(q1) y for HFE and KFE; moment o x axis.
+        screws = np.array(
+            [
+                [1.0, 0.0, 0.0, 0.0, 0.0, -hip_y],
+                [0.0, c1, s1, hfe[1] * s1 - hfe[2] * c1, -hfe[0] * s1, hfe[0] * c1],
+                [0.0, c1, s1, kfe[1] * s1 - kfe[2] * c1, -kfe[0] * s1, kfe[0] * c1],
+            ]
+        )
+        # R^T of Rx(q1), Rx(q1) Ry(q2), Rx(q1) Ry(q2 + q3) and the link origins.
+        rot_t = np.array(
+            [
+                [[1.0, 0.0, 0.0], [0.0, c1, s1], [0.0, -s1, c1]],
+                [[c2, s1 * s2, -c1 * s2], [0.0, c1, s1], [s2, -s1 * c2, c1 * c2]],
+                [[c23, s1 * s23, -c1 * s23], [0.0, c1, s1], [s23, -s1 * c23, c1 * c23]],
+            ]
+        )
+        o = (self._hip_tuple, hfe, kfe)
+        skews = np.array(
+            [[[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]] for p in o]
+        )
+        xf = np.zeros((N_LINKS, 6, 6))
+        xf[:, :3, :3] = rot_t
+        xf[:, 3:, 3:] = rot_t
+        xf[:, 3:, :3] = -(rot_t @ skews)
+        return screws, xf
+
+    def _regressor_fast(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        dq_r: np.ndarray,
+        ddq_r: np.ndarray,
+        gravity_base: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(Y (3, 30), link screws (3[k], 6, 3[i])) without validation; Y as :meth:`regressor`.
+
+        The link screws are X_k S_i (zero for i > k), the input of :meth:`_mass_fast`.
+        Derivation (base coordinates; v_k, nu_k, alpha_k the sums over joints j <= k of
+        S_j dq_j, S_j dq_r_j, S_j ddq_r_j; ``x`` the spatial motion cross product;
+        phi_k(a, b) the 10 coefficients of a^T I_k b in the link-k parameters): with
+        dM_ij/dq_l = -sum_{k} ([i<l<=k] (S_l x S_i)^T I_k S_j + [j<l<=k] S_i^T I_k (S_l x S_j))
+        the Christoffel sum C(q, dq) dq_r collapses to
+
+            Y_{i,k} = phi_k(S_i, alpha_k - D_k / 2 + a_g)
+                      - (phi_k(v_k x S_i, nu_k) + phi_k(nu_k x S_i, v_k)) / 2,   i <= k,
+            D_k = sum_{j < l <= k} (dq_l dq_r_j + dq_r_l dq_j) S_l x S_j,
+
+        so the 30 per-parameter matrices of :meth:`_basis` are never formed. phi_k is
+        evaluated in the link frame (X_k a)^T U_n (X_k b), the cross product commuting with
+        X_k. Equal to the basis path to rounding (regression-tested).
+        """
+        screws, xf = self._screws_and_transforms(q)
+        v = np.cumsum(screws * dq[:, None], axis=0)
+        nu = np.cumsum(screws * dq_r[:, None], axis=0)
+        alpha = np.cumsum(screws * ddq_r[:, None], axis=0)
+        crm = (np.concatenate([v, nu, screws]) @ _CROSS_TENSOR).reshape(3 * N_LINKS, 6, 6)
+        cross = crm @ screws.T  # (9, 6, 3): [a_k] x S_i for a in (v, nu, S)
+        coef = (np.outer(dq, dq_r) + np.outer(dq_r, dq)) * _STRICT_LOWER  # [l, j]
+        d_sum = np.cumsum((cross[6:] @ coef[:, :, None])[:, :, 0], axis=0)  # (3, 6) D_k
+        g_vec = GRAVITY_BASE_DEFAULT if gravity_base is None else gravity_base
+        c_vec = alpha - 0.5 * d_sum
+        c_vec[:, 3:] -= g_vec  # a_g = [0; -g_base]
+        vecs = np.concatenate(
+            [
+                np.broadcast_to(screws.T, (N_LINKS, 6, N_JOINTS)),
+                cross[:6].reshape(2, N_LINKS, 6, N_JOINTS).transpose(1, 2, 0, 3).reshape(
+                    N_LINKS, 6, 2 * N_JOINTS
+                ),
+                np.stack([c_vec, v, nu], axis=2),
+            ],
+            axis=2,
+        )  # (3[k], 6, 12): S_i, v_k x S_i, nu_k x S_i, c_k, v_k, nu_k
+        loc = xf @ vecs  # all in link-k coordinates
+        s_loc = np.swapaxes(loc[:, :, 0:3], 1, 2)  # (3[k], 3[i], 6)
+        vxs_loc = np.swapaxes(loc[:, :, 3:6], 1, 2)
+        nuxs_loc = np.swapaxes(loc[:, :, 6:9], 1, 2)
+        c_loc, v_loc, nu_loc = loc[:, None, :, 9], loc[:, None, :, 10], loc[:, None, :, 11]
+        outer = (
+            s_loc[:, :, :, None] * c_loc[:, :, None, :]
+            - 0.5 * vxs_loc[:, :, :, None] * nu_loc[:, :, None, :]
+            - 0.5 * nuxs_loc[:, :, :, None] * v_loc[:, :, None, :]
+        )  # (3[k], 3[i], 6, 6)
+        phi = (outer.reshape(N_LINKS * N_JOINTS, 36) @ _UNIT_FLAT.T).reshape(
+            N_LINKS, N_JOINTS, PARAMS_PER_LINK
+        ) * _LINK_HAS_JOINT[:, :, None]
+        y = np.swapaxes(phi, 0, 1).reshape(N_JOINTS, N_PARAMS)
+        link_screws = loc[:, :, 0:3] * _LINK_HAS_JOINT[:, None, :]
+        return y, link_screws
+
+    def _mass_fast(self, link_screws: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """M(q) (3, 3) kg m^2, armature included, from the link screws of
+        :meth:`_regressor_fast` at the same q: sum_k (X_k S)^T I_k(theta) (X_k S)."""
+        inertia = (theta.reshape(N_LINKS, PARAMS_PER_LINK) @ _UNIT_FLAT).reshape(N_LINKS, 6, 6)
+        mass = (np.swapaxes(link_screws, 1, 2) @ inertia @ link_screws).sum(axis=0)
+        return mass + self._armature_diag
 
     # ------------------------------------------------------------------ public API
     def basis(

@@ -35,6 +35,7 @@ All positions are in metres in ``base_link``, angles in rad.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -232,6 +233,104 @@ def inverse_kinematics(leg: int | str, p_base: np.ndarray, knee: str = KNEE_DEFA
     q = np.array([q1, q2, q3])
     residual = float(np.linalg.norm(foot_position(leg, q) - p))
     return IkResult(q=q, status=IK_CLAMPED if clamped else IK_OK, residual=residual)
+
+
+# ---------------------------------------------------------------------- unchecked fast path
+# Closed-form scalar versions of the functions above for the per-tick hot loop
+# (solo_swing.whole_body_ik): plain floats and tuples, math.sin/cos, no validation. The caller
+# has validated the inputs. Vectors are 3-tuples, matrices row-major 9-tuples, base_link.
+Vec3 = tuple[float, float, float]
+Mat3 = tuple[float, float, float, float, float, float, float, float, float]
+
+
+def _leg_geometry(
+    leg: int, q1: float, q2: float, q3: float, dq: Vec3 | None = None
+) -> tuple[Vec3, Mat3, Vec3 | None]:
+    """(foot position p (3,) m, Jacobian J (3, 3) row-major m/rad, dJ/dt dq (3,) m/s^2 or
+    None) of leg index ``leg`` at joint angles q1..q3 rad; ``dq`` (3,) rad/s for dJ dq.
+
+    Same expressions as :func:`foot_position`, :func:`foot_jacobian` and
+    :func:`foot_jacobian_dot` with the rotation Rx(q1) applied by hand."""
+    sx = 1.0 if LEGS[leg][0] == "F" else -1.0
+    sy = 1.0 if LEGS[leg][1] == "L" else -1.0
+    s1, c1 = math.sin(q1), math.cos(q1)
+    s2, c2 = math.sin(q2), math.cos(q2)
+    s23, c23 = math.sin(q2 + q3), math.cos(q2 + q3)
+    ux = -THIGH_LENGTH * s2 - SHANK_LENGTH * s23
+    uy = sy * LATERAL_OFFSET
+    uz = -THIGH_LENGTH * c2 - SHANK_LENGTH * c23
+    # Rx u, Rx du2 with du2 = (uz, 0, -ux), Rx du3 with du3 = (-l3 c23, 0, l3 s23).
+    ru_y, ru_z = c1 * uy - s1 * uz, s1 * uy + c1 * uz
+    p = (sx * HAA_X + ux, sy * HAA_Y + ru_y, ru_z)
+    d3x, d3z = -SHANK_LENGTH * c23, SHANK_LENGTH * s23
+    # Columns: ex x (Rx u) = (0, -ru_z, ru_y), Rx du2 = (uz, s1 ux, -c1 ux), Rx du3.
+    jac = (
+        0.0, uz, d3x,
+        -ru_z, s1 * ux, -s1 * d3z,
+        ru_y, -c1 * ux, c1 * d3z,
+    )  # fmt: skip
+    if dq is None:
+        return p, jac, None
+    dq1, dq2, dq3 = dq
+    # du = du2 dq2 + du3 dq3 (y component 0); d_du2 = (du_z, 0, -du_x);
+    # d_du3 = (l3 s23 w23, 0, l3 c23 w23).
+    du_x = uz * dq2 + d3x * dq3
+    du_z = -ux * dq2 + d3z * dq3
+    w23 = dq2 + dq3
+    dd3x, dd3z = SHANK_LENGTH * s23 * w23, SHANK_LENGTH * c23 * w23
+    # p_dot = (ex x Rx u) dq1 + Rx du; col1 = ex x p_dot.
+    pd_y = -ru_z * dq1 - s1 * du_z
+    pd_z = ru_y * dq1 + c1 * du_z
+    col1 = (0.0, -pd_z, pd_y)
+    # col2 = dq1 (ex x Rx du2) + Rx d_du2; ex x (Rx du2) = (0, c1 ux, s1 ux).
+    col2 = (du_z, dq1 * c1 * ux + s1 * du_x, dq1 * s1 * ux - c1 * du_x)
+    # col3 = dq1 (ex x Rx du3) + Rx d_du3; ex x (Rx du3) = (0, -c1 d3z, -s1 d3z).
+    col3 = (dd3x, -dq1 * c1 * d3z - s1 * dd3z, -dq1 * s1 * d3z + c1 * dd3z)
+    jdot_dq = (
+        col1[0] * dq1 + col2[0] * dq2 + col3[0] * dq3,
+        col1[1] * dq1 + col2[1] * dq2 + col3[1] * dq3,
+        col1[2] * dq1 + col2[2] * dq2 + col3[2] * dq3,
+    )
+    return p, jac, jdot_dq
+
+
+def _wrap_scalar(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _inverse_kinematics_unchecked(leg: int, p: Vec3, knee: str) -> tuple[Vec3, bool]:
+    """((q1, q2, q3) rad, clamped) for target ``p`` (3,) m in base_link; the math of
+    :func:`inverse_kinematics` on scalars (``knee`` already validated)."""
+    sx = 1.0 if LEGS[leg][0] == "F" else -1.0
+    sy = 1.0 if LEGS[leg][1] == "L" else -1.0
+    if knee == KNEE_DEFAULT:
+        knee_sign = -1.0 if sx > 0 else 1.0
+    else:
+        knee_sign = -1.0 if knee == KNEE_NEGATIVE else 1.0
+    clamped = False
+    r_x, r_y, r_z = p[0] - sx * HAA_X, p[1] - sy * HAA_Y, p[2]
+    y_lat = sy * LATERAL_OFFSET
+    rho2 = r_y**2 + r_z**2
+    if rho2 < LATERAL_OFFSET**2:
+        clamped = True
+        u_z = 0.0
+    else:
+        u_z = -math.sqrt(rho2 - LATERAL_OFFSET**2)
+    q1 = _wrap_scalar(math.atan2(r_z, r_y) - math.atan2(u_z, y_lat)) if rho2 > 0.0 else 0.0
+    a, b = -r_x, -u_z
+    reach2 = a * a + b * b
+    max_reach = (THIGH_LENGTH + SHANK_LENGTH) * (1.0 - _REACH_MARGIN)
+    if reach2 > max_reach**2:
+        clamped = True
+        scale = max_reach / math.sqrt(reach2)
+        a, b, reach2 = a * scale, b * scale, max_reach**2
+    cos_q3 = (reach2 - THIGH_LENGTH**2 - SHANK_LENGTH**2) / (2.0 * THIGH_LENGTH * SHANK_LENGTH)
+    q3 = knee_sign * math.acos(min(max(cos_q3, -1.0), 1.0))
+    q2 = _wrap_scalar(
+        math.atan2(a, b)
+        - math.atan2(SHANK_LENGTH * math.sin(q3), THIGH_LENGTH + SHANK_LENGTH * math.cos(q3))
+    )
+    return (q1, q2, q3), clamped
 
 
 def all_foot_positions(q12: np.ndarray) -> np.ndarray:

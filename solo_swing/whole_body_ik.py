@@ -142,32 +142,105 @@ def leg_references(
     ddx_f = kin.check_vector("foot_acc_world", foot_acc_world, 3)
     q_cur = kin.check_vector("q_leg_current", q_leg_current, 3)
 
-    target_base = rot.T @ (x_f - p_b)
+    return _leg_references_unchecked(
+        kin.leg_index(leg), tuple(rot.ravel().tolist()), tuple(p_b.tolist()),
+        tuple(v_b.tolist()), tuple(w_b.tolist()), tuple(a_b.tolist()),
+        tuple(alpha_b.tolist()), tuple(x_f.tolist()), tuple(dx_f.tolist()),
+        tuple(ddx_f.tolist()), tuple(q_cur.tolist()), cfg,
+    )  # fmt: skip
+
+
+# ---------------------------------------------------------------------- unchecked fast path
+# Plain-float helpers for the per-tick loop: the caller has validated every input. Vectors are
+# 3-tuples, matrices row-major 9-tuples (see solo_swing.kinematics).
+Vec3 = kin.Vec3
+Mat3 = kin.Mat3
+
+
+def _cross(a: Vec3, b: Vec3) -> Vec3:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _mat_vec(m: Mat3, v: Vec3) -> Vec3:
+    return (
+        m[0] * v[0] + m[1] * v[1] + m[2] * v[2],
+        m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
+        m[6] * v[0] + m[7] * v[1] + m[8] * v[2],
+    )
+
+
+def _mat_t_vec(m: Mat3, v: Vec3) -> Vec3:
+    """m^T v."""
+    return (
+        m[0] * v[0] + m[3] * v[1] + m[6] * v[2],
+        m[1] * v[0] + m[4] * v[1] + m[7] * v[2],
+        m[2] * v[0] + m[5] * v[1] + m[8] * v[2],
+    )
+
+
+def _damped_solve3(jac: Mat3, rhs: Vec3, config: WholeBodyIkConfig) -> tuple[Vec3, bool]:
+    """:func:`damped_solve` on tuples. ``sigma_min >= 2 |det J| / |J|_F^2`` (because
+    ``sigma_1 sigma_2 <= |J|_F^2 / 2``), so when that bound already clears the threshold the
+    undamped solve is certain and Cramer's rule replaces the SVD; otherwise the SVD decides."""
+    a, b, c, d, e, f, g, h, i = jac
+    co_a, co_b, co_c = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * co_a + b * co_b + c * co_c
+    fro2 = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
+    if fro2 > 0.0 and 2.0 * abs(det) >= config.singular_value_threshold * fro2:
+        r0, r1, r2 = rhs
+        inv_det = 1.0 / det
+        # x = adj(J) rhs / det, adj(J) = cofactor matrix transposed.
+        x0 = (co_a * r0 + (c * h - b * i) * r1 + (b * f - c * e) * r2) * inv_det
+        x1 = (co_b * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2) * inv_det
+        x2 = (co_c * r0 + (b * g - a * h) * r1 + (a * e - b * d) * r2) * inv_det
+        return (x0, x1, x2), False
+    x, damped = damped_solve(np.array(jac).reshape(3, 3), np.array(rhs), config)
+    return (float(x[0]), float(x[1]), float(x[2])), damped
+
+
+def _leg_references_unchecked(
+    leg: int,
+    rot: Mat3,
+    p_b: Vec3,
+    v_b: Vec3,
+    w_b: Vec3,
+    a_b: Vec3,
+    alpha_b: Vec3,
+    x_f: Vec3,
+    dx_f: Vec3,
+    ddx_f: Vec3,
+    q_cur: Vec3,
+    cfg: WholeBodyIkConfig,
+) -> LegReference:
+    """:func:`leg_references` without validation; ``leg`` index 0..3, ``rot`` row-major
+    base_link -> world, the rest as there (3-tuples)."""
+    target_base = _mat_t_vec(rot, (x_f[0] - p_b[0], x_f[1] - p_b[1], x_f[2] - p_b[2]))
     clamped = False
     damped = False
     if cfg.method == METHOD_ANALYTIC:
-        ik = kin.inverse_kinematics(leg, target_base, knee=cfg.knee)
-        q = ik.q
-        clamped = ik.status == kin.IK_CLAMPED
+        q, clamped = kin._inverse_kinematics_unchecked(leg, target_base, cfg.knee)
     else:
-        step, damped = damped_solve(
-            kin.foot_jacobian(leg, q_cur), target_base - kin.foot_position(leg, q_cur), cfg
-        )
-        q = q_cur + step
+        p_cur, jac_cur, _ = kin._leg_geometry(leg, *q_cur)
+        err = (target_base[0] - p_cur[0], target_base[1] - p_cur[1], target_base[2] - p_cur[2])
+        step, damped = _damped_solve3(jac_cur, err, cfg)
+        q = (q_cur[0] + step[0], q_cur[1] + step[1], q_cur[2] + step[2])
 
-    jac = kin.foot_jacobian(leg, q)
-    rt = rot @ kin.foot_position(leg, q)  # (3,) world-aligned vector base origin -> foot
-    dq, damped_v = damped_solve(jac, rot.T @ (dx_f - v_b - kin.cross3(w_b, rt)), cfg)
-    r_jdq = rot @ (jac @ dq)
-    acc_world = (
-        ddx_f
-        - a_b
-        - kin.cross3(alpha_b, rt)
-        - kin.cross3(w_b, kin.cross3(w_b, rt))
-        - 2.0 * kin.cross3(w_b, r_jdq)
+    p_foot, jac, _ = kin._leg_geometry(leg, *q)
+    rt = _mat_vec(rot, p_foot)  # world-aligned vector base origin -> foot
+    w_rt = _cross(w_b, rt)
+    rhs_v = _mat_t_vec(rot, tuple(dx_f[k] - v_b[k] - w_rt[k] for k in range(3)))
+    dq, damped_v = _damped_solve3(jac, rhs_v, cfg)
+    r_jdq = _mat_vec(rot, _mat_vec(jac, dq))
+    al_rt = _cross(alpha_b, rt)
+    w_w_rt = _cross(w_b, w_rt)
+    w_r_jdq = _cross(w_b, r_jdq)
+    acc_world = tuple(
+        ddx_f[k] - a_b[k] - al_rt[k] - w_w_rt[k] - 2.0 * w_r_jdq[k] for k in range(3)
     )
-    rhs = rot.T @ acc_world - kin.foot_jacobian_dot(leg, q, dq) @ dq
-    ddq, damped_a = damped_solve(jac, rhs, cfg)
+    _, _, jdot_dq = kin._leg_geometry(leg, *q, dq=dq)
+    acc_base = _mat_t_vec(rot, acc_world)
+    rhs_a = (acc_base[0] - jdot_dq[0], acc_base[1] - jdot_dq[1], acc_base[2] - jdot_dq[2])
+    ddq, damped_a = _damped_solve3(jac, rhs_a, cfg)
 
     if clamped:
         status = STATUS_CLAMPED
@@ -175,4 +248,4 @@ def leg_references(
         status = STATUS_DAMPED
     else:
         status = STATUS_OK
-    return LegReference(q=q, dq=dq, ddq=ddq, status=status)
+    return LegReference(q=np.array(q), dq=np.array(dq), ddq=np.array(ddq), status=status)

@@ -1,0 +1,297 @@
+"""solo-report: metric functions on synthetic arrays with known answers, and the whole report
+(metrics.json, PNGs, report.html, a short video) on a fixture cut from the demo recording
+(7.8..9.0 s of sim time, every 3rd tick: a cmd_vel change at 8.0 s and a duty-factor change
+0.5 -> 0.65 at 8.5 s)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from solo_sim_bridge.report import (
+    CommandWindow,
+    ReportConfig,
+    angular_acceleration,
+    command_windows,
+    detect_fall,
+    duty_factor_from_contacts,
+    gait_segments,
+    heading_frame_velocity,
+    main,
+    torque_jumps,
+    torque_statistics,
+    transition_metrics,
+    velocity_tracking,
+)
+
+FIXTURE = Path(__file__).parents[3] / "bags" / "fixtures" / "report_short.mcap"
+DT = 0.002  # s, 500 Hz tick of the recordings
+IDENTITY_XYZW = [0.0, 0.0, 0.0, 1.0]
+PLOTS = ("velocity.png", "gait.png", "forces.png", "estimator.png", "torques.png")
+TOP_KEYS = (
+    "duration_s",
+    "fall",
+    "velocity_tracking",
+    "estimator",
+    "torques",
+    "forces",
+    "duty_factor",
+    "gait_transitions",
+    "real_time",
+    "video",
+)
+
+
+def yaw_quaternions(yaw: np.ndarray, pitch: float = 0.0) -> np.ndarray:
+    """(N, 4) xyzw of R = Rz(yaw) Ry(pitch)."""
+    cz, sz = np.cos(yaw / 2), np.sin(yaw / 2)
+    cy, sy = math.cos(pitch / 2), math.sin(pitch / 2)
+    # q = qz * qy with qz = (0, 0, sz, cz), qy = (0, sy, 0, cy)
+    return np.stack([-sz * sy, cz * sy, sz * cy, cz * cy], axis=1)
+
+
+# --------------------------------------------------------------------------- frames
+@pytest.mark.parametrize("yaw", [0.0, 0.7, -2.5, math.pi / 2])
+def test_heading_frame_velocity_removes_yaw_only(yaw: float) -> None:
+    q = yaw_quaternions(np.array([yaw]))
+    v_body = np.array([[0.3, -0.1, 0.0]])
+    w_body = np.array([[0.0, 0.0, 0.8]])
+    v_heading, yaw_rate = heading_frame_velocity(q, v_body, w_body)
+    np.testing.assert_allclose(v_heading[0], [0.3, -0.1, 0.0], atol=1e-12)
+    np.testing.assert_allclose(yaw_rate, [0.8], atol=1e-12)
+
+
+def test_heading_frame_velocity_projects_pitched_body_velocity() -> None:
+    # Pitched nose-down by 0.3 rad and yawed: body x velocity has a horizontal part cos(0.3)
+    # along the heading and a vertical part.
+    q = yaw_quaternions(np.array([1.1]), pitch=0.3)
+    v_heading, _ = heading_frame_velocity(q, np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 3)))
+    np.testing.assert_allclose(v_heading[0], [math.cos(0.3), 0.0, -math.sin(0.3)], atol=1e-12)
+
+
+def test_heading_frame_velocity_rejects_bad_input() -> None:
+    with pytest.raises(ValueError, match="linear_body"):
+        heading_frame_velocity([IDENTITY_XYZW], [[np.nan, 0.0, 0.0]], [[0.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match="quaternion_xyzw"):
+        heading_frame_velocity([[0.0, 0.0, 1.0]], [[0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0]])
+
+
+# --------------------------------------------------------------------------- velocity windows
+def test_command_windows_from_change_times() -> None:
+    cmd_t = np.array([0.0, 1.0, 1.5, 3.0, 3.0, 9.0])
+    cmd = np.array(
+        [[0, 0, 0], [0.3, 0, 0], [0.3, 0, 0], [0, 0.2, 0], [0, 0.2, 0.5], [1, 1, 1]], dtype=float
+    )
+    windows = command_windows(cmd_t, cmd, t_end=5.0)
+    assert windows == [
+        CommandWindow(0.0, 1.0, (0.0, 0.0, 0.0)),
+        CommandWindow(1.0, 3.0, (0.3, 0.0, 0.0)),  # the repeat at 1.5 s opens no window
+        CommandWindow(3.0, 5.0, (0.0, 0.2, 0.5)),  # two commands in one tick: the last holds
+    ]
+
+
+def test_velocity_tracking_skips_the_transient() -> None:
+    t = np.arange(0.0, 4.0, DT)
+    v = np.zeros((len(t), 2))
+    wz = np.zeros(len(t))
+    # Window 1 [1, 4): vx settles at 0.27 after a wild transient in its first 0.5 s.
+    v[t >= 1.0, 0] = 0.27
+    v[(t >= 1.0) & (t < 1.5), 0] = 5.0
+    wz[t >= 1.0] = 0.5
+    windows = [CommandWindow(0.0, 1.0, (0.0, 0.0, 0.0)), CommandWindow(1.0, 4.0, (0.3, 0.0, 0.6))]
+    rows = velocity_tracking(windows, t, v, wz, transient_s=0.5)
+    assert rows[0]["linear_relative_error"] is None  # zero command: no relative error
+    assert rows[0]["yaw_rate_relative_error"] is None
+    np.testing.assert_allclose(rows[0]["vx"], 0.0)
+    np.testing.assert_allclose([rows[1]["vx"], rows[1]["vy"], rows[1]["wz"]], [0.27, 0.0, 0.5])
+    np.testing.assert_allclose(rows[1]["linear_relative_error"], 0.1, rtol=1e-9)
+    np.testing.assert_allclose(rows[1]["yaw_rate_relative_error"], 0.1 / 0.6, rtol=1e-9)
+    assert rows[1]["samples"] == int(round(2.5 / DT))
+
+
+def test_velocity_tracking_window_shorter_than_transient_has_no_mean() -> None:
+    t = np.arange(0.0, 1.0, DT)
+    rows = velocity_tracking(
+        [CommandWindow(0.0, 0.3, (0.2, 0.0, 0.0))], t, np.zeros((len(t), 2)), np.zeros(len(t)), 0.5
+    )
+    assert rows[0]["samples"] == 0 and rows[0]["vx"] is None
+
+
+# --------------------------------------------------------------------------- duty factor
+@pytest.mark.parametrize("beta", [0.5, 0.6, 0.75])
+def test_duty_factor_from_contacts_of_a_square_wave(beta: float) -> None:
+    period = 0.3  # s
+    t = np.arange(0.0, 3.0, DT)
+    phase = np.mod(t / period + 1e-9, 1.0)
+    flags = np.stack([phase < beta, phase >= 1 - beta, np.ones_like(t, bool), t < 0], axis=1)
+    measured = duty_factor_from_contacts(t, flags, 0.0, 3.0)
+    np.testing.assert_allclose(measured, [beta, beta, 1.0, 0.0], atol=DT / period)
+
+
+def test_duty_factor_uses_only_the_window() -> None:
+    t = np.arange(0.0, 2.0, DT)
+    flags = np.repeat((t >= 1.0)[:, None], 4, axis=1)
+    np.testing.assert_allclose(duty_factor_from_contacts(t, flags, 1.0, 2.0), np.ones(4))
+    np.testing.assert_allclose(duty_factor_from_contacts(t, flags, 0.5, 1.5), np.full(4, 0.5))
+    assert duty_factor_from_contacts(t, flags, 5.0, 6.0) is None
+    with pytest.raises(ValueError, match="in_contact"):
+        duty_factor_from_contacts(t, flags[:, :3], 0.0, 1.0)
+
+
+def test_gait_segments_find_a_blended_duty_factor_change() -> None:
+    t = np.arange(0.0, 4.0, DT)
+    duty = np.where(t < 2.0, 0.5, np.minimum(0.65, 0.5 + (t - 2.0)))  # ramp over 0.15 s
+    duty[0] = 1.0  # the start-up tick (stand) is no transition
+    phase = np.mod(np.stack([t, t + 0.5, t + 0.5, t], axis=1) / 0.3, 1.0)
+    events, windows = gait_segments(t, duty, phase, merge_s=0.05, min_window_s=0.3)
+    assert len(events) == 1
+    np.testing.assert_allclose([events[0].t_start, events[0].t_end], [2.0, 2.15], atol=1.5 * DT)
+    np.testing.assert_allclose([events[0].duty_before, events[0].duty_after], [0.5, 0.65])
+    np.testing.assert_allclose([w.duty_factor for w in windows], [0.5, 0.65])
+    np.testing.assert_allclose(windows[0].offsets, [0.5 / 0.3 % 1, 0.5 / 0.3 % 1, 0.0], atol=1e-9)
+
+
+# --------------------------------------------------------------------------- transitions
+def test_torque_jumps_are_the_largest_joint_step() -> None:
+    tau = np.zeros((4, 12))
+    tau[1, 3] = 0.5
+    tau[2, 3] = -1.0
+    tau[2, 7] = 0.2
+    np.testing.assert_allclose(torque_jumps(tau), [0.5, 1.5, 1.0])
+    with pytest.raises(ValueError, match="tau"):
+        torque_jumps(np.zeros((4, 11)))
+
+
+def test_angular_acceleration_of_a_ramp() -> None:
+    t = np.arange(0.0, 1.0, DT)
+    w = np.stack([2.0 * t, -3.0 * t, np.zeros_like(t)], axis=1)
+    alpha = angular_acceleration(t, w, filter_s=0.02)
+    inner = slice(20, -20)  # the moving mean shrinks its window at the edges
+    np.testing.assert_allclose(alpha[inner], np.tile([2.0, -3.0, 0.0], (len(t) - 40, 1)), atol=1e-9)
+
+
+def test_transition_metrics_compare_with_steady_walking() -> None:
+    from solo_sim_bridge.report import GaitEvent
+
+    t = np.arange(0.0, 5.0, DT)
+    alpha = np.full(len(t), 10.0)
+    alpha[np.argmin(np.abs(t - 3.2))] = 80.0  # inside the +-0.5 s window of a change at 3 s
+    alpha[np.argmin(np.abs(t - 2.0))] = 30.0  # steady reference [1.5, 2.5]
+    alpha[np.argmin(np.abs(t - 1.0))] = 99.0  # before the reference window: ignored
+    tau = np.zeros((len(t), 12))
+    tau[t >= 3.1, 0] = 1.2  # one step of 1.2 Nm after the change
+    event = GaitEvent(3.0, 3.1, 0.5, 0.65, (0.5, 0.5, 0.0), (0.5, 0.35, 0.85))
+    (row,) = transition_metrics([event], t, alpha, t, torque_jumps(tau), 0.5, 1.0)
+    assert row["peak_angular_acceleration"] == 80.0
+    assert row["steady_peak_angular_acceleration"] == 30.0
+    np.testing.assert_allclose(row["ratio_angular_acceleration"], 80.0 / 30.0)
+    np.testing.assert_allclose(row["peak_torque_jump_nm"], 1.2)
+    assert row["steady_peak_torque_jump_nm"] == 0.0 and row["ratio_torque_jump"] is None
+    np.testing.assert_allclose(row["steady_window"], [1.5, 2.5])
+
+
+# --------------------------------------------------------------------------- others
+def test_detect_fall_by_height_and_by_tilt() -> None:
+    t = np.arange(0.0, 2.0, DT)
+    pos = np.zeros((len(t), 3))
+    pos[:, 2] = np.where(t < 1.2, 0.24, 0.05)
+    q = np.tile(IDENTITY_XYZW, (len(t), 1))
+    fall = detect_fall(t, pos, q, 0.1, 1.0)
+    assert fall.fell
+    np.testing.assert_allclose(fall.fall_time_s, 1.2, atol=DT)
+    pos[:, 2] = 0.24
+    q = yaw_quaternions(np.zeros(len(t)), pitch=0.0)
+    q[t >= 0.5] = yaw_quaternions(np.zeros(1), pitch=1.2)[0]
+    fall = detect_fall(t, pos, q, 0.1, 1.0)
+    np.testing.assert_allclose([fall.fall_time_s, fall.max_tilt_rad], [0.5, 1.2], atol=1e-9)
+    fall = detect_fall(t, pos, np.tile(IDENTITY_XYZW, (len(t), 1)), 0.1, 1.0)
+    assert not fall.fell and fall.fall_time_s is None
+
+
+def test_torque_statistics_count_saturation() -> None:
+    tau = np.zeros((10, 12))
+    tau[:3, 2] = 2.7
+    tau[5, 2] = -2.7
+    tau[:, 4] = 1.0
+    stats = torque_statistics(tau, 2.7, 1e-3)
+    assert stats["fraction_at_limit"]["FL_KFE"] == 0.4
+    assert stats["fraction_at_limit"]["FR_HFE"] == 0.0
+    assert stats["max_abs_nm"]["FR_HFE"] == 1.0
+    assert stats["fraction_ticks_any_at_limit"] == 0.4
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("transient_s", -1.0), ("fall_tilt_rad", 0.0), ("steady_window_s", "x")]
+)
+def test_report_config_rejects_bad_values(field: str, value: object) -> None:
+    with pytest.raises(ValueError, match=field):
+        ReportConfig(**{field: value})
+
+
+# --------------------------------------------------------------------------- whole report
+def test_report_on_the_fixture_bag(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    assert main([str(FIXTURE), "--out", str(tmp_path), "--no-video", "--json"]) == 0
+    last_line = capsys.readouterr().out.strip().splitlines()[-1]
+    printed = json.loads(last_line)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert printed == metrics
+    for key in TOP_KEYS:
+        assert key in metrics, key
+    np.testing.assert_allclose(metrics["duration_s"], 1.2, atol=0.01)
+    assert metrics["fall"]["fell"] is False
+    cmds = [(w["cmd_vx"], w["cmd_vy"]) for w in metrics["velocity_tracking"]]
+    assert cmds == [(0.0, 0.2), (0.25, 0.0)]
+    np.testing.assert_allclose(metrics["velocity_tracking"][1]["vx"], 0.25, atol=0.03)
+    (change,) = metrics["gait_transitions"]
+    np.testing.assert_allclose([change["t_start"], change["duty_after"]], [8.5, 0.65], atol=0.01)
+    assert change["peak_torque_jump_nm"] > 0.0
+    assert [d["planned_duty_factor"] for d in metrics["duty_factor"]] == [0.5, 0.65]
+    assert metrics["estimator"]["height_rmse_m"] < 0.01
+    assert metrics["video"]["status"] == "skipped"
+    for name in PLOTS:
+        assert (tmp_path / name).stat().st_size > 10_000, name
+    page = (tmp_path / "report.html").read_text()
+    assert all(f"src='{name}'" in page for name in PLOTS)
+
+
+def test_report_video_of_half_a_second(tmp_path: Path) -> None:
+    assert main([str(FIXTURE), "--out", str(tmp_path), "--video-seconds", "0.5"]) == 0
+    video = json.loads((tmp_path / "metrics.json").read_text())["video"]
+    if video["status"] == "unavailable":
+        pytest.skip(f"offscreen rendering impossible on this machine: {video['message']}")
+    assert video["status"] == "ok", video
+    assert video["frames"] == 16  # 0.5 s at 30 fps, both ends included
+    assert (tmp_path / "video.mp4").stat().st_size > 10_000
+    import imageio.v2 as imageio
+
+    frame = imageio.imread(tmp_path / "frame.png")
+    assert frame.shape == (480, 640, 3)
+    # The robot (light grey meshes) is in view: not a uniform image.
+    assert frame.std() > 10.0
+
+
+def test_report_reads_the_launcher_summary_and_a_truncated_bag(tmp_path: Path) -> None:
+    bag = tmp_path / "run.mcap"
+    data = FIXTURE.read_bytes()
+    bag.write_bytes(data[: len(data) // 2])  # the recorder was killed half way
+    summary = {"bridge": {"real_time_factor": 0.29, "wall_time_s": 48.4, "sim_time_s": 14.0}}
+    (tmp_path / "run.json").write_text(json.dumps(summary))
+    out = tmp_path / "report"
+    assert main([str(bag), "--out", str(out), "--no-video"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["bag_truncated"] is True
+    assert 0.1 < metrics["duration_s"] < 1.0
+    assert metrics["real_time"]["real_time_factor"] == 0.29
+
+
+def test_report_refuses_a_bag_without_ground_truth(tmp_path: Path) -> None:
+    from solo_sim_bridge.bag import BagWriter
+
+    empty = tmp_path / "empty.mcap"
+    BagWriter(empty).close()
+    assert main([str(empty), "--out", str(tmp_path / "r"), "--no-video"]) == 2
+    assert main([str(tmp_path / "missing.mcap"), "--no-video"]) == 2
