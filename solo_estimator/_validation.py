@@ -15,7 +15,7 @@ def as_finite_array(value: object, name: str, shape: tuple[int, ...]) -> np.ndar
         raise ValueError(f"{name} must be numeric with shape {shape}: {exc}") from exc
     if array.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise ValueError(f"{name} contains NaN or inf: {array}")
     return array
 

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
+from scipy.linalg import lapack
 
 from solo_estimator._validation import as_finite_array, as_finite_float, check_config_fields
 from solo_msgs_py.robot import FOOT_RADIUS, STANDING_BASE_HEIGHT
@@ -48,6 +49,7 @@ DIM_Z = 28  # 4 × 3 relative positions, 4 × 3 velocities, 4 heights
 DIM_U = 3  # world acceleration
 _P = slice(0, 3)
 _V = slice(3, 6)
+_getrf, _getri = lapack.dgetrf, lapack.dgetri
 _REL_POS_ROW = 0
 _VEL_ROW = 12
 _HEIGHT_ROW = 24
@@ -56,6 +58,30 @@ _HEIGHT_ROW = 24
 def _foot(i: int) -> slice:
     """State slice of foot i's world position."""
     return slice(6 + 3 * i, 9 + 3 * i)
+
+
+# State indices of the 12 foot coordinates (P[i, i] for these is each foot's variance).
+_FOOT_DIAGONAL = np.arange(6, DIM_X)
+# Flat indices of the dt-dependent entries: F[p_k, v_k], B[p_k, k] and B[v_k, k], k = x, y, z.
+_F_POS_VEL = np.arange(3) * DIM_X + 3 + np.arange(3)
+_B_POS = np.arange(3) * DIM_U + np.arange(3)
+_B_VEL = (3 + np.arange(3)) * DIM_U + np.arange(3)
+
+
+def _lu_inverse(matrix: np.ndarray) -> np.ndarray:
+    """Inverse of a square matrix by LAPACK LU (getrf + getri), for ``KalmanFilter.inv``.
+
+    The same factorisation as ``np.linalg.inv`` (LU with partial pivoting), called directly:
+    for the 28 × 28 innovation covariance it takes half the time, the wrapper's dispatch
+    being most of ``np.linalg.inv``'s cost at this size. Raises ``np.linalg.LinAlgError`` on a
+    singular matrix, as ``np.linalg.inv`` does.
+    """
+    lu, piv, info = _getrf(matrix)
+    if info == 0:
+        inverse, info = _getri(lu, piv)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular innovation covariance (LAPACK info {info})")
+    return inverse
 
 
 @dataclass(frozen=True)
@@ -120,8 +146,21 @@ class BaseKalmanFilter:
     def __init__(self, config: BaseKalmanFilterConfig | None = None) -> None:
         self.config = config or BaseKalmanFilterConfig()
         self._kf = KalmanFilter(dim_x=DIM_X, dim_z=DIM_Z, dim_u=DIM_U)
+        # filterpy's documented hook for the innovation-covariance inverse; see _lu_inverse.
+        self._kf.inv = _lu_inverse
         self._H = self._measurement_matrix()
         self._last_dt = 0.0
+        self._F = np.eye(DIM_X)
+        self._B = np.zeros((DIM_X, DIM_U))
+        self._Q = np.zeros((DIM_X, DIM_X))
+        self._model_dt = 0.0  # s, dt of the cached F, B, Q (0: none yet)
+        # Measurement buffers reused every update: z (28, 1) and the diagonal R (28, 28). The
+        # relative-position noise and the height measurement are constant.
+        cfg = self.config
+        self._z = np.zeros((DIM_Z, 1))
+        self._z[_HEIGHT_ROW:, 0] = cfg.ground_height + cfg.foot_radius
+        self._R = np.zeros((DIM_Z, DIM_Z))
+        self._R.reshape(-1)[: 3 * N_FEET * (DIM_Z + 1) : DIM_Z + 1] = cfg.foot_position_noise**2
         # Until reset() is called: standing at the origin, feet straight under the base.
         self.reset(
             np.array([0.0, 0.0, self.config.initial_height]),
@@ -165,22 +204,31 @@ class BaseKalmanFilter:
         dt = as_finite_float(dt, "dt")
         if dt <= 0.0:
             raise ValueError(f"dt must be > 0, got {dt}")
-        accel_world = as_finite_array(accel_world, "accel_world", (3,))
-        cfg = self.config
-        f = np.eye(DIM_X)
-        f[_P, _V] = dt * np.eye(3)
-        b = np.zeros((DIM_X, DIM_U))
-        b[_P] = 0.5 * dt**2 * np.eye(3)
-        b[_V] = dt * np.eye(3)
-        q_diag = np.concatenate(
-            [
-                np.full(3, cfg.position_noise_density**2 * dt),
-                np.full(3, cfg.accel_noise_density**2 * dt),
-                np.full(3 * N_FEET, cfg.foot_noise_density**2 * dt),
-            ]
-        )
-        self._kf.predict(u=accel_world.reshape(DIM_U, 1), B=b, F=f, Q=np.diag(q_diag))
+        self._predict(dt, as_finite_array(accel_world, "accel_world", (3,)))
+
+    def _predict(self, dt: float, accel_world: np.ndarray) -> None:
+        """``predict`` on validated inputs (``StateEstimator.step`` checks them once)."""
+        if dt != self._model_dt:
+            self._set_process_model(dt)
+        self._kf.predict(u=accel_world.reshape(DIM_U, 1), B=self._B, F=self._F, Q=self._Q)
         self._last_dt = dt
+
+    def _set_process_model(self, dt: float) -> None:
+        """Write the dt-dependent entries of the cached F, B and Q for a step of ``dt`` s.
+
+        The matrices are allocated once; only these entries depend on dt (the sample period
+        jitters in the last bits, so caching by value would rebuild them every tick anyway).
+        filterpy only reads F, B and Q.
+        """
+        cfg = self.config
+        self._F.reshape(-1)[_F_POS_VEL] = dt
+        self._B.reshape(-1)[_B_POS] = 0.5 * dt**2
+        self._B.reshape(-1)[_B_VEL] = dt
+        q_diag = self._Q.reshape(-1)[:: DIM_X + 1]
+        q_diag[_P] = cfg.position_noise_density**2 * dt
+        q_diag[_V] = cfg.accel_noise_density**2 * dt
+        q_diag[6:] = cfg.foot_noise_density**2 * dt
+        self._model_dt = dt
 
     def update(
         self,
@@ -207,36 +255,55 @@ class BaseKalmanFilter:
         trust = as_finite_array(contact_trust, "contact_trust", (N_FEET,))
         if np.any((trust < 0.0) | (trust > 1.0)):
             raise ValueError(f"contact_trust must lie in [0, 1], got {trust}")
-        cfg = self.config
-        inflation = 1.0 + (1.0 - trust) * cfg.untrusted_inflation  # (4,)
-        v_roll = np.zeros((N_FEET, 3))
+        w_feet = None
         if foot_omega_body is not None:
             w_feet = as_finite_array(foot_omega_body, "foot_omega_body", (N_FEET, 3))
-            contact_offset = np.array([0.0, 0.0, cfg.foot_radius])  # m, contact → centre, world
-            v_roll = np.cross((w_feet + omega) @ rot.T, contact_offset)
-        # A rolling stance foot's centre moves with the ball: a known motion of its state.
-        self._kf.x[6:, 0] += (trust[:, None] * v_roll * self._last_dt).ravel()
+        self._update(rot, r, dr, omega, trust, w_feet)
+
+    def _update(
+        self,
+        rot: np.ndarray,
+        r: np.ndarray,
+        dr: np.ndarray,
+        omega: np.ndarray,
+        trust: np.ndarray,
+        w_feet: np.ndarray | None,
+    ) -> None:
+        """``update`` on validated float arrays (``StateEstimator.step`` checks them once)."""
+        cfg = self.config
+        inflation = 1.0 + (1.0 - trust) * cfg.untrusted_inflation  # (4,)
+        z = self._z
+        # ω × r_i for the four feet as r @ [ω]ₓᵀ (one product instead of np.cross).
+        wx, wy, wz = omega.tolist()
+        skew_t = np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
+        vel = (dr + r @ skew_t) @ rot.T  # (4, 3) world-frame foot velocity rel. to the base
+        if w_feet is not None:
+            # v_roll = (ω_leg,world) × (0, 0, ρ) = ρ (ω_y, −ω_x, 0): the contact → centre offset
+            # is vertical in the world, so the cross product is two scaled components.
+            w_world = (w_feet + omega) @ rot.T
+            v_roll = np.zeros((N_FEET, 3))
+            v_roll[:, 0] = w_world[:, 1] * cfg.foot_radius
+            v_roll[:, 1] = -(w_world[:, 0] * cfg.foot_radius)
+            # A rolling stance foot's centre moves with the ball: a known motion of its state.
+            self._kf.x[6:, 0] += (trust[:, None] * v_roll * self._last_dt).ravel()
+            z[_VEL_ROW:_HEIGHT_ROW, 0] = (v_roll - vel).ravel()
+        else:
+            z[_VEL_ROW:_HEIGHT_ROW, 0] = (-vel).ravel()
+        z[_REL_POS_ROW:_VEL_ROW, 0] = (r @ rot.T).ravel()
 
         # A foot that is not (yet, still) firmly in stance may move: grow its state variance.
         # Done here rather than in predict() because the trust arrives with the measurement;
-        # F is the identity on the feet, so adding it after the prediction is the same.
-        extra_foot_var = (inflation - 1.0) * cfg.foot_noise_density**2 * self._last_dt
-        for i in range(N_FEET):
-            s = _foot(i)
-            self._kf.P[s, s] += extra_foot_var[i] * np.eye(3)
+        # F is the identity on the feet, so adding it after the prediction is the same. The
+        # increment is a multiple of the identity per foot: only diagonal entries change.
+        extra_foot_var = (inflation - 1.0) * (cfg.foot_noise_density**2 * self._last_dt)
+        self._kf.P[_FOOT_DIAGONAL, _FOOT_DIAGONAL] += extra_foot_var.repeat(3)
 
-        z = np.empty(DIM_Z)
-        z[_REL_POS_ROW:_VEL_ROW] = (r @ rot.T).ravel()
-        z[_VEL_ROW:_HEIGHT_ROW] = (v_roll - (dr + np.cross(omega, r)) @ rot.T).ravel()
-        z[_HEIGHT_ROW:] = cfg.ground_height + cfg.foot_radius
-        r_diag = np.concatenate(
-            [
-                np.full(3 * N_FEET, cfg.foot_position_noise**2),
-                np.repeat(inflation, 3) * cfg.foot_velocity_noise**2,
-                inflation * cfg.foot_height_noise**2,
-            ]
-        )
-        self._kf.update(z.reshape(DIM_Z, 1), R=np.diag(r_diag), H=self._H)
+        # R is diagonal: only its diagonal is rewritten (the relative-position noise and the
+        # height rows of z are constant).
+        r_diag = self._R.reshape(-1)[:: DIM_Z + 1]
+        r_diag[_VEL_ROW:_HEIGHT_ROW] = (inflation * cfg.foot_velocity_noise**2).repeat(3)
+        r_diag[_HEIGHT_ROW:] = inflation * cfg.foot_height_noise**2
+        self._kf.update(z, R=self._R, H=self._H)
 
     @property
     def state(self) -> np.ndarray:
@@ -257,6 +324,11 @@ class BaseKalmanFilter:
     def foot_positions(self) -> np.ndarray:
         """Foot ball-centre positions (4, 3) m, world frame."""
         return self._kf.x[6:, 0].reshape(N_FEET, 3).copy()
+
+    @property
+    def variances(self) -> np.ndarray:
+        """Copy of the diagonal of P (18,), units of the state squared."""
+        return self._kf.P.diagonal().copy()
 
     @property
     def covariance(self) -> np.ndarray:

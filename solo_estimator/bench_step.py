@@ -72,11 +72,15 @@ def main() -> None:
     n = parser.parse_args().calls
     us = run(n)
     median = float(np.median(us))
-    print(f"StateEstimator.step, {n} trot samples: median {median:.1f} us, "
-          f"p99 {np.percentile(us, 99):.1f} us")
+    print(
+        f"StateEstimator.step, {n} trot samples: median {median:.1f} us, "
+        f"p99 {np.percentile(us, 99):.1f} us"
+    )
     if BASELINE_MEDIAN_US > 0.0:
-        print(f"baseline median {BASELINE_MEDIAN_US:.1f} us -> speed-up "
-              f"{BASELINE_MEDIAN_US / median:.2f}x")
+        print(
+            f"baseline median {BASELINE_MEDIAN_US:.1f} us -> speed-up "
+            f"{BASELINE_MEDIAN_US / median:.2f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ is rejected too: the caller then re-initialises with ``reset``.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -221,7 +222,7 @@ class StateEstimator:
         gyro = as_finite_array(gyro_body, "gyro_body", (3,))
         accel = as_finite_array(accel_body, "accel_body", (3,))
         trust = as_finite_array(contact_trust, "contact_trust", (N_FEET,))
-        if np.any((trust < 0.0) | (trust > 1.0)):
+        if trust.min() < 0.0 or trust.max() > 1.0:
             raise ValueError(f"contact_trust must lie in [0, 1], got {trust}")
         if self._t is None:
             self._check_plausible(None, quat, gyro, accel, dq)
@@ -235,8 +236,9 @@ class StateEstimator:
         orientation = self._orientation.update(dt, quat, gyro)
         feet = self._kinematics.feet(q, dq)
         accel_world = orientation.rotation @ accel + GRAVITY_WORLD
-        self._base.predict(dt, accel_world)
-        self._base.update(
+        # Every input was validated above: use the base filter's unchecked entry points.
+        self._base._predict(dt, accel_world)
+        self._base._update(
             orientation.rotation,
             feet.positions,
             feet.velocities,
@@ -266,22 +268,23 @@ class StateEstimator:
                 f"time step {dt:.6g} s outside (0, {cfg.max_dt_s}] s"
                 + ("; call reset() after a gap" if dt > 0 else ""),
             )
-        norm = float(np.linalg.norm(quat))
+        # Norms as sqrt(v · v): np.linalg.norm's dispatch costs more than the arithmetic.
+        norm = math.sqrt(float(quat @ quat))
         if abs(norm - 1.0) > cfg.max_quat_norm_error:
             raise SensorRejected(
                 "imu_quat_xyzw", f"norm {norm:.4g} is not within {cfg.max_quat_norm_error} of 1"
             )
-        accel_norm = float(np.linalg.norm(accel))
+        accel_norm = math.sqrt(float(accel @ accel))
         if accel_norm > cfg.max_accel_m_s2:
             raise SensorRejected(
                 "accel_body", f"|a| = {accel_norm:.4g} m/s² > {cfg.max_accel_m_s2} m/s²"
             )
-        gyro_norm = float(np.linalg.norm(gyro))
+        gyro_norm = math.sqrt(float(gyro @ gyro))
         if gyro_norm > cfg.max_gyro_rad_s:
             raise SensorRejected(
                 "gyro_body", f"|ω| = {gyro_norm:.4g} rad/s > {cfg.max_gyro_rad_s} rad/s"
             )
-        fastest = float(np.max(np.abs(dq)))
+        fastest = float(np.abs(dq).max())
         if fastest > cfg.max_joint_velocity_rad_s:
             raise SensorRejected(
                 "dq", f"|q̇| = {fastest:.4g} rad/s > {cfg.max_joint_velocity_rad_s} rad/s"
@@ -299,7 +302,7 @@ class StateEstimator:
             joint_positions=np.array(q, dtype=float),
             joint_velocities=np.array(dq, dtype=float),
             foot_positions_world=self._base.foot_positions,
-            covariance_diag=np.diag(self._base.covariance).copy(),
+            covariance_diag=self._base.variances,
             status=status,
         )
 

@@ -68,6 +68,7 @@ class EstimatorNode(Node):
         self._seen_plan = False
         self._pending: tuple[int, dict] | None = None
         self._reset_requested = False
+        self._last_output: Odometry | None = None
         self.rejected = 0
         if self.passthrough:
             self.get_logger().warning(
@@ -122,6 +123,8 @@ class EstimatorNode(Node):
     def _offer(self, key: str, stamp_ns: int, value: object) -> None:
         ready = self._sync.add(key, stamp_ns, value)
         if ready is None:
+            if self._sync.is_repeat(key, stamp_ns) and self._last_output is not None:
+                self._pub.publish(self._last_output)
             return
         if self._pending is not None:
             # A newer tick came while one waited for its plan (a lost plan): use what we have.
@@ -163,18 +166,17 @@ class EstimatorNode(Node):
         except ValueError as exc:
             self.rejected += 1
             return self._warn(f"sensor sample at t = {t:.3f} s rejected: {exc}")
-        self._pub.publish(
-            convert.odometry_to_msg(
-                stamp_ns,
-                topics.ODOM_FRAME,
-                estimate.position,
-                estimate.quaternion_xyzw,
-                estimate.linear_velocity_body,
-                estimate.angular_velocity_body,
-                pose_covariance_diag=np.concatenate([estimate.covariance_diag[:3], [1e-4] * 3]),
-                twist_covariance_diag=np.concatenate([estimate.covariance_diag[3:6], [1e-4] * 3]),
-            )
+        self._last_output = convert.odometry_to_msg(
+            stamp_ns,
+            topics.ODOM_FRAME,
+            estimate.position,
+            estimate.quaternion_xyzw,
+            estimate.linear_velocity_body,
+            estimate.angular_velocity_body,
+            pose_covariance_diag=np.concatenate([estimate.covariance_diag[:3], [1e-4] * 3]),
+            twist_covariance_diag=np.concatenate([estimate.covariance_diag[3:6], [1e-4] * 3]),
         )
+        self._pub.publish(self._last_output)
 
     # ------------------------------------------------------------------ reset
     def _on_reset_service(self, request: Trigger.Request, response: Trigger.Response):

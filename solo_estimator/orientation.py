@@ -62,6 +62,41 @@ def quat_log(q: np.ndarray) -> np.ndarray:
     return q[:3] * (angle / vec_norm)
 
 
+def _qmul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
+    """``quat_multiply`` on float 4-tuples."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def _qexp(x: float, y: float, z: float) -> tuple[float, float, float, float]:
+    """``quat_exp`` of the rotation vector (x, y, z) rad, as a float 4-tuple."""
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle < _SMALL_ANGLE:
+        hx, hy, hz = 0.5 * x, 0.5 * y, 0.5 * z
+        norm = math.sqrt(hx * hx + hy * hy + hz * hz + 1.0)
+        return hx / norm, hy / norm, hz / norm, 1.0 / norm
+    k = math.sin(0.5 * angle) / angle
+    return x * k, y * k, z * k, math.cos(0.5 * angle)
+
+
+def _qlog(q: tuple[float, ...]) -> tuple[float, float, float]:
+    """``quat_log`` of a unit float 4-tuple, rotation vector in rad."""
+    x, y, z, w = q
+    if w < 0.0:  # q and -q are the same rotation: take the short way
+        x, y, z, w = -x, -y, -z, -w
+    vec_norm = math.sqrt(x * x + y * y + z * z)
+    if vec_norm < _SMALL_ANGLE:
+        return 2.0 * x, 2.0 * y, 2.0 * z
+    k = 2.0 * math.atan2(vec_norm, w) / vec_norm
+    return x * k, y * k, z * k
+
+
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of the unit xyzw quaternion ``q`` (maps body to world)."""
     x, y, z, w = q
@@ -153,24 +188,36 @@ class OrientationFilter:
         self, dt: float, imu_quat_xyzw: np.ndarray, gyro_body: np.ndarray
     ) -> OrientationEstimate:
         """Advance by ``dt`` s with the IMU quaternion (4,) xyzw and gyro (3,) rad/s body."""
+        # The quaternion algebra runs on Python floats (``_q*`` helpers, the same formulas as
+        # the public ``quat_*`` functions): a dozen (4,)-array operations per tick cost far
+        # more in numpy dispatch than in arithmetic.
         cfg = self.config
-        omega = gyro_body - self._bias
+        gyro = [float(v) for v in gyro_body]
+        bias = self._bias.tolist()
+        prev = self._gyro_prev.tolist()
+        omega = np.array([g - b for g, b in zip(gyro, bias, strict=True)])  # old bias, rad/s
         # Trapezoidal rule over [t - dt, t]: the mean of the two gyro samples is second-order
         # accurate, the latest sample alone lags by dt/2 (a few mrad at trot roll rates).
-        omega_mean = 0.5 * (gyro_body + self._gyro_prev) - self._bias
-        self._gyro_prev = np.array(gyro_body, dtype=float)
-        q_pred = quat_multiply(self._q, quat_exp(omega_mean * dt))
-        q_meas = imu_quat_xyzw / np.linalg.norm(imu_quat_xyzw)
-        residual = quat_log(quat_multiply(quat_conjugate(q_pred), q_meas))
+        omega_mean = [(0.5 * (g + p) - b) * dt for g, p, b in zip(gyro, prev, bias, strict=True)]
+        self._gyro_prev = np.array(gyro)
+        q_pred = _qmul(tuple(self._q.tolist()), _qexp(*omega_mean))
+        mx, my, mz, mw = (float(v) for v in imu_quat_xyzw)
+        m_norm = math.sqrt(mx * mx + my * my + mz * mz + mw * mw)
+        q_meas = (mx / m_norm, my / m_norm, mz / m_norm, mw / m_norm)
+        px, py, pz, pw = q_pred
+        residual = _qlog(_qmul((-px, -py, -pz, pw), q_meas))
         gain = min(1.0, dt / cfg.correction_time_constant_s)
-        q_new = quat_multiply(q_pred, quat_exp(gain * residual))
-        self._q = q_new / np.linalg.norm(q_new)
+        nx, ny, nz, nw = _qmul(q_pred, _qexp(*(gain * e for e in residual)))
+        n_norm = math.sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
+        self._q = np.array([nx / n_norm, ny / n_norm, nz / n_norm, nw / n_norm])
         if cfg.estimate_gyro_bias:
             bias_gain = dt / (cfg.correction_time_constant_s * cfg.gyro_bias_time_constant_s)
-            self._bias = np.clip(
-                self._bias - bias_gain * residual,
-                -cfg.max_gyro_bias_rad_s,
-                cfg.max_gyro_bias_rad_s,
+            limit = cfg.max_gyro_bias_rad_s
+            self._bias = np.array(
+                [
+                    min(max(b - bias_gain * e, -limit), limit)
+                    for b, e in zip(bias, residual, strict=True)
+                ]
             )
         if cfg.gyro_lowpass_cutoff_hz > 0.0:
             alpha = 1.0 - math.exp(-2.0 * math.pi * cfg.gyro_lowpass_cutoff_hz * dt)

@@ -1,4 +1,4 @@
-"""Micro-benchmark of ``GaitPlanner.step`` on a steady trot tick: ``python -m solo_gait.bench_step``.
+"""Micro-benchmark of ``GaitPlanner.step`` on trot ticks: ``python -m solo_gait.bench_step``.
 
 Drives the planner with a base trotting forward at a constant command (2 ms ticks, the control
 rate), lets the stand -> trot transition settle, then times ``N_CALLS`` calls and prints the
@@ -30,8 +30,13 @@ BASELINE_MEDIAN_US = 0.0
 def tick_inputs(t: float) -> tuple:
     """(t, base_position (3,), yaw, base_velocity (3,), cmd (3,), feet (4, 3)) at time ``t``."""
     yaw = CMD[2] * t
-    v_world = np.array([np.cos(yaw) * CMD[0] - np.sin(yaw) * CMD[1],
-                        np.sin(yaw) * CMD[0] + np.cos(yaw) * CMD[1], 0.0])
+    v_world = np.array(
+        [
+            np.cos(yaw) * CMD[0] - np.sin(yaw) * CMD[1],
+            np.sin(yaw) * CMD[0] + np.cos(yaw) * CMD[1],
+            0.0,
+        ]
+    )
     p = np.array([CMD[0] * t, CMD[1] * t, BASE_HEIGHT + 0.005 * np.sin(20.0 * t)])
     c, s = np.cos(yaw), np.sin(yaw)
     feet = np.empty((4, 3))
@@ -63,11 +68,15 @@ def main() -> None:
     n = parser.parse_args().calls
     us = run(n)
     median = float(np.median(us))
-    print(f"GaitPlanner.step, {n} trot ticks: median {median:.1f} us, "
-          f"p99 {np.percentile(us, 99):.1f} us")
+    print(
+        f"GaitPlanner.step, {n} trot ticks: median {median:.1f} us, "
+        f"p99 {np.percentile(us, 99):.1f} us"
+    )
     if BASELINE_MEDIAN_US > 0.0:
-        print(f"baseline median {BASELINE_MEDIAN_US:.1f} us -> speed-up "
-              f"{BASELINE_MEDIAN_US / median:.2f}x")
+        print(
+            f"baseline median {BASELINE_MEDIAN_US:.1f} us -> speed-up "
+            f"{BASELINE_MEDIAN_US / median:.2f}x"
+        )
 
 
 if __name__ == "__main__":

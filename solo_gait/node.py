@@ -105,6 +105,7 @@ class GaitNode(Node):
         self._target_command = np.zeros(3)  # vx, vy [m/s], wz [rad/s], heading frame
         self._command = np.zeros(3)  # rate-limited command in use
         self._last_t: float | None = None
+        self._last_output: JointState | None = None
         self._sync = StampSync(("joints", "estimate"))
         self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, control_qos)
         self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
@@ -204,6 +205,8 @@ class GaitNode(Node):
         ready = self._sync.add(key, stamp_ns, value)
         if ready is not None:
             self._plan(stamp_ns, ready["joints"], ready["estimate"])
+        elif self._sync.is_repeat(key, stamp_ns) and self._last_output is not None:
+            self._pub.publish(self._last_output)
 
     # ------------------------------------------------------------------ planning
     def _ramp_command(self, t: float) -> np.ndarray:
@@ -238,31 +241,30 @@ class GaitNode(Node):
             self.get_logger().warning(f"no plan at t = {t:.3f} s: {exc}", throttle_duration_sec=1.0)
             return
         state, config = plan.state, self.planner.config
-        self._pub.publish(
-            gait_plan_to_msg(
-                GaitPlanData(
-                    stamp_ns=stamp_ns,
-                    phase=state.phase,
-                    in_stance=state.in_stance,
-                    stance_progress=state.stance_progress,
-                    swing_progress=state.swing_progress,
-                    time_to_switch=np.where(
-                        np.isfinite(state.time_to_switch), state.time_to_switch, -1.0
-                    ),
-                    contact_schedule=plan.contact_schedule,
-                    horizon_dt=self._horizon_dt,
-                    foot_position_ref=plan.foot_position_ref,
-                    foot_velocity_ref=plan.foot_velocity_ref,
-                    foot_acceleration_ref=plan.foot_acceleration_ref,
-                    foothold=plan.footholds,
-                    command=command,
-                    body_height=self._body_height,
-                    step_period=state.step_period,
-                    duty_factor=state.duty_factor,
-                    swing_height=config.swing_height,
-                )
+        self._last_output = gait_plan_to_msg(
+            GaitPlanData(
+                stamp_ns=stamp_ns,
+                phase=state.phase,
+                in_stance=state.in_stance,
+                stance_progress=state.stance_progress,
+                swing_progress=state.swing_progress,
+                time_to_switch=np.where(
+                    np.isfinite(state.time_to_switch), state.time_to_switch, -1.0
+                ),
+                contact_schedule=plan.contact_schedule,
+                horizon_dt=self._horizon_dt,
+                foot_position_ref=plan.foot_position_ref,
+                foot_velocity_ref=plan.foot_velocity_ref,
+                foot_acceleration_ref=plan.foot_acceleration_ref,
+                foothold=plan.footholds,
+                command=command,
+                body_height=self._body_height,
+                step_period=state.step_period,
+                duty_factor=state.duty_factor,
+                swing_height=config.swing_height,
             )
         )
+        self._pub.publish(self._last_output)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -89,6 +89,7 @@ class StanceNode(Node):
             )
         self.ticks = 0
         self.mpc_failures = 0
+        self._last_command: JointState | None = None
 
     def _on_joints(self, msg: JointState) -> None:
         try:
@@ -110,6 +111,8 @@ class StanceNode(Node):
         ready = self._sync.add(key, stamp_ns, value)
         if ready is not None:
             self._compute(stamp_ns, ready)
+        elif self._sync.is_repeat(key, stamp_ns) and self._last_command is not None:
+            self._pub_command.publish(self._last_command)
 
     def _on_estimate(self, msg: Odometry) -> None:
         self._decode("estimate", convert.odometry_from_msg, msg)
@@ -193,7 +196,8 @@ class StanceNode(Node):
         self._publish(stamp_ns, np.clip(torques, -TORQUE_LIMIT_NM, TORQUE_LIMIT_NM))
 
     def _publish(self, stamp_ns: int, torques: np.ndarray) -> None:
-        self._pub_command.publish(convert.joint_command_to_msg(stamp_ns, torques))
+        self._last_command = convert.joint_command_to_msg(stamp_ns, torques)
+        self._pub_command.publish(self._last_command)
         self.ticks += 1
 
 

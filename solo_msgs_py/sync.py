@@ -50,6 +50,15 @@ class StampSync:
             return result
         return None
 
+    def is_repeat(self, key: str, stamp_ns: int) -> bool:
+        """True for a second copy of the first required input of the tick that fired last.
+
+        The bridge re-sends tick 0 while the graph is starting (a message sent before a reader
+        matched is lost); a node that already computed that tick answers the copy by sending its
+        last output again, so a node further down that missed it still gets it.
+        """
+        return key == self.required[0] and stamp_ns == self.last_fired_ns
+
     def reset(self) -> None:
         for samples in self._samples.values():
             samples.clear()

@@ -497,7 +497,10 @@ def run_teleop(
         ready, _, _ = select.select([fd], [], [], max(0.0, next_tick - time.monotonic()))
         if not ready:
             continue
-        data = os.read(fd, TELEOP_READ_BYTES)
+        try:
+            data = os.read(fd, TELEOP_READ_BYTES)
+        except OSError:  # EIO: the terminal hung up
+            data = b""
         if not data:  # end of input (terminal closed)
             break
         previous = command
@@ -786,7 +789,10 @@ def main(args: Sequence[str] | None = None) -> int:
                 "(from a script use 'solo-cmd const' or 'solo-cmd steps')"
             )
 
-    configure_local_dds()
+    try:
+        configure_local_dds()
+    except ValueError as exc:  # a malformed ROS_DOMAIN_ID of the user
+        return _error(str(exc))
     # rclpy's own handlers would shut the context down on Ctrl-C, and then the final zero
     # command could not be published: the loops watch `stop` instead.
     rclpy.init(args=[PROG, *argv], signal_handler_options=SignalHandlerOptions.NO)

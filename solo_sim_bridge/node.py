@@ -50,7 +50,7 @@ from solo_sim_bridge.mjcf import SimConfig
 from solo_sim_bridge.scenario import Scenario, load_scenario
 from solo_sim_bridge.sim import SimReading, SoloSim
 
-STARTUP_REPUBLISH_S = 1.0  # s wall: re-send tick 0 while no controller has answered it
+STARTUP_REPUBLISH_S = 0.5  # s wall: re-send tick 0 while no controller has answered it
 # s wall: once every expected node is in the graph, wait this long before tick 0 so that their
 # endpoints have matched each other too (a tick-0 message sent to an unmatched reader is lost,
 # and the chain would stall on it).

@@ -365,9 +365,7 @@ class AdaptiveComputedTorque:
                 rate = rate - self.config.sigma * (self._theta - self._theta0)
             theta = self._theta + dt * rate
         else:
-            rate = -self._gain * drive - self.config.sigma * (
-                self._theta[idx] - self._theta0[idx]
-            )
+            rate = -self._gain * drive - self.config.sigma * (self._theta[idx] - self._theta0[idx])
             theta = self._theta.copy()
             theta[idx] += dt * rate
         theta = np.clip(theta, self._lower, self._upper)

@@ -73,6 +73,60 @@ def _check_array(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray
     return arr
 
 
+def _check_step_inputs(
+    q: object,
+    dq: object,
+    swing_mask: object,
+    foot_pos_ref: object,
+    foot_vel_ref: object,
+    foot_acc_ref: object,
+    base_pos: object,
+    base_R: object,
+    base_lin_vel_world: object,
+    base_ang_vel_world: object,
+) -> tuple[np.ndarray, ...]:
+    """The array arguments of :meth:`SwingController.step`, validated: (q, dq, mask, p_ref,
+    v_ref, a_ref, base_pos, rot, v_b, w_b). One combined shape and finiteness test on the
+    common path; on any failure the arguments are checked one by one in signature order, so
+    the error names the first bad argument."""
+    legs = len(LEGS)
+    try:
+        floats = [
+            np.asarray(value, dtype=float)
+            for value in (q, dq, foot_pos_ref, foot_vel_ref, foot_acc_ref, base_pos,
+                          base_R, base_lin_vel_world, base_ang_vel_world)
+        ]  # fmt: skip
+        mask = np.asarray(swing_mask)
+        shapes_ok = (
+            tuple(a.shape for a in floats) == _STEP_SHAPES
+            and mask.shape == (legs,)
+            and mask.dtype == bool
+        )
+        if shapes_ok and np.isfinite(np.concatenate([a.ravel() for a in floats])).all():
+            q_a, dq_a, p_ref, v_ref, a_ref, base_p, rot, v_b, w_b = floats
+            return q_a, dq_a, mask, p_ref, v_ref, a_ref, base_p, rot, v_b, w_b
+    except (TypeError, ValueError):
+        pass  # not numeric: the one-by-one checks below raise with the argument's name
+    q_a = _check_array("q", q, (N_JOINTS,))
+    dq_a = _check_array("dq", dq, (N_JOINTS,))
+    mask = np.asarray(swing_mask)
+    if mask.shape != (legs,) or mask.dtype != bool:
+        raise ValueError(f"swing_mask: expected (4,) bool, got {mask.shape} {mask.dtype}")
+    p_ref = _check_array("foot_pos_ref", foot_pos_ref, (legs, 3))
+    v_ref = _check_array("foot_vel_ref", foot_vel_ref, (legs, 3))
+    a_ref = _check_array("foot_acc_ref", foot_acc_ref, (legs, 3))
+    base_p = _check_array("base_pos", base_pos, (3,))
+    rot = _check_array("base_R", base_R, (3, 3))
+    v_b = _check_array("base_lin_vel_world", base_lin_vel_world, (3,))
+    w_b = _check_array("base_ang_vel_world", base_ang_vel_world, (3,))
+    return q_a, dq_a, mask, p_ref, v_ref, a_ref, base_p, rot, v_b, w_b
+
+
+# Shapes of the float arguments of SwingController.step in _check_step_inputs order.
+_STEP_SHAPES = ((N_JOINTS,), (N_JOINTS,), (len(LEGS), 3), (len(LEGS), 3), (len(LEGS), 3),
+                (3,), (3, 3), (3,), (3,))  # fmt: skip
+
+
 class SwingController:
     """Adaptive swing control of the four legs.
 
@@ -131,28 +185,21 @@ class SwingController:
         """
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: must be finite and > 0, got {dt}")
-        q = _check_array("q", q, (N_JOINTS,))
-        dq = _check_array("dq", dq, (N_JOINTS,))
-        mask = np.asarray(swing_mask)
-        if mask.shape != (len(LEGS),) or mask.dtype != bool:
-            raise ValueError(f"swing_mask: expected (4,) bool, got {mask.shape} {mask.dtype}")
-        p_ref = _check_array("foot_pos_ref", foot_pos_ref, (len(LEGS), 3))
-        v_ref = _check_array("foot_vel_ref", foot_vel_ref, (len(LEGS), 3))
-        a_ref = _check_array("foot_acc_ref", foot_acc_ref, (len(LEGS), 3))
-        base_pos = _check_array("base_pos", base_pos, (3,))
-        rot = _check_array("base_R", base_R, (3, 3))
-        v_b = _check_array("base_lin_vel_world", base_lin_vel_world, (3,))
-        w_b = _check_array("base_ang_vel_world", base_ang_vel_world, (3,))
-        # Inputs are validated once above; the per-leg work below uses unchecked helpers
-        # on plain floats (the hot path of the whole lockstep graph).
-        if mask.any():
-            wbik._check_rotation("base_R", rot)
+        q, dq, mask, p_ref, v_ref, a_ref, base_pos, rot, v_b, w_b = _check_step_inputs(
+            q, dq, swing_mask, foot_pos_ref, foot_vel_ref, foot_acc_ref,
+            base_pos, base_R, base_lin_vel_world, base_ang_vel_world,
+        )  # fmt: skip
+        # Inputs are validated once here; the per-leg work below uses unchecked helpers on
+        # plain floats (this call is the hot path of the whole lockstep graph).
+        rot_t = tuple(rot.ravel().tolist())
+        if mask.any() and not wbik._is_rotation(rot_t):
+            raise ValueError("base_R: not a rotation matrix")
         gravity_base = rot.T @ _GRAVITY_WORLD
         step_dt = float(dt)
-        rot_t = tuple(rot.ravel().tolist())
         base_t = tuple(base_pos.tolist())
         v_t, w_t = tuple(v_b.tolist()), tuple(w_b.tolist())
         q_list = q.tolist()
+        p_rows, v_rows, a_rows = p_ref.tolist(), v_ref.tolist(), a_ref.tolist()
         zeros = (0.0, 0.0, 0.0)
 
         torques = np.zeros(N_JOINTS)
@@ -171,19 +218,20 @@ class SwingController:
                 self._legs[i].reset(self._legs[i].params)
             ref = wbik._leg_references_unchecked(
                 i, rot_t, base_t, v_t, w_t, zeros, zeros,
-                tuple(p_ref[i].tolist()), tuple(v_ref[i].tolist()), tuple(a_ref[i].tolist()),
+                tuple(p_rows[i]), tuple(v_rows[i]), tuple(a_rows[i]),
                 tuple(q_list[3 * i : 3 * i + 3]), self.config.ik,
             )  # fmt: skip
             out = self._legs[i]._step_unchecked(
                 q[sl], dq[sl], ref.q, ref.dq, ref.ddq, step_dt, adapt, None, gravity_base, limit
             )
-            torques[sl] = np.clip(out.torque, -limit, limit)
+            torques[sl] = out.torque
             q_des[sl] = ref.q
             dq_des[sl] = ref.dq
             status = ref.status
-            if float(np.max(np.abs(out.torque))) > limit:
+            if max(abs(t) for t in out.torque.tolist()) > limit:
                 status += "+saturated"
             leg_status.append(status)
+        np.clip(torques, -limit, limit, out=torques)
         self._was_swing = mask.copy()
         bad = [f"{LEGS[i]}:{s}" for i, s in enumerate(leg_status) if s not in (LEG_STANCE, "ok")]
         return SwingCommand(

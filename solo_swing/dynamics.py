@@ -143,13 +143,12 @@ _UNIT_SPATIAL = _unit_spatial_inertias()
 _UNIT_SPATIAL_ALL = np.tile(_UNIT_SPATIAL, (N_LINKS, 1, 1))  # (30, 6, 6)
 
 # Fast-path constants (see LegDynamics._regressor_fast).
-# a^T I(theta_link) b = vec(a b^T) @ _UNIT_FLAT.T @ theta_link, (10, 36).
+# I(theta_link) flattened: I = (theta_link @ _UNIT_FLAT).reshape(6, 6), (10, 36).
 _UNIT_FLAT = _UNIT_SPATIAL.reshape(PARAMS_PER_LINK, 36)
-# (a x) as a 6x6 matrix = (a @ _CROSS_TENSOR).reshape(6, 6), (6, 36).
+# (b @ _UNIT_APPLY).reshape(10, 6)[n] = U_n b for a 6-vector b, (6, 60).
+_UNIT_APPLY = _UNIT_SPATIAL.transpose(2, 0, 1).reshape(6, PARAMS_PER_LINK * 6)
+# [a]x as a 6x6 matrix = (a @ _CROSS_TENSOR).reshape(6, 6), (6, 36).
 _CROSS_TENSOR = np.stack([_motion_cross_matrix(e).ravel() for e in np.eye(6)])
-# _LINK_HAS_JOINT[k, i] = [i <= k]: joint i moves link k; _STRICT_LOWER[l, j] = [j < l].
-_LINK_HAS_JOINT = (_JOINT[None, :] <= _JOINT[:, None]).astype(float)  # (3, 3)
-_STRICT_LOWER = (_JOINT[None, :] < _JOINT[:, None]).astype(float)  # (3, 3)
 
 
 def _base_to_link_motion(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
@@ -215,7 +214,6 @@ class LegDynamics:
         self._hfe_offset = np.array([0.0, sy * HAA_TO_HFE_Y, 0.0])  # m, in the HAA frame
         self._kfe_offset = np.array([0.0, sy * HFE_TO_KFE_Y, -THIGH_LENGTH])  # m, HFE frame
         # Plain-float copies for the fast path.
-        self._hip_tuple = tuple(self._hip.tolist())
         self._hfe_offset_y = sy * HAA_TO_HFE_Y  # m
         self._kfe_offset_y = sy * HFE_TO_KFE_Y  # m
         self._armature_diag = np.diag(self.armature)
@@ -283,48 +281,81 @@ class LegDynamics:
         return 0.5 * (d_dot + np.swapaxes(d_last, 1, 2) - d_last)
 
     # ------------------------------------------------------------------ fast path
-    def _screws_and_transforms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint screws S (3, 6) in base coordinates and the Plucker transforms (3, 6, 6)
-        base -> link frame of shoulder, upper and lower leg (same geometry as
-        :meth:`_screws_and_inertias`, written out with scalar trigonometry)."""
+    def _link_terms(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        dq_r: np.ndarray,
+        gravity_base: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(link screws (3[k], 6, 3[i]), bias a_g - D/2 (3[k], 6)) in link coordinates,
+        closed form (see :meth:`_regressor_fast` for a_g and D).
+
+        Column i of link k is X_k S_i, the motion of joint i in the frame of link k (zero
+        for i > k). With ``a``, ``b`` the signed HAA->HFE and HFE->KFE y offsets and ``l2``
+        the thigh: link 0: S_0 = (e_x, 0); link 1: S_0 = (Ry(q2)^T e_x, Ry(q2)^T (0, 0, a)),
+        S_1 = (e_y, 0); link 2: S_0 = (Ry(q23)^T e_x, Ry(q23)^T (0, l2 c2, a + b)),
+        S_1 = (e_y, -Ry(q3)^T (l2, 0, 0)), S_2 = (e_y, 0). a_g = X_k [0; -g_base] is
+        gravity as an upward acceleration. Regression-tested against the Plucker
+        transforms of :meth:`_screws_and_inertias`.
+        """
         q1, q2, q3 = q.tolist()
         c1, s1 = math.cos(q1), math.sin(q1)
         c2, s2 = math.cos(q2), math.sin(q2)
+        c3, s3 = math.cos(q3), math.sin(q3)
         c23, s23 = math.cos(q2 + q3), math.sin(q2 + q3)
-        hip_x, hip_y, _ = self._hip_tuple
-        a_y = self._hfe_offset_y  # HAA -> HFE, y of the HAA frame
-        b_y = self._kfe_offset_y  # HFE -> KFE, y of the HFE frame (z is -THIGH_LENGTH)
-        hfe = (hip_x, hip_y + c1 * a_y, s1 * a_y)
-        kfe = (
-            hfe[0] - THIGH_LENGTH * s2,
-            hfe[1] + c1 * b_y + s1 * c2 * THIGH_LENGTH,
-            hfe[2] + s1 * b_y - c1 * c2 * THIGH_LENGTH,
-        )
-        # Joint axes: x for HAA, Rx(q1) y for HFE and KFE; moment o x axis.
+        a = self._hfe_offset_y
+        ab = a + self._kfe_offset_y
+        l2 = THIGH_LENGTH
+        zero = [0.0] * 6
+        e_y = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
+        # Link 1: S_0 = (c2, 0, s2; u1). Link 2: S_0 = (w2; u2), S_1 = (e_y; p).
+        u1x, u1z = -s2 * a, c2 * a
+        w2x, w2z = c23, s23
+        u2x, u2y, u2z = -s23 * ab, c2 * l2, c23 * ab
+        px, pz = -c3 * l2, -s3 * l2
         screws = np.array(
             [
-                [1.0, 0.0, 0.0, 0.0, 0.0, -hip_y],
-                [0.0, c1, s1, hfe[1] * s1 - hfe[2] * c1, -hfe[0] * s1, hfe[0] * c1],
-                [0.0, c1, s1, kfe[1] * s1 - kfe[2] * c1, -kfe[0] * s1, kfe[0] * c1],
+                [[1.0, 0.0, 0.0, 0.0, 0.0, 0.0], zero, zero],
+                [[c2, 0.0, s2, u1x, 0.0, u1z], e_y, zero],
+                [[w2x, 0.0, w2z, u2x, u2y, u2z], [0.0, 1.0, 0.0, px, 0.0, pz], e_y],
             ]
+        ).transpose(0, 2, 1)
+        # D_k = sum_{j<l<=k} k_lj S_l x S_j with k_lj = dq_l dq_r_j + dq_r_l dq_j:
+        # D_1 = k10 e_y x S_0, D_2 = k10 S_1 x S_0 + e_y x (k20 S_0 + k21 S_1), where
+        # (e_y; p) x (w; u) = (e_y x w; e_y x u + p x w) and e_y x (x, y, z) = (z, 0, -x).
+        d0, d1, d2 = dq.tolist()
+        r0, r1, r2 = dq_r.tolist()
+        k10, k20, k21 = d1 * r0 + r1 * d0, d2 * r0 + r2 * d0, d2 * r1 + r2 * d1
+        m_wx, m_wz = k20 * w2x, k20 * w2z  # angular part of k20 S_0 + k21 S_1: (m_wx, k21, m_wz)
+        m_ux, m_uz = k20 * u2x + k21 * px, k20 * u2z + k21 * pz
+        p_x_w2_y = pz * w2x - px * w2z  # y of p x w2 (its x and z are zero)
+        d_1 = (k10 * s2, -k10 * c2, k10 * u1z, -k10 * u1x)
+        d_2 = (
+            k10 * w2z + m_wz,
+            -k10 * w2x - m_wx,
+            k10 * u2z + m_uz,
+            k10 * p_x_w2_y,
+            -k10 * u2x - m_ux,
         )
-        # R^T of Rx(q1), Rx(q1) Ry(q2), Rx(q1) Ry(q2 + q3) and the link origins.
-        rot_t = np.array(
+        g0, g1, g2 = (GRAVITY_BASE_DEFAULT if gravity_base is None else gravity_base).tolist()
+        # -g in the shoulder frame (Rx(q1)^T), then Ry(q)^T for upper and lower leg.
+        gx0, gx1, gx2 = -g0, -c1 * g1 - s1 * g2, s1 * g1 - c1 * g2
+        bias = np.array(
             [
-                [[1.0, 0.0, 0.0], [0.0, c1, s1], [0.0, -s1, c1]],
-                [[c2, s1 * s2, -c1 * s2], [0.0, c1, s1], [s2, -s1 * c2, c1 * c2]],
-                [[c23, s1 * s23, -c1 * s23], [0.0, c1, s1], [s23, -s1 * c23, c1 * c23]],
+                [0.0, 0.0, 0.0, gx0, gx1, gx2],
+                [
+                    -0.5 * d_1[0], 0.0, -0.5 * d_1[1],
+                    c2 * gx0 - s2 * gx2 - 0.5 * d_1[2], gx1, s2 * gx0 + c2 * gx2 - 0.5 * d_1[3],
+                ],
+                [
+                    -0.5 * d_2[0], 0.0, -0.5 * d_2[1],
+                    c23 * gx0 - s23 * gx2 - 0.5 * d_2[2], gx1 - 0.5 * d_2[3],
+                    s23 * gx0 + c23 * gx2 - 0.5 * d_2[4],
+                ],
             ]
-        )
-        o = (self._hip_tuple, hfe, kfe)
-        skews = np.array(
-            [[[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]] for p in o]
-        )
-        xf = np.zeros((N_LINKS, 6, 6))
-        xf[:, :3, :3] = rot_t
-        xf[:, 3:, 3:] = rot_t
-        xf[:, 3:, :3] = -(rot_t @ skews)
-        return screws, xf
+        )  # fmt: skip
+        return screws, bias
 
     def _regressor_fast(
         self,
@@ -336,58 +367,32 @@ class LegDynamics:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(Y (3, 30), link screws (3[k], 6, 3[i])) without validation; Y as :meth:`regressor`.
 
-        The link screws are X_k S_i (zero for i > k), the input of :meth:`_mass_fast`.
-        Derivation (base coordinates; v_k, nu_k, alpha_k the sums over joints j <= k of
-        S_j dq_j, S_j dq_r_j, S_j ddq_r_j; ``x`` the spatial motion cross product;
-        phi_k(a, b) the 10 coefficients of a^T I_k b in the link-k parameters): with
+        The link screws (:meth:`_link_terms`) are the input of :meth:`_mass_fast`.
+        Derivation (any coordinates; v_k, nu_k, alpha_k the sums over joints j <= k of
+        S_j dq_j, S_j dq_r_j, S_j ddq_r_j; ``x`` the spatial motion cross product, [a]x its
+        matrix; I_k(theta) = sum_n theta_kn U_n with the unit inertias U_n): with
         dM_ij/dq_l = -sum_{k} ([i<l<=k] (S_l x S_i)^T I_k S_j + [j<l<=k] S_i^T I_k (S_l x S_j))
-        the Christoffel sum C(q, dq) dq_r collapses to
+        the Christoffel sum C(q, dq) dq_r collapses, for i <= k, to
 
-            Y_{i,k} = phi_k(S_i, alpha_k - D_k / 2 + a_g)
-                      - (phi_k(v_k x S_i, nu_k) + phi_k(nu_k x S_i, v_k)) / 2,   i <= k,
+            Y_{i,k,n} = S_i^T w_kn,
+            w_kn = U_n (alpha_k - D_k / 2 + a_g) - ([v_k]x^T U_n nu_k + [nu_k]x^T U_n v_k) / 2,
             D_k = sum_{j < l <= k} (dq_l dq_r_j + dq_r_l dq_j) S_l x S_j,
 
-        so the 30 per-parameter matrices of :meth:`_basis` are never formed. phi_k is
-        evaluated in the link frame (X_k a)^T U_n (X_k b), the cross product commuting with
-        X_k. Equal to the basis path to rounding (regression-tested).
+        so the 30 per-parameter matrices of :meth:`_basis` are never formed. Everything of
+        link k is evaluated in link-k coordinates, where U_n is constant (the cross product
+        commutes with Plucker transforms). Equal to the basis path to rounding
+        (regression-tested).
         """
-        screws, xf = self._screws_and_transforms(q)
-        v = np.cumsum(screws * dq[:, None], axis=0)
-        nu = np.cumsum(screws * dq_r[:, None], axis=0)
-        alpha = np.cumsum(screws * ddq_r[:, None], axis=0)
-        crm = (np.concatenate([v, nu, screws]) @ _CROSS_TENSOR).reshape(3 * N_LINKS, 6, 6)
-        cross = crm @ screws.T  # (9, 6, 3): [a_k] x S_i for a in (v, nu, S)
-        coef = (np.outer(dq, dq_r) + np.outer(dq_r, dq)) * _STRICT_LOWER  # [l, j]
-        d_sum = np.cumsum((cross[6:] @ coef[:, :, None])[:, :, 0], axis=0)  # (3, 6) D_k
-        g_vec = GRAVITY_BASE_DEFAULT if gravity_base is None else gravity_base
-        c_vec = alpha - 0.5 * d_sum
-        c_vec[:, 3:] -= g_vec  # a_g = [0; -g_base]
-        vecs = np.concatenate(
-            [
-                np.broadcast_to(screws.T, (N_LINKS, 6, N_JOINTS)),
-                cross[:6].reshape(2, N_LINKS, 6, N_JOINTS).transpose(1, 2, 0, 3).reshape(
-                    N_LINKS, 6, 2 * N_JOINTS
-                ),
-                np.stack([c_vec, v, nu], axis=2),
-            ],
-            axis=2,
-        )  # (3[k], 6, 12): S_i, v_k x S_i, nu_k x S_i, c_k, v_k, nu_k
-        loc = xf @ vecs  # all in link-k coordinates
-        s_loc = np.swapaxes(loc[:, :, 0:3], 1, 2)  # (3[k], 3[i], 6)
-        vxs_loc = np.swapaxes(loc[:, :, 3:6], 1, 2)
-        nuxs_loc = np.swapaxes(loc[:, :, 6:9], 1, 2)
-        c_loc, v_loc, nu_loc = loc[:, None, :, 9], loc[:, None, :, 10], loc[:, None, :, 11]
-        outer = (
-            s_loc[:, :, :, None] * c_loc[:, :, None, :]
-            - 0.5 * vxs_loc[:, :, :, None] * nu_loc[:, :, None, :]
-            - 0.5 * nuxs_loc[:, :, :, None] * v_loc[:, :, None, :]
-        )  # (3[k], 3[i], 6, 6)
-        phi = (outer.reshape(N_LINKS * N_JOINTS, 36) @ _UNIT_FLAT.T).reshape(
-            N_LINKS, N_JOINTS, PARAMS_PER_LINK
-        ) * _LINK_HAS_JOINT[:, :, None]
-        y = np.swapaxes(phi, 0, 1).reshape(N_JOINTS, N_PARAMS)
-        link_screws = loc[:, :, 0:3] * _LINK_HAS_JOINT[:, None, :]
-        return y, link_screws
+        screws, bias = self._link_terms(q, dq, dq_r, gravity_base)
+        # (3[k], 3, 6): v_k, nu_k, alpha_k in link-k coordinates.
+        rates = np.array([dq, dq_r, ddq_r]) @ screws.transpose(0, 2, 1)
+        u_rates = (rates @ _UNIT_APPLY).reshape(N_LINKS, 3, PARAMS_PER_LINK, 6)
+        u_bias = (bias @ _UNIT_APPLY).reshape(N_LINKS, PARAMS_PER_LINK, 6)
+        crm = (rates[:, :2].reshape(2 * N_LINKS, 6) @ _CROSS_TENSOR).reshape(N_LINKS, 2, 6, 6)
+        # Row n of (U_n nu) @ [v]x is ([v]x^T U_n nu)^T.
+        w = u_rates[:, 2] + u_bias - 0.5 * (u_rates[:, 1] @ crm[:, 0] + u_rates[:, 0] @ crm[:, 1])
+        y = w @ screws  # (3[k], 10, 3[i]), zero for i > k (zero screw column)
+        return y.transpose(2, 0, 1).reshape(N_JOINTS, N_PARAMS), screws
 
     def _mass_fast(self, link_screws: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """M(q) (3, 3) kg m^2, armature included, from the link screws of

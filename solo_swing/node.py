@@ -50,6 +50,7 @@ class SwingNode(Node):
         self.controller = SwingController(base)
         self._sync = StampSync(("joints", "estimate", "plan"))
         self._last_t: float | None = None
+        self._last_output: JointState | None = None
         self._pub = self.create_publisher(JointState, topics.SWING_TORQUES.name, control_qos)
         self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
         self.create_subscription(
@@ -75,6 +76,8 @@ class SwingNode(Node):
         ready = self._sync.add(key, value.stamp_ns, value)
         if ready is not None:
             self._control(value.stamp_ns, ready)
+        elif self._sync.is_repeat(key, value.stamp_ns) and self._last_output is not None:
+            self._pub.publish(self._last_output)
 
     def _control(self, stamp_ns: int, inputs: dict) -> None:
         joints, estimate, plan = inputs["joints"], inputs["estimate"], inputs["plan"]
@@ -105,7 +108,8 @@ class SwingNode(Node):
                 # No swing torques this tick: the stance node holds those joints (standing PD).
                 self.get_logger().warning(f"swing control failed: {exc}", throttle_duration_sec=1.0)
                 mask[:] = False
-        self._pub.publish(convert.partial_torques_to_msg(stamp_ns, torques, mask))
+        self._last_output = convert.partial_torques_to_msg(stamp_ns, torques, mask)
+        self._pub.publish(self._last_output)
 
 
 def main(args: list[str] | None = None) -> None:

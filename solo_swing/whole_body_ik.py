@@ -178,6 +178,22 @@ def _mat_t_vec(m: Mat3, v: Vec3) -> Vec3:
     )
 
 
+def _is_rotation(rot: Mat3) -> bool:
+    """The test of :func:`_check_rotation` (max |R^T R - I| within tolerance, det >= 0) on a
+    row-major 9-tuple."""
+    a, b, c, d, e, f, g, h, i = rot
+    gram = (
+        a * a + d * d + g * g - 1.0,
+        a * b + d * e + g * h,
+        a * c + d * f + g * i,
+        b * b + e * e + h * h - 1.0,
+        b * c + e * f + h * i,
+        c * c + f * f + i * i - 1.0,
+    )
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return max(abs(x) for x in gram) <= _ROTATION_TOLERANCE and det >= 0.0
+
+
 def _damped_solve3(jac: Mat3, rhs: Vec3, config: WholeBodyIkConfig) -> tuple[Vec3, bool]:
     """:func:`damped_solve` on tuples. ``sigma_min >= 2 |det J| / |J|_F^2`` (because
     ``sigma_1 sigma_2 <= |J|_F^2 / 2``), so when that bound already clears the threshold the
@@ -228,14 +244,19 @@ def _leg_references_unchecked(
     p_foot, jac, _ = kin._leg_geometry(leg, *q)
     rt = _mat_vec(rot, p_foot)  # world-aligned vector base origin -> foot
     w_rt = _cross(w_b, rt)
-    rhs_v = _mat_t_vec(rot, tuple(dx_f[k] - v_b[k] - w_rt[k] for k in range(3)))
+    rhs_v = _mat_t_vec(
+        rot,
+        (dx_f[0] - v_b[0] - w_rt[0], dx_f[1] - v_b[1] - w_rt[1], dx_f[2] - v_b[2] - w_rt[2]),
+    )
     dq, damped_v = _damped_solve3(jac, rhs_v, cfg)
     r_jdq = _mat_vec(rot, _mat_vec(jac, dq))
     al_rt = _cross(alpha_b, rt)
     w_w_rt = _cross(w_b, w_rt)
     w_r_jdq = _cross(w_b, r_jdq)
-    acc_world = tuple(
-        ddx_f[k] - a_b[k] - al_rt[k] - w_w_rt[k] - 2.0 * w_r_jdq[k] for k in range(3)
+    acc_world = (
+        ddx_f[0] - a_b[0] - al_rt[0] - w_w_rt[0] - 2.0 * w_r_jdq[0],
+        ddx_f[1] - a_b[1] - al_rt[1] - w_w_rt[1] - 2.0 * w_r_jdq[1],
+        ddx_f[2] - a_b[2] - al_rt[2] - w_w_rt[2] - 2.0 * w_r_jdq[2],
     )
     _, _, jdot_dq = kin._leg_geometry(leg, *q, dq=dq)
     acc_base = _mat_t_vec(rot, acc_world)

@@ -137,6 +137,12 @@ def test_subprocess_errors_exit_2_with_one_clear_line(tmp_path: Path) -> None:
             [*CMD, "teleop"], stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
         ),
     }
+    runs["domain"] = subprocess.Popen(
+        [*CMD, "const", "--vx", "0.1"],
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "ROS_DOMAIN_ID": "robot"},
+    )
     errors = {}
     for name, proc in runs.items():
         _, errors[name] = proc.communicate(timeout=CHILD_TIMEOUT_S)
@@ -150,6 +156,9 @@ def test_subprocess_errors_exit_2_with_one_clear_line(tmp_path: Path) -> None:
     )
     assert errors["tty"].strip().startswith("solo-cmd: error: teleop needs an interactive")
     assert "not a TTY" in errors["tty"]
+    assert errors["domain"].strip() == (
+        "solo-cmd: error: ROS_DOMAIN_ID must be an integer in [0, 232], got 'robot'"
+    )
 
 
 def test_help_lists_examples_and_limits() -> None:
