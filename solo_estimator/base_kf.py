@@ -53,6 +53,9 @@ _getrf, _getri = lapack.dgetrf, lapack.dgetri
 _REL_POS_ROW = 0
 _VEL_ROW = 12
 _HEIGHT_ROW = 24
+# Measurement rows whose noise is inflated by the trust (velocities, heights), and their foot.
+_INFLATED_ROWS = np.arange(_VEL_ROW, DIM_Z)
+_FOOT_OF_ROW = np.concatenate([np.repeat(np.arange(N_FEET), 3), np.arange(N_FEET)])
 
 
 def _foot(i: int) -> slice:
@@ -60,8 +63,9 @@ def _foot(i: int) -> slice:
     return slice(6 + 3 * i, 9 + 3 * i)
 
 
-# State indices of the 12 foot coordinates (P[i, i] for these is each foot's variance).
-_FOOT_DIAGONAL = np.arange(6, DIM_X)
+# State indices of the 12 foot coordinates and the foot (0..3) each belongs to.
+_FOOT_STATES = np.arange(6, DIM_X)
+_FOOT_OF_STATE = np.repeat(np.arange(N_FEET), 3)
 # Flat indices of the dt-dependent entries: F[p_k, v_k], B[p_k, k] and B[v_k, k], k = x, y, z.
 _F_POS_VEL = np.arange(3) * DIM_X + 3 + np.arange(3)
 _B_POS = np.arange(3) * DIM_U + np.arange(3)
@@ -159,8 +163,16 @@ class BaseKalmanFilter:
         cfg = self.config
         self._z = np.zeros((DIM_Z, 1))
         self._z[_HEIGHT_ROW:, 0] = cfg.ground_height + cfg.foot_radius
-        self._R = np.zeros((DIM_Z, DIM_Z))
-        self._R.reshape(-1)[: 3 * N_FEET * (DIM_Z + 1) : DIM_Z + 1] = cfg.foot_position_noise**2
+        self._R = np.diag(
+            np.full(DIM_Z, cfg.foot_position_noise**2)
+        )  # velocity and height entries rewritten by update()
+        # Nominal (trusted) variances of the inflated rows: velocities, then heights.
+        self._nominal_var = np.concatenate(
+            [
+                np.full(3 * N_FEET, cfg.foot_velocity_noise**2),
+                np.full(N_FEET, cfg.foot_height_noise**2),
+            ]
+        )
         # Until reset() is called: standing at the origin, feet straight under the base.
         self.reset(
             np.array([0.0, 0.0, self.config.initial_height]),
@@ -295,14 +307,12 @@ class BaseKalmanFilter:
         # Done here rather than in predict() because the trust arrives with the measurement;
         # F is the identity on the feet, so adding it after the prediction is the same. The
         # increment is a multiple of the identity per foot: only diagonal entries change.
-        extra_foot_var = (inflation - 1.0) * (cfg.foot_noise_density**2 * self._last_dt)
-        self._kf.P[_FOOT_DIAGONAL, _FOOT_DIAGONAL] += extra_foot_var.repeat(3)
+        extra_foot_var = (inflation - 1.0) * cfg.foot_noise_density**2 * self._last_dt
+        self._kf.P[_FOOT_STATES, _FOOT_STATES] += extra_foot_var[_FOOT_OF_STATE]
 
-        # R is diagonal: only its diagonal is rewritten (the relative-position noise and the
-        # height rows of z are constant).
-        r_diag = self._R.reshape(-1)[:: DIM_Z + 1]
-        r_diag[_VEL_ROW:_HEIGHT_ROW] = (inflation * cfg.foot_velocity_noise**2).repeat(3)
-        r_diag[_HEIGHT_ROW:] = inflation * cfg.foot_height_noise**2
+        # R is diagonal and only its velocity and height entries depend on the trust: rewrite
+        # those in place, inflation of the row's foot times the row's nominal variance.
+        self._R[_INFLATED_ROWS, _INFLATED_ROWS] = inflation[_FOOT_OF_ROW] * self._nominal_var
         self._kf.update(z, R=self._R, H=self._H)
 
     @property

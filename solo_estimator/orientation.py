@@ -99,7 +99,7 @@ def _qlog(q: tuple[float, ...]) -> tuple[float, float, float]:
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of the unit xyzw quaternion ``q`` (maps body to world)."""
-    x, y, z, w = q
+    x, y, z, w = np.asarray(q, dtype=float).tolist()  # Python floats: cheaper scalar arithmetic
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],

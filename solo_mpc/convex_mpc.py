@@ -133,7 +133,7 @@ class MpcConfig:
     dt: float = 0.02
     mass: float = SOLO12_MASS
     inertia: tuple[float, float, float] = SOLO12_LUMPED_INERTIA
-    mu: float = 0.8
+    mu: float = 0.7  # the pyramid corners (mu * sqrt 2 = 0.99) stay inside a floor cone of 1.0
     f_min: float = 2.0
     f_max: float = 25.0
     state_weights: tuple[float, ...] = DEFAULT_STATE_WEIGHTS

@@ -26,9 +26,11 @@ from solo_swing import controller as ctl
 from solo_swing import kinematics as kin
 from solo_swing import whole_body_ik as wbik
 
-# Median of SwingController.step measured with this script on the implementation before
-# the optimisation (git HEAD of 2026-12-14, same machine, 3000 calls).
-BASELINE_MEDIAN_US = 0.0  # us
+# Median of SwingController.step on these ticks for the implementation before the speed-up
+# (commit 52bec2d; the frozen copy tests/unit/solo_swing/swing_reference), timed back to back
+# with the optimised one on the shared 2-core dev machine on 2026-12-14: medians of 600-call
+# runs were 883-1065 us when the machine was quiet, up to 1760 us under load.
+BASELINE_MEDIAN_US = 930.0  # us
 CONTROL_DT = 0.002  # s, control tick
 SWING_DURATION = 0.16  # s, one swing phase
 N_DISTINCT_TICKS = round(SWING_DURATION / CONTROL_DT)  # 80 ticks of precomputed inputs

@@ -10,6 +10,12 @@ Model assumptions: each leg is treated as a fixed-base chain (paper §III-D); gr
 expressed in base_link through the base orientation, base accelerations are neglected in
 the leg dynamics (they enter only the kinematic references, as zero here: the swing node
 has no base acceleration estimate). Adaptation is skipped on ticks whose torque saturates.
+
+Cost: :meth:`SwingController.step` runs every 2 ms tick for the whole graph, so it validates
+its inputs once and then calls unchecked float helpers (closed-form leg kinematics, the
+direct Slotine-Li regressor :meth:`solo_swing.dynamics.LegDynamics._regressor_fast`); the
+results equal the validated public functions to rounding (tests/unit/solo_swing/
+test_swing_fast_path.py). ``python -m solo_swing.bench_step`` times one tick.
 """
 
 from __future__ import annotations

@@ -35,6 +35,11 @@ rotational inertia about the joint origin (pinocchio's ``Inertia.toDynamicParame
 order). Units kg, kg m, kg m^2. The paper's ``alpha = (I1, I2, I3)`` are the link inertias
 about their own joint axes: ``I_xx`` of the shoulder and ``I_yy`` of upper and lower leg
 (:data:`AXIS_INERTIA_INDICES`).
+
+The per-tick controller does not form the 30 per-parameter matrices: it uses the
+closed-form regressor ``LegDynamics._regressor_fast`` (derivation in its docstring) and
+``LegDynamics._mass_fast``, regression-tested against :meth:`LegDynamics.regressor` and
+:meth:`LegDynamics.mass_matrix`, which keep the basis path above.
 """
 
 from __future__ import annotations

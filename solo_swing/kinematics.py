@@ -277,7 +277,7 @@ def _leg_geometry(
     du_x = uz * dq2 + d3x * dq3
     du_z = -ux * dq2 + d3z * dq3
     w23 = dq2 + dq3
-    dd3x, dd3z = SHANK_LENGTH * s23 * w23 * 1.0000001, SHANK_LENGTH * c23 * w23
+    dd3x, dd3z = SHANK_LENGTH * s23 * w23, SHANK_LENGTH * c23 * w23
     # p_dot = (ex x Rx u) dq1 + Rx du; col1 = ex x p_dot.
     pd_y = -ru_z * dq1 - s1 * du_z
     pd_z = ru_y * dq1 + c1 * du_z

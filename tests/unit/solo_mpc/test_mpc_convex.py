@@ -1,6 +1,7 @@
 """Tests of the convex MPC (solo_mpc.convex_mpc)."""
 
 import dataclasses
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -154,9 +155,13 @@ def test_velocity_command_produces_impulse_along_it(mpc, axis, cmd):
     assert np.sign(result.forces.sum(axis=0)[axis]) == np.sign(target)
 
 
-def test_solution_is_yaw_equivariant(tight_mpc):
-    """Rotating the whole problem about z rotates the forces: checks the yaw terms."""
-    mpc = tight_mpc
+def test_solution_is_yaw_equivariant():
+    """Rotating the whole problem about z rotates the forces: checks the yaw terms.
+
+    The friction pyramid is aligned with the world axes, so it is not rotation invariant: a
+    wide one (mu 1.5, never active here) keeps this a test of the dynamics alone.
+    """
+    mpc = ConvexMpc(replace(TIGHT, mu=1.5))
     x0 = standing_state()
     x0[9] = 0.2
     contact = trot_schedule(0.05, K, DT)
