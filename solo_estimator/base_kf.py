@@ -159,13 +159,12 @@ class BaseKalmanFilter:
         self._Q = np.zeros((DIM_X, DIM_X))
         self._model_dt = 0.0  # s, dt of the cached F, B, Q (0: none yet)
         # Measurement buffers reused every update: z (28, 1) and the diagonal R (28, 28). The
-        # relative-position noise and the height measurement are constant.
+        # height measurement and the relative-position noise are constant; update() rewrites
+        # the other rows (filterpy copies z and only reads R).
         cfg = self.config
         self._z = np.zeros((DIM_Z, 1))
         self._z[_HEIGHT_ROW:, 0] = cfg.ground_height + cfg.foot_radius
-        self._R = np.diag(
-            np.full(DIM_Z, cfg.foot_position_noise**2)
-        )  # velocity and height entries rewritten by update()
+        self._R = np.diag(np.full(DIM_Z, cfg.foot_position_noise**2))
         # Nominal (trusted) variances of the inflated rows: velocities, then heights.
         self._nominal_var = np.concatenate(
             [

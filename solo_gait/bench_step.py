@@ -22,9 +22,12 @@ CMD = np.array([0.3, 0.05, 0.2])  # (vx m/s, vy m/s, wz rad/s), heading frame
 # (4, 2) m, nominal foot positions relative to the base, leg order FL FR HL HR.
 FOOT_OFFSETS = np.array([[0.1946, 0.147], [0.1946, -0.147], [-0.1946, 0.147], [-0.1946, -0.147]])
 FOOT_Z = 0.016  # m, foot-ball centre height on the floor
-# µs, median of the implementation before the speed-up, measured with this script on the
-# shared 2-core dev machine (2026-12-14), back to back with the optimised version.
-BASELINE_MEDIAN_US = 0.0
+# µs, median of the pre-optimisation GaitPlanner (numpy.polynomial, 15 _Core integrations per
+# contact schedule, validation in every stage), measured
+# with this script on the shared 2-core dev machine on 2026-12-14 before any change. The load
+# of that machine changes timings by up to 2x: for a fair ratio run the old and the new code
+# back to back and compare those medians rather than this constant.
+BASELINE_MEDIAN_US = 656.8
 
 
 def tick_inputs(t: float) -> tuple:
@@ -72,11 +75,10 @@ def main() -> None:
         f"GaitPlanner.step, {n} trot ticks: median {median:.1f} us, "
         f"p99 {np.percentile(us, 99):.1f} us"
     )
-    if BASELINE_MEDIAN_US > 0.0:
-        print(
-            f"baseline median {BASELINE_MEDIAN_US:.1f} us -> speed-up "
-            f"{BASELINE_MEDIAN_US / median:.2f}x"
-        )
+    print(
+        f"baseline median {BASELINE_MEDIAN_US:.1f} us -> speed-up "
+        f"{BASELINE_MEDIAN_US / median:.2f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -103,11 +103,28 @@ class StanceController:
         self,
         config: StanceControllerConfig | None = None,
         mpc_config: MpcConfig | None = None,
+        stand_mpc_config: MpcConfig | None = None,
     ) -> None:
-        """config: rates, clamps and torque limit. mpc_config: the MPC (default MpcConfig())."""
+        """config: rates, clamps and torque limit. mpc_config: the MPC (default MpcConfig()).
+
+        stand_mpc_config: an MPC used instead while every foot stays in stance over the whole
+        horizon (standing). Standing cannot step out of a push, so it wants other weights than
+        walking: a lower roll/pitch weight and higher position/velocity weights let the body
+        tilt while the friction of all four feet stops it (a 2 N s side push survives), where
+        the walking weights spend the friction on keeping the body level and slide away.
+        None: the walking MPC serves standing too. Same horizon and dt are required.
+        """
         self.config = config if config is not None else StanceControllerConfig()
         self.mpc_config = mpc_config if mpc_config is not None else MpcConfig()
         self.mpc = ConvexMpc(self.mpc_config)
+        self.stand_mpc: ConvexMpc | None = None
+        if stand_mpc_config is not None:
+            if (stand_mpc_config.horizon_steps, stand_mpc_config.dt) != (
+                self.mpc_config.horizon_steps,
+                self.mpc_config.dt,
+            ):
+                raise ValueError("stand_mpc_config: horizon_steps and dt must equal mpc_config's")
+            self.stand_mpc = ConvexMpc(stand_mpc_config)
         self.model = load_pinocchio_model()
         self.mapper = StanceTorqueMapper(
             torque_limit=self.config.torque_limit,
@@ -120,6 +137,8 @@ class StanceController:
     def reset(self) -> None:
         """Forget the held forces, the desired pose and the MPC's previous solution."""
         self.mpc.reset()
+        if self.stand_mpc is not None:
+            self.stand_mpc.reset()
         self._last_solve_t: float | None = None
         self._last_update: StanceUpdate | None = None
         self._desired_pos: np.ndarray | None = None  # (3,) world, m
@@ -242,7 +261,8 @@ class StanceController:
         feet_now = self.mapper.foot_positions(q_pin)
         base_path = np.vstack([q_pin[:3], x_ref[:-1, 3:6]])  # (K,3) base position at step k
         r_feet = predict_foot_positions(feet_now, footholds, contact, base_path + com_offset)
-        result = self.mpc.solve(x0, x_ref, r_feet, contact)
+        mpc = self.stand_mpc if self.stand_mpc is not None and contact.all() else self.mpc
+        result = mpc.solve(x0, x_ref, r_feet, contact)
         self._last_solve_t = t
         self._last_update = StanceUpdate(result.forces, result, True, x_ref)
         return self._last_update

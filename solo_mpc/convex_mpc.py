@@ -87,6 +87,17 @@ DEFAULT_STATE_WEIGHTS = (
     0.0, 0.0, 0.3,
     1.0, 1.0, 0.1,
 )  # fmt: skip
+# Weights while standing (every foot in stance over the horizon; see StanceController): roll and
+# pitch 1, x/y 20, vx/vy 2. With these a 2 N s side push on the standing robot is stopped by
+# the friction of all four feet (roll peaks near 0.45 rad and recovers); with the walking
+# weights the MPC spends that friction on keeping roll level and the robot slides and falls.
+# Walking with them fell after a 2 N s backward push, hence two sets.
+STAND_STATE_WEIGHTS = (
+    1.0, 1.0, 10.0,
+    20.0, 20.0, 50.0,
+    0.0, 0.0, 0.3,
+    2.0, 2.0, 0.1,
+)  # fmt: skip
 DEFAULT_FORCE_WEIGHT = 1e-4  # 1/N^2
 DEFAULT_COST_SCALE = 1e3  # unitless factor on the whole cost (conditioning of OSQP tolerances)
 

@@ -27,7 +27,7 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, JointState
 
 from solo_mpc.controller import StanceController, StanceControllerConfig
-from solo_mpc.convex_mpc import MpcConfig
+from solo_mpc.convex_mpc import STAND_STATE_WEIGHTS, MpcConfig
 from solo_mpc.standing import StandingConfig, StandingController
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import (
@@ -67,6 +67,12 @@ class StanceNode(Node):
         self.stance = StanceController(
             declare_config(self, StanceControllerConfig, prefix="stance."),
             declare_config(self, MpcConfig, prefix="mpc."),
+            declare_config(
+                self,
+                MpcConfig,
+                defaults=MpcConfig(state_weights=STAND_STATE_WEIGHTS),
+                prefix="mpc_stand.",
+            ),
         )
         self._pub_command = self.create_publisher(
             JointState, topics.JOINT_COMMANDS.name, control_qos

@@ -132,6 +132,7 @@ def test_reference_covers_every_status(stored):
 
 
 if __name__ == "__main__":
+    # Regenerate only after an INTENDED behaviour change: the file pins the outputs.
     arrays = {}
     for label, config in CONFIGS.items():
         for name, value in run_scenario(config).items():

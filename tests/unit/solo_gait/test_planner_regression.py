@@ -143,6 +143,7 @@ def test_swing_matches_reference(stored):
 
 
 if __name__ == "__main__":
+    # Regenerate only after an INTENDED behaviour change: the file pins the outputs.
     DATA.parent.mkdir(exist_ok=True)
     np.savez_compressed(DATA, **run_scenario(), swing=swing_scenario())
     print(f"wrote {DATA}")

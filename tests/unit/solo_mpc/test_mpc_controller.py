@@ -9,7 +9,7 @@ import pytest
 
 from solo_mpc import bench
 from solo_mpc.controller import StanceController, StanceControllerConfig, quat_xyzw_to_rpy
-from solo_mpc.convex_mpc import GRAVITY, MpcConfig
+from solo_mpc.convex_mpc import GRAVITY, STAND_STATE_WEIGHTS, MpcConfig
 from solo_msgs_py.robot import standing_configuration
 
 K = 16
@@ -135,3 +135,40 @@ def test_bench_prints_json_last(capsys):
     for key in ("solve_ms_median", "solve_ms_p99", "n_fallbacks", "iterations_median"):
         assert key in summary
     assert summary["solve_ms_median"] > 0.0
+
+
+def _pushed_inputs(controller, contact):
+    inputs = standing_inputs(controller)
+    inputs["base_lin_vel_world"] = np.array([0.0, 0.6, 0.0])  # just after a side push
+    inputs["contact_schedule"] = contact
+    return inputs
+
+
+def test_standing_uses_the_stand_mpc_and_walking_does_not():
+    stand = dataclasses.replace(UNTIMED, state_weights=STAND_STATE_WEIGHTS)
+    both = StanceController(StanceControllerConfig(), UNTIMED, stand)
+    walk_only = StanceController(StanceControllerConfig(), UNTIMED)
+    stand_only = StanceController(StanceControllerConfig(), stand)
+    all_stance = np.ones((K, 4), dtype=bool)
+    f_both = both.update(**_pushed_inputs(both, all_stance)).forces
+    np.testing.assert_allclose(
+        f_both, stand_only.update(**_pushed_inputs(stand_only, all_stance)).forces, atol=1e-9
+    )
+    assert not np.allclose(
+        f_both, walk_only.update(**_pushed_inputs(walk_only, all_stance)).forces, atol=0.05
+    )
+    trot = np.zeros((K, 4), dtype=bool)
+    trot[:8, [0, 3]] = True
+    trot[8:, [1, 2]] = True
+    both = StanceController(StanceControllerConfig(), UNTIMED, stand)
+    walk_only = StanceController(StanceControllerConfig(), UNTIMED)
+    np.testing.assert_allclose(
+        both.update(**_pushed_inputs(both, trot)).forces,
+        walk_only.update(**_pushed_inputs(walk_only, trot)).forces,
+        atol=1e-9,
+    )
+
+
+def test_stand_mpc_must_share_the_horizon():
+    with pytest.raises(ValueError, match="stand_mpc_config"):
+        StanceController(StanceControllerConfig(), UNTIMED, MpcConfig(horizon_steps=20))
