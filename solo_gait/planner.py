@@ -132,7 +132,14 @@ class GaitPlanner:
         in_stance = state.in_stance.tolist()
         was_stance = self._was_stance.tolist()
         time_to_switch = state.time_to_switch.tolist()
-        plan = self._footsteps._plan
+        t_stance = state.stance_duration
+
+        def plan(i: int, time_to_touchdown: float) -> np.ndarray:
+            foothold = self._footsteps._plan(
+                i, p_base, yaw, v_base, v_cmd, wz, t_stance, time_to_touchdown, height
+            )
+            return foothold.position
+
         for i in range(N_LEGS):
             stance = in_stance[i]
             if stance and not was_stance[i]:
@@ -141,17 +148,12 @@ class GaitPlanner:
                 pos[i] = self._stance_pos[i]
                 to_next_td = time_to_switch[i] + state.swing_duration
                 if math.isfinite(to_next_td):
-                    footholds[i] = plan(
-                        i, p_base, yaw, v_base, v_cmd, wz, state.stance_duration, to_next_td,
-                        height,
-                    ).position  # fmt: skip
+                    footholds[i] = plan(i, to_next_td)
                 else:
                     footholds[i] = self._stance_pos[i]
                 continue
             ttd = time_to_switch[i]
-            target = plan(
-                i, p_base, yaw, v_base, v_cmd, wz, state.stance_duration, ttd, height
-            ).position
+            target = plan(i, ttd)
             swing = self._swings[i]
             if was_stance[i]:
                 swing._start(feet[i], t, max(ttd, _MIN_SWING), target, cfg.swing_height)

@@ -43,7 +43,9 @@ The scheduler starts (first ``update``) with all four legs held, so starting in 
 the same clean stand -> gait transition.
 
 ``contact_schedule`` runs a copy of the same integration forward, so it agrees with future
-``update`` calls made at the same time step.
+``update`` calls made at the same time step. When only the global phase moves (a settled gait,
+or stand) it evaluates that integration vectorised over the horizon, with the same
+floating-point operations, so the result is identical to stepping ``_advance``.
 """
 
 from __future__ import annotations

@@ -12,13 +12,25 @@ import itertools
 import os
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
 
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor
+from rclpy.parameter import Parameter
 
+from solo_estimator.node import EstimatorNode
+from solo_gait.node import GaitNode
+from solo_mpc.node import StanceNode
+from solo_msgs_py import topics
 from solo_msgs_py.local_dds import configure_local_dds
+from solo_msgs_py.spinning import make_executor
+from solo_sim_bridge.node import SimBridgeNode
+from solo_sim_bridge.recorder import RecorderNode
+from solo_sim_bridge.scenario import load_scenario
+from solo_swing.node import SwingNode
 
 DOMAIN_ID_BASE = 150  # first test domain, above the per-run ids of solo-launch (1..100)
 DOMAIN_ID_COUNT = 83  # ids 150..232; 232 is the highest domain id Fast DDS accepts
@@ -64,6 +76,76 @@ def spin_until(executor: Executor, predicate: Callable[[], bool], timeout_s: flo
             break
         executor.spin_once(timeout_sec=min(SPIN_STEP_S, remaining))
     return predicate()
+
+
+RUN_DEADLINE_S = 240.0  # s wall: a 2 s trot takes ~10 s here; generous for a loaded CI machine
+LOCKSTEP_TIMEOUT_S = 5.0  # s wall: never step on without a command (keeps runs deterministic)
+
+
+def _run_walk_graph(
+    context: Context,
+    scenario: Path,
+    record: Path,
+    estimator_overrides: tuple[Parameter, ...] = (),
+) -> Any:
+    controllers = [
+        EstimatorNode(
+            context=context,
+            parameter_overrides=[Parameter("use_sim_time", value=True), *estimator_overrides],
+        ),
+        GaitNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("use_sim_time", value=True),
+                Parameter("gait", value=load_scenario(scenario).gait),
+            ],
+        ),
+        SwingNode(context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]),
+        StanceNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("use_sim_time", value=True),
+                Parameter("controller", value="mpc"),
+            ],
+        ),
+    ]
+    recorder = RecorderNode(path=str(record), context=context)
+    expected = ",".join([n.get_name() for n in controllers] + [topics.RECORDER_NODE])
+    bridge = SimBridgeNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("scenario_path", value=str(scenario)),
+            Parameter("expected_nodes", value=expected),
+            Parameter("lockstep_timeout", value=LOCKSTEP_TIMEOUT_S),
+        ],
+    )
+    nodes = [*controllers, recorder, bridge]
+    executor = make_executor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: bridge.done, RUN_DEADLINE_S), "run did not finish"
+        spin_until(executor, lambda: False, 0.3)  # drain the last ticks into the recorder
+    finally:
+        recorder.close()
+        for node in nodes:
+            executor.remove_node(node)
+            node.destroy_node()
+    return bridge
+
+
+@pytest.fixture
+def run_walk_graph(ros_context: Context) -> Callable[..., Any]:
+    """Runs the whole walk graph (estimator, gait, swing, stance MPC, sim bridge, recorder) in
+    ``ros_context`` on a scenario to its end; returns the bridge node (``fell``, ``stats``).
+
+    Call as ``run_walk_graph(scenario_path, record_path, estimator_overrides=())``.
+    """
+
+    def run(scenario: Path, record: Path, estimator_overrides: tuple = ()) -> Any:
+        return _run_walk_graph(ros_context, scenario, record, estimator_overrides)
+
+    return run
 
 
 @pytest.fixture

@@ -16,17 +16,10 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from solo_estimator.node import EstimatorNode
 from solo_gait.node import GaitNode
-from solo_mpc.node import StanceNode
 from solo_msgs_py import topics
 from solo_msgs_py.spinning import make_executor
-from solo_sim_bridge.node import SimBridgeNode, _parameter_msg
-from solo_sim_bridge.recorder import RecorderNode
-from solo_swing.node import SwingNode
-
-RUN_DEADLINE_S = 240.0  # s wall: a 2 s trot takes ~10 s here; generous for a loaded CI machine
-LOCKSTEP_TIMEOUT_S = 5.0  # s wall: never step on without a command (keeps runs deterministic)
+from solo_sim_bridge.node import _parameter_msg
 
 
 def _write_scenario(path: Path, duration: float, vx: float) -> Path:
@@ -35,50 +28,6 @@ def _write_scenario(path: Path, duration: float, vx: float) -> Path:
         f"  - {{t: 0.0, vx: 0.0}}\n  - {{t: 0.3, vx: {vx}}}\nsensor_noise: true\n"
     )
     return path
-
-
-def _run_walk_graph(context, spin_until, scenario: Path, record: Path) -> SimBridgeNode:
-    controllers = [
-        EstimatorNode(context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]),
-        GaitNode(
-            context=context,
-            parameter_overrides=[
-                Parameter("use_sim_time", value=True),
-                Parameter("gait", value="trot"),
-            ],
-        ),
-        SwingNode(context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]),
-        StanceNode(
-            context=context,
-            parameter_overrides=[
-                Parameter("use_sim_time", value=True),
-                Parameter("controller", value="mpc"),
-            ],
-        ),
-    ]
-    recorder = RecorderNode(path=str(record), context=context)
-    expected = ",".join([n.get_name() for n in controllers] + [topics.RECORDER_NODE])
-    bridge = SimBridgeNode(
-        context=context,
-        parameter_overrides=[
-            Parameter("scenario_path", value=str(scenario)),
-            Parameter("expected_nodes", value=expected),
-            Parameter("lockstep_timeout", value=LOCKSTEP_TIMEOUT_S),
-        ],
-    )
-    nodes = [*controllers, recorder, bridge]
-    executor = make_executor(context=context)
-    for node in nodes:
-        executor.add_node(node)
-    try:
-        assert spin_until(executor, lambda: bridge.done, RUN_DEADLINE_S), "run did not finish"
-        spin_until(executor, lambda: False, 0.3)  # drain the last ticks into the recorder
-    finally:
-        recorder.close()
-        for node in nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-    return bridge
 
 
 def _read(path: Path, topic: str) -> list[tuple[int, object]]:
@@ -90,9 +39,9 @@ def _read(path: Path, topic: str) -> list[tuple[int, object]]:
         ]
 
 
-def test_trot_moves_forward_on_estimated_state(ros_context, ros_spin_until, tmp_path):
+def test_trot_moves_forward_on_estimated_state(run_walk_graph, tmp_path):
     scenario = _write_scenario(tmp_path / "trot.yaml", duration=2.0, vx=0.3)
-    bridge = _run_walk_graph(ros_context, ros_spin_until, scenario, tmp_path / "trot.mcap")
+    bridge = run_walk_graph(scenario, tmp_path / "trot.mcap")
     assert not bridge.fell
     assert bridge.stats["lockstep_timeouts"] == 0
     truth = _read(tmp_path / "trot.mcap", "/sim/ground_truth")
@@ -112,12 +61,12 @@ def test_trot_moves_forward_on_estimated_state(ros_context, ros_spin_until, tmp_
     assert np.all(unloaded > 0.2), f"fraction of time each foot is in the air: {unloaded}"
 
 
-def test_walk_is_deterministic_in_lockstep(ros_context, ros_spin_until, tmp_path):
+def test_walk_is_deterministic_in_lockstep(run_walk_graph, tmp_path):
     scenario = _write_scenario(tmp_path / "trot.yaml", duration=0.8, vx=0.3)
     runs = []
     for k in range(2):
         bag = tmp_path / f"run{k}.mcap"
-        _run_walk_graph(ros_context, ros_spin_until, scenario, bag)
+        run_walk_graph(scenario, bag)
         runs.append(
             [(t, tuple(m.position), tuple(m.effort)) for t, m in _read(bag, "/joint_states")]
         )
