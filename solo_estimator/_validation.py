@@ -20,6 +20,26 @@ def as_finite_array(value: object, name: str, shape: tuple[int, ...]) -> np.ndar
     return array
 
 
+def as_finite_arrays(
+    specs: tuple[tuple[object, str, tuple[int, ...]], ...],
+) -> list[np.ndarray]:
+    """``as_finite_array`` of each ``(value, name, shape)`` in ``specs``, with ONE finiteness
+    test over all of them (the per-sample hot path checks seven arrays). On any failure it
+    falls back to the per-argument checks, so the error raised, and which argument it names
+    first, are those of calling ``as_finite_array`` in order."""
+    try:
+        arrays = [np.asarray(value, dtype=float) for value, _, _ in specs]
+    except (TypeError, ValueError):
+        arrays = None
+    if (
+        arrays is not None
+        and all(a.shape == spec[2] for a, spec in zip(arrays, specs, strict=True))
+        and np.isfinite(np.concatenate(arrays, axis=None)).all()
+    ):
+        return arrays
+    return [as_finite_array(value, name, shape) for value, name, shape in specs]
+
+
 def as_finite_float(value: object, name: str) -> float:
     """``value`` as a finite float; ValueError naming ``name`` otherwise."""
     try:

@@ -29,7 +29,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from solo_estimator._validation import as_finite_array, as_finite_float, check_config_fields
+from solo_estimator._validation import (
+    as_finite_array,
+    as_finite_arrays,
+    as_finite_float,
+    check_config_fields,
+)
 from solo_estimator.base_kf import N_FEET, BaseKalmanFilter, BaseKalmanFilterConfig
 from solo_estimator.joint_filter import JointFilterConfig, JointKalmanFilter
 from solo_estimator.kinematics import LegKinematics
@@ -216,12 +221,16 @@ class StateEstimator:
         [0, 1]; ``SensorRejected`` on an implausible sample (state unchanged).
         """
         t = as_finite_float(t, "t")
-        q = as_finite_array(q, "q", (N_JOINTS,))
-        dq = as_finite_array(dq, "dq", (N_JOINTS,))
-        quat = as_finite_array(imu_quat_xyzw, "imu_quat_xyzw", (4,))
-        gyro = as_finite_array(gyro_body, "gyro_body", (3,))
-        accel = as_finite_array(accel_body, "accel_body", (3,))
-        trust = as_finite_array(contact_trust, "contact_trust", (N_FEET,))
+        q, dq, quat, gyro, accel, trust = as_finite_arrays(
+            (
+                (q, "q", (N_JOINTS,)),
+                (dq, "dq", (N_JOINTS,)),
+                (imu_quat_xyzw, "imu_quat_xyzw", (4,)),
+                (gyro_body, "gyro_body", (3,)),
+                (accel_body, "accel_body", (3,)),
+                (contact_trust, "contact_trust", (N_FEET,)),
+            )
+        )
         if trust.min() < 0.0 or trust.max() > 1.0:
             raise ValueError(f"contact_trust must lie in [0, 1], got {trust}")
         if self._t is None:

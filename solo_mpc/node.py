@@ -152,11 +152,6 @@ class StanceNode(Node):
         estimate: convert.OdometryArrays = inputs["estimate"]
         plan = inputs["plan"]
         swing_torques, swing_mask = inputs["swing"]
-        # Fallback first: every joint on the standing controller, then overwrite what the MPC
-        # and the swing controller cover.
-        torques = self.standing.torques(
-            joints.position, joints.velocity, estimate.orientation_xyzw, plan.in_stance
-        )
         t = convert.seconds(stamp_ns)
         R = Rotation.from_quat(estimate.orientation_xyzw).as_matrix()
         started = time.perf_counter()
@@ -182,11 +177,18 @@ class StanceNode(Node):
                 f"stance MPC failed at t = {t:.3f} s ({exc}); standing controller holds",
                 throttle_duration_sec=1.0,
             )
-            self._publish(stamp_ns, torques)
+            self._publish(stamp_ns, self._fallback(joints, estimate, plan))
             return
         stance_joints = np.repeat(np.asarray(plan.in_stance, dtype=bool), JOINTS_PER_LEG)
+        swing_joints = swing_mask & ~stance_joints
+        covered = stance_joints | swing_joints
+        # The standing controller holds any joint that neither the MPC nor the swing node
+        # covers this tick (it costs a pinocchio pass, so only when needed).
+        torques = (
+            np.zeros(covered.size) if covered.all() else self._fallback(joints, estimate, plan)
+        )
         torques[stance_joints] = stance.tau[stance_joints]
-        torques[swing_mask & ~stance_joints] = swing_torques[swing_mask & ~stance_joints]
+        torques[swing_joints] = swing_torques[swing_joints]
         mpc = update.mpc
         self._pub_forces.publish(
             stance_forces_to_msg(
@@ -200,6 +202,11 @@ class StanceNode(Node):
             )
         )
         self._publish(stamp_ns, np.clip(torques, -TORQUE_LIMIT_NM, TORQUE_LIMIT_NM))
+
+    def _fallback(self, joints, estimate, plan) -> np.ndarray:
+        return self.standing.torques(
+            joints.position, joints.velocity, estimate.orientation_xyzw, plan.in_stance
+        )
 
     def _publish(self, stamp_ns: int, torques: np.ndarray) -> None:
         self._last_command = convert.joint_command_to_msg(stamp_ns, torques)

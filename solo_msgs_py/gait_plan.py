@@ -122,9 +122,11 @@ def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
     Labels in the order :func:`gait_plan_labels` writes them take a fast path (one slice per
     field); any other order is reordered by name first.
     """
-    n_schedule = sum(1 for n in msg.name if n.startswith("schedule/"))
-    if n_schedule == 0 or n_schedule % N_LEGS:
-        raise ValueError(f"gait/plan.name: {n_schedule} schedule labels, not a multiple of 4")
+    n_schedule = len(msg.name) - _N_HEAD - N_LEGS * _N_PER_LEG
+    if n_schedule < N_LEGS or n_schedule % N_LEGS:
+        raise ValueError(
+            f"gait/plan.name: {n_schedule} schedule labels, not a multiple of 4 (and > 0)"
+        )
     horizon = n_schedule // N_LEGS
     labels = _labels_tuple(horizon)
     _, values = labelled_vector_from_msg(msg, labels, "gait/plan")

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter
 
+from solo_estimator._validation import as_finite_array, as_finite_arrays
 from solo_estimator.base_kf import DIM_U, DIM_X, N_FEET, BaseKalmanFilter, _lu_inverse
 from solo_estimator.orientation import (
     _qexp,
@@ -64,3 +65,35 @@ def test_cached_process_model_follows_a_changing_dt():
         reference_predict(reference, dt, accel, base.config)
         np.testing.assert_array_equal(base._kf.x, reference.x)
         np.testing.assert_array_equal(base._kf.P, reference.P)
+
+
+GOOD = (
+    (np.zeros(12), "q", (12,)),
+    (np.zeros(12), "dq", (12,)),
+    ([0.0, 0.0, 0.0, 1.0], "imu_quat_xyzw", (4,)),
+)
+
+
+def test_as_finite_arrays_returns_float_arrays():
+    arrays = as_finite_arrays(GOOD)
+    assert [a.shape for a in arrays] == [(12,), (12,), (4,)]
+    assert all(a.dtype == np.float64 for a in arrays)
+
+
+@pytest.mark.parametrize(
+    ("replace", "match"),
+    [
+        # The first bad argument in order is named, whatever is wrong with later ones.
+        ({0: np.full(12, np.nan), 1: np.zeros(5)}, "q contains NaN"),
+        ({1: np.zeros(5), 2: [np.inf, 0.0, 0.0, 1.0]}, r"dq must have shape \(12,\)"),
+        ({2: [np.inf, 0.0, 0.0, 1.0]}, "imu_quat_xyzw contains NaN or inf"),
+        ({1: "abc"}, "dq must be numeric"),
+        ({0: [[1.0, 2.0], [3.0]]}, "q must be numeric"),
+    ],
+)
+def test_as_finite_arrays_raises_like_the_per_argument_checks(replace, match):
+    specs = tuple((replace.get(k, v), name, shape) for k, (v, name, shape) in enumerate(GOOD))
+    with pytest.raises(ValueError, match=match):
+        as_finite_arrays(specs)
+    with pytest.raises(ValueError, match=match):
+        [as_finite_array(v, name, shape) for v, name, shape in specs]
