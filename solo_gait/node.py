@@ -46,7 +46,15 @@ from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
 from solo_swing.kinematics import all_foot_positions
 
-GAIT_PARAMETERS = ("gait", "duty_factor", "crab_angle", "step_period", "swing_height", "blend_time")
+GAIT_PARAMETERS = (
+    "gait",
+    "duty_factor",
+    "crab_angle",
+    "step_period",
+    "swing_height",
+    "blend_time",
+    "transition",
+)
 HORIZON_STEPS = 16  # MPC horizon rows of the contact schedule
 HORIZON_DT = 0.02  # s per horizon row
 BODY_HEIGHT = 0.24  # m, base height the stance MPC tracks

@@ -79,6 +79,7 @@ DUTY_RATE_FRACTION = 0.25  # duty-factor rate bound as a fraction of the phase r
 MAX_SCHEDULE_STEPS = 100_000  # longest contact_schedule horizon, steps
 ANGLE_TOLERANCE = 1e-9  # cycles, offsets this close count as converged
 
+TRANSITIONS = ("continuous", "discrete")  # how a parameter change reaches the legs
 STATUS_STANDING = "standing"  # all legs held in stance
 STATUS_WALKING = "walking"  # steady gait at its target parameters
 STATUS_BLENDING = "blending"  # offsets, duty factor or stand hold still moving
@@ -123,7 +124,11 @@ class GaitConfig:
     ``crab_angle``: alpha [rad] in [-pi, pi], see ``generator``;
     ``step_period``: T [s], one full gait cycle, in [0.1, 2.0];
     ``swing_height``: apex of the swing foot above lift-off/target [m], in [0, 0.15];
-    ``blend_time``: time [s] a full template change takes (offsets and duty factor rate-limited).
+    ``blend_time``: time [s] a full template change takes (offsets and duty factor rate-limited);
+    ``transition``: ``"continuous"`` (the paper's generator: offsets and duty factor move at a
+    bounded rate, no phase jumps) or ``"discrete"`` (what hard-coded gait stacks do: a change of
+    template or duty factor switches the offsets and the duty factor at once, so leg phases
+    jump). The discrete mode exists to measure what the continuous one buys.
     """
 
     gait: str = "trot"
@@ -132,8 +137,11 @@ class GaitConfig:
     step_period: float = 0.3
     swing_height: float = 0.05
     blend_time: float = 0.5
+    transition: str = "continuous"
 
     def __post_init__(self) -> None:
+        if self.transition not in TRANSITIONS:
+            raise ValueError(f"transition must be one of {TRANSITIONS}, got {self.transition!r}")
         if self.gait not in GAIT_TEMPLATES:
             raise ValueError(f"gait must be one of {GAIT_TEMPLATES}, got {self.gait!r}")
         if self.duty_factor is None:
@@ -272,6 +280,17 @@ class GaitScheduler:
         self._config = new
         if self._core is not None:
             self._shift = self._choose_shift(self._core, new)
+            if new.transition == "discrete" and new.gait != STAND:
+                # Switch at once to the template's own offsets (no alignment, no blend).
+                self._shift = 0.0
+                beta = float(new.duty_factor)
+                self._core = dataclasses.replace(
+                    self._core,
+                    beta=beta,
+                    offsets=_target_offsets(new.gait, beta, new.crab_angle, 0.0),
+                    offset_velocity=np.zeros(N_LEGS),
+                    beta_velocity=0.0,
+                )
         return new
 
     def update(self, t: float) -> GaitState:

@@ -291,3 +291,30 @@ def test_crab_change_while_walking(alpha):
     rel_after = circ_step(states[-1].phase, states[-1].phase[0])
     assert not np.allclose(rel_before, rel_after, atol=1e-3)
     assert states[-1].status == "walking"
+
+
+@pytest.mark.parametrize("transition", ["continuous", "discrete"])
+def test_discrete_transition_jumps_the_phases_and_continuous_does_not(transition):
+    """The comparison mode: a discrete change switches the offsets at once (leg phases jump by
+    up to a quarter cycle for trot -> walk), the continuous generator never jumps."""
+    period, dt = 0.4, 0.002
+    sched = GaitScheduler(GaitConfig(gait="trot", step_period=period, transition=transition))
+    t = 0.0
+    for _ in range(600):
+        t += dt
+        before = sched.update(t).phase
+    sched.set_params(duty_factor=0.75)
+    t += dt
+    after = sched.update(t)
+    jump = np.abs((after.phase - before - dt / period + 0.5) % 1.0 - 0.5)
+    if transition == "discrete":
+        assert after.duty_factor == 0.75
+        assert jump.max() > 0.1
+    else:
+        assert after.duty_factor < 0.75
+        assert jump.max() < 0.01
+
+
+def test_transition_must_be_known():
+    with pytest.raises(ValueError, match="transition"):
+        GaitConfig(transition="instant")
