@@ -46,9 +46,9 @@ SETTINGS = settings(
     max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
 
-# A key path: a top-level name (or "scenario" for the mapping itself), then list indices and
-# sub-keys, then ": ".
-KEY_PATH = re.compile(r"^(scenario|" + "|".join(TOP_KEYS) + r")(\[\d+\]|\.[^:\s]*)*:")
+# A key path starts with a top-level name (or "scenario" for the mapping itself) followed by a
+# list index, a sub-key (an unknown key is quoted as written, any text) or the ": ".
+KEY_PATH = re.compile(r"^(scenario|" + "|".join(TOP_KEYS) + r")(\[\d+\]|\.|:)")
 
 scalars = (
     st.none()

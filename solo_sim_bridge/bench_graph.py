@@ -1,0 +1,121 @@
+"""Real-time factor of the whole walking graph while trotting, lockstep:
+``python -m solo_sim_bridge.bench_graph [--sim-seconds 4] [--repetitions 2] [--json]``.
+
+Runs ``solo-launch --graph walk`` on a trot at 0.3 m/s, once per layout and repetition:
+``--single-process`` (every node in one EventsExecutor) and one process per node. It prints the
+real-time factor (sim time / wall time, from the bridge's summary) and the wall time of each
+control tick (median, p99, from the recorder's receive times of ``/clock``). Targets: >= 1.0
+single process, >= 0.5 multi process. The last stdout line is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from solo_msgs_py.local_dds import pick_domain_id
+from solo_sim_bridge.bench import P99, tick_wall_times_ms
+
+LAYOUTS = ("single_process", "multi_process")
+TARGET_RTF = {"single_process": 1.0, "multi_process": 0.5}  # issue targets, lockstep trot
+WALL_BUDGET_PER_SIM_S = 30.0  # s wall allowed per s of sim before a run counts as hung
+WALL_BUDGET_BASE_S = 60.0  # s wall for start-up and shutdown
+
+
+def _scenario(directory: Path, sim_seconds: float) -> Path:
+    path = directory / "bench_trot.yaml"
+    path.write_text(
+        f"duration: {sim_seconds}\ngait: trot\ncommands:\n"
+        "  - {t: 0.0, vx: 0.0}\n  - {t: 0.3, vx: 0.3}\n"
+    )
+    return path
+
+
+def run(layout: str, sim_seconds: float, workdir: Path, domain_id: int) -> dict:
+    """One ``solo-launch`` run; returns rtf, ticks and the per-tick wall times [ms]."""
+    bag, summary = workdir / f"{layout}.mcap", workdir / f"{layout}.json"
+    cmd = [
+        sys.executable, "-m", "solo_sim_bridge.launch",
+        "--scenario", str(_scenario(workdir, sim_seconds)),
+        "--graph", "walk", "--record", str(bag), "--summary-json", str(summary),
+        "--domain-id", str(domain_id), "--log-dir", str(workdir / f"logs-{layout}"),
+    ]  # fmt: skip
+    if layout == "single_process":
+        cmd.append("--single-process")
+    proc = subprocess.run(
+        cmd,
+        capture_output=True,
+        text=True,
+        stdin=subprocess.DEVNULL,
+        timeout=WALL_BUDGET_BASE_S + WALL_BUDGET_PER_SIM_S * sim_seconds,
+    )
+    if proc.returncode != 0 or not summary.exists():
+        raise RuntimeError(f"solo-launch failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    bridge = json.loads(summary.read_text())["bridge"]
+    return {
+        "rtf": float(bridge["real_time_factor"]),
+        "fell": bool(bridge["fell"]),
+        "tick_ms": tick_wall_times_ms(bag),
+    }
+
+
+def benchmark(sim_seconds: float, repetitions: int) -> dict:
+    report: dict = {"sim_seconds": sim_seconds, "repetitions": repetitions}
+    with tempfile.TemporaryDirectory(prefix="solo-bench-graph-") as tmp:
+        runs: dict[str, list[dict]] = {layout: [] for layout in LAYOUTS}
+        for k in range(repetitions):
+            for layout in LAYOUTS:  # alternate, so machine load hits both alike
+                workdir = Path(tmp) / f"{layout}-{k}"
+                workdir.mkdir()
+                runs[layout].append(
+                    run(layout, sim_seconds, workdir, pick_domain_id(os.getpid() + k))
+                )
+        for layout, results in runs.items():
+            ticks = np.concatenate([r["tick_ms"] for r in results])
+            rtf = statistics.median(r["rtf"] for r in results)
+            report[layout] = {
+                "rtf_median": rtf,
+                "rtf_runs": [r["rtf"] for r in results],
+                "tick_ms_median": float(np.median(ticks)),
+                "tick_ms_p99": float(np.percentile(ticks, P99)),
+                "target_rtf": TARGET_RTF[layout],
+                "ratio_to_target": rtf / TARGET_RTF[layout],
+                "fell": any(r["fell"] for r in results),
+            }
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m solo_sim_bridge.bench_graph",
+        description="Lockstep real-time factor of the whole walking graph (single vs multi).",
+    )
+    parser.add_argument("--sim-seconds", type=float, default=4.0, help="sim time per run [s]")
+    parser.add_argument("--repetitions", type=int, default=2, help="runs per layout")
+    parser.add_argument("--json", action="store_true", help="print only the JSON line")
+    args = parser.parse_args(argv)
+    if args.sim_seconds <= 0 or args.repetitions < 1:
+        parser.error("--sim-seconds must be > 0 and --repetitions >= 1")
+    report = benchmark(args.sim_seconds, args.repetitions)
+    if not args.json:
+        for layout in LAYOUTS:
+            r = report[layout]
+            print(
+                f"{layout:15s} real-time factor {r['rtf_median']:.2f} (runs {r['rtf_runs']}, "
+                f"target {r['target_rtf']}, ratio {r['ratio_to_target']:.2f}); tick median "
+                f"{r['tick_ms_median']:.2f} ms, p99 {r['tick_ms_p99']:.2f} ms"
+            )
+    print(json.dumps(report))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
