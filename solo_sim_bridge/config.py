@@ -26,7 +26,7 @@ class BridgeConfig:
     sensor_noise: bool = False  # seeded noise on encoders and IMU
     seed: int = 0  # noise seed
     friction: float = 1.0  # floor friction coefficient
-    fall_height: float = 0.1  # m: a base below this height counts as a fall
+    fall_height: float = 0.05  # m: a base below this counts as a fall (damped sitting: ~0.067)
     fall_tilt: float = 1.0  # rad: a base tilted more than this counts as a fall
 
     def __post_init__(self) -> None:

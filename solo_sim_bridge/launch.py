@@ -34,6 +34,8 @@ from solo_msgs_py import topics
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 
+RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
+RESPAWN_BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # s wall before restart n (launch_ros-like respawn)
 STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a child
 DRAIN_S = 0.5  # s wall: keep recording after the bridge finished, so the last ticks land
 POLL_S = 0.05  # s: executor spin granularity of the launcher
@@ -162,9 +164,12 @@ def _die_with_parent() -> None:
 class Child:
     """A node process; its output goes to a log file, warnings and errors also to stderr."""
 
-    def __init__(self, spec: NodeSpec, params_file: Path, log_dir: Path) -> None:
+    def __init__(
+        self, spec: NodeSpec, params_file: Path, log_dir: Path, incarnation: int = 0
+    ) -> None:
         self.spec = spec
-        self.log_path = log_dir / f"{spec.name}.log"
+        suffix = f".{incarnation}" if incarnation else ""
+        self.log_path = log_dir / f"{spec.name}{suffix}.log"
         cmd = [sys.executable, "-m", spec.module, "--ros-args", "--params-file", str(params_file)]
         self.process = subprocess.Popen(
             cmd,
@@ -247,7 +252,15 @@ def format_summary(summary: dict[str, Any]) -> str:
     for topic, n in summary["topic_counts"].items():
         rate = f"{n / sim_time:.1f}" if sim_time > 0 else "-"
         lines.append(f"  {topic:24s} {n:9d} {rate:>14s}")
+    for fault in summary.get("nodes", {}).get("faults", []):
+        at = f"t = {fault['sim_time_s']:.3f} s" if fault.get("sim_time_s") is not None else "start"
+        if fault.get("restarted"):
+            lines.append(f"  fault: {fault['node']} restarted at {at}")
+        else:
+            lines.append(f"  fault: {fault['node']} died (exit {fault['exit_code']}) at {at}")
     for name, info in summary.get("nodes", {}).items():
+        if name == "faults":
+            continue
         if info.get("errors") or info.get("exit_code") not in (0, None, -2, -15):
             lines.append(
                 f"  node {name}: exit {info.get('exit_code')}, {info.get('errors', 0)} errors "
@@ -438,6 +451,7 @@ def _run_multi(
 
     rclpy.init()
     children: list[Child] = []
+    faults: list[dict[str, Any]] = []
     recorder = None
     status = "completed"
     info: dict[str, dict[str, Any]] = {}
@@ -445,20 +459,21 @@ def _run_multi(
         recorder = _make_recorder(args)
         executor = make_executor()
         executor.add_node(recorder)
-        for spec in graph_nodes(args.graph):
-            children.append(Child(spec, params_file, log_dir))
+        supervisor = Supervisor(graph_nodes(args.graph), params_file, log_dir, recorder)
         bridge = Child(BRIDGE, params_file, log_dir)
-        children.append(bridge)
+        children = supervisor.children
         while rclpy.ok():
             executor.spin_once(timeout_sec=POLL_S)
             if bridge.poll() is not None:
                 break
-            dead = [c for c in children if c.poll() is not None]
-            if dead:
-                status = f"error: node {dead[0].spec.name} exited with {dead[0].poll()}"
+            failure = supervisor.check()
+            if failure:
+                status = f"error: {failure}"
                 break
         else:
             status = "interrupted"
+        children = [*supervisor.children, *supervisor.retired, bridge]
+        faults = supervisor.faults
         if status == "completed" and bridge.poll() not in (0, None):
             status = f"error: the sim bridge exited with {bridge.poll()}"
         _spin_for(executor, DRAIN_S)
@@ -474,11 +489,75 @@ def _run_multi(
                 "warnings": child.warnings,
                 "log": str(child.log_path),
             }
+        if faults:
+            info["faults"] = faults
         if recorder is not None:
             recorder.close()
             recorder.destroy_node()
         rclpy.try_shutdown()
     return status, info, counts
+
+
+class Supervisor:
+    """Watches the controller processes and restarts one that died (crash or kill).
+
+    Like launch_ros ``respawn``: a dead node is restarted after a back-off that grows with each
+    restart of that node, at most ``RESPAWN_LIMIT`` times. Meanwhile the sim bridge's watchdog
+    damps the joints, as a hardware driver would. Every fault and recovery is listed in
+    ``faults`` for the run's summary.
+    """
+
+    def __init__(
+        self, specs: tuple[NodeSpec, ...], params_file: Path, log_dir: Path, recorder: Any
+    ) -> None:
+        self._params_file, self._log_dir, self._recorder = params_file, log_dir, recorder
+        self.children: list[Child] = [Child(spec, params_file, log_dir) for spec in specs]
+        self.retired: list[Child] = []
+        self.faults: list[dict[str, Any]] = []
+        self._restarts: dict[str, int] = {spec.name: 0 for spec in specs}
+        self._pending: dict[str, tuple[float, NodeSpec]] = {}  # name -> (restart at, spec)
+
+    def _sim_time(self) -> float | None:
+        stamp = getattr(self._recorder, "latest_stamp_ns", None)
+        return None if stamp is None else stamp / 1e9
+
+    def check(self) -> str | None:
+        """Reap dead children and restart due ones; a message when the run must stop."""
+        now = time.monotonic()
+        for child in list(self.children):
+            code = child.poll()
+            if code is None:
+                continue
+            name = child.spec.name
+            self.children.remove(child)
+            self.retired.append(child)
+            n = self._restarts[name]
+            fault = {
+                "node": name,
+                "exit_code": code,
+                "sim_time_s": self._sim_time(),
+                "restart": n + 1 if n < RESPAWN_LIMIT else None,
+            }
+            self.faults.append(fault)
+            if n >= RESPAWN_LIMIT:
+                return f"node {name} died {n + 1} times (exit {code}); giving up"
+            delay = RESPAWN_BACKOFF_S[min(n, len(RESPAWN_BACKOFF_S) - 1)]
+            sys.stderr.write(
+                f"solo-launch: node {name} exited with {code}; restarting in {delay:.1f} s "
+                f"(restart {n + 1} of {RESPAWN_LIMIT}, log {child.log_path})\n"
+            )
+            self._pending[name] = (now + delay, child.spec)
+        for name, (due, spec) in list(self._pending.items()):
+            if now >= due:
+                del self._pending[name]
+                self._restarts[name] += 1
+                self.children.append(
+                    Child(spec, self._params_file, self._log_dir, self._restarts[name])
+                )
+                self.faults.append(
+                    {"node": name, "restarted": True, "sim_time_s": self._sim_time()}
+                )
+        return None
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -127,6 +127,7 @@ class SimBridgeNode(Node):
         self._startup_began = time.monotonic()
         self._last_tick0_publish = 0.0
         self._graph_complete_since: float | None = None
+        self._missed_tick = False
         self._last_reading: SimReading = self.sim.read()
         self._pending_parameter_call = None
         self._pending_since = 0.0
@@ -263,6 +264,7 @@ class SimBridgeNode(Node):
         self._between_ticks()
 
     def _accept(self, torques: np.ndarray) -> None:
+        self._missed_tick = False
         self._torques = torques
         self._last_valid_tick = self.tick
         self.stats["commands_accepted"] += 1
@@ -439,11 +441,12 @@ class SimBridgeNode(Node):
                 self.get_logger().error(f"gait change at t = {change.t} s timed out")
                 self._step_and_publish()
             return
-        # While the watchdog holds the robot, pace at real time instead of the long wait.
-        limit = (
-            self.config.control_period if self._watchdog_active else self.config.lockstep_timeout
-        )
+        # After a missed tick (a controller died or stalls) pace at real time instead of the
+        # long wait, so the watchdog engages after 50 ms of sim time, not after 25 long waits.
+        degraded = self._watchdog_active or self._missed_tick
+        limit = self.config.control_period if degraded else self.config.lockstep_timeout
         if now - self._awaiting_since > limit:
+            self._missed_tick = True
             self.stats["lockstep_timeouts"] += 1
             self._log_throttled(
                 "timeout",

@@ -20,7 +20,12 @@ from solo_msgs_py.definitions import message_class
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import RECORDER_QOS
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_sim_bridge.bag import DEFAULT_FLUSH_INTERVAL_S, BagWriter, absolute_topic
+from solo_sim_bridge.bag import (
+    DEFAULT_FLUSH_INTERVAL_S,
+    BagWriter,
+    absolute_topic,
+    stamp_ns_from_cdr,
+)
 
 FLUSH_TIMER_S = DEFAULT_FLUSH_INTERVAL_S  # s wall: flush even when no message arrives
 
@@ -42,6 +47,8 @@ class RecorderNode(Node):
         self.writer = BagWriter(path) if path else None
         self.counts: dict[str, int] = {}
         self.first_receive: dict[str, float] = {}
+        self.latest_stamp_ns: int | None = None  # sim time of the last /clock seen
+        self._clock_topic = absolute_topic(self.resolve_topic_name(topics.CLOCK.name))
         for spec in topic_specs:
             name = absolute_topic(self.resolve_topic_name(spec.name))
             self.counts[name] = 0
@@ -62,6 +69,8 @@ class RecorderNode(Node):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.counts[topic] += 1
+        if topic == self._clock_topic:
+            self.latest_stamp_ns = stamp_ns_from_cdr(data)
         if topic not in self.first_receive:
             self.first_receive[topic] = time.monotonic()
         if self.writer is not None and not self.writer.closed:

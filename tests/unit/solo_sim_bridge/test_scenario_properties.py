@@ -40,11 +40,19 @@ TOP_KEYS = (
     "sensor_noise",
     "friction",
 )
-SUB_KEYS = ("t", "vx", "vy", "wz", "force", "duty_factor", "crab_angle", "step_period", "swing_height")
-MAX_YAML_INT = 2**63  # bound of the drawn integers (see module docstring)
-SETTINGS = settings(
-    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+SUB_KEYS = (
+    "t",
+    "vx",
+    "vy",
+    "wz",
+    "force",
+    "duty_factor",
+    "crab_angle",
+    "step_period",
+    "swing_height",
 )
+MAX_YAML_INT = 2**63  # bound of the drawn integers (see module docstring)
+SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 # A key path starts with a top-level name (or "scenario" for the mapping itself) followed by a
 # list index, a sub-key (an unknown key is quoted as written, any text) or the ": ".
@@ -61,8 +69,7 @@ scalars = (
 keys = st.sampled_from(TOP_KEYS + SUB_KEYS) | st.text(max_size=6)
 yaml_like = st.recursive(
     scalars,
-    lambda children: st.lists(children, max_size=4)
-    | st.dictionaries(keys, children, max_size=5),
+    lambda children: st.lists(children, max_size=4) | st.dictionaries(keys, children, max_size=5),
     max_leaves=25,
 )
 

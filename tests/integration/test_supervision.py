@@ -1,0 +1,95 @@
+"""Supervision: a controller process killed mid-run is restarted, and the robot recovers.
+
+``solo-launch`` runs the walk graph one process per node on a stand scenario. Once the run is
+going, the stance controller (owner of ``joint_commands``) is killed with SIGKILL. The sim
+bridge's watchdog damps the joints (the robot sits down), the launcher restarts the node, and
+the stance MPC stands the robot up again.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+RUN_TIMEOUT_S = 240.0  # s wall for the whole launch on a loaded machine
+START_TIMEOUT_S = 90.0  # s wall until the simulation runs
+
+
+def _children_running(parent: int, module: str) -> list[int]:
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().split(b"\0")
+            stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(stat[1]) == parent and module.encode() in cmdline:
+            pids.append(int(entry.name))
+    return pids
+
+
+def _wait_for(predicate, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_killed_stance_node_is_restarted_and_the_robot_stands_up_again(tmp_path):
+    scenario = tmp_path / "stand.yaml"
+    scenario.write_text("duration: 6.0\ngait: stand\n")
+    logs, bag, summary = tmp_path / "logs", tmp_path / "run.mcap", tmp_path / "summary.json"
+    launch = subprocess.Popen(
+        [
+            sys.executable, "-m", "solo_sim_bridge.launch", "--scenario", str(scenario),
+            "--record", str(bag), "--summary-json", str(summary), "--log-dir", str(logs),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )  # fmt: skip
+    try:
+        bridge_log = logs / "sim_bridge.log"
+        assert _wait_for(
+            lambda: bridge_log.exists() and "simulation running" in bridge_log.read_text(),
+            START_TIMEOUT_S,
+        ), "the simulation never started"
+        time.sleep(2.0)  # let it stand for a while
+        victims = _children_running(launch.pid, "solo_mpc.node")
+        assert len(victims) == 1
+        os.kill(victims[0], signal.SIGKILL)
+        output, _ = launch.communicate(timeout=RUN_TIMEOUT_S)
+    finally:
+        if launch.poll() is None:
+            launch.kill()
+    assert launch.returncode == 0, output
+    result = json.loads(summary.read_text())
+    faults = result["nodes"]["faults"]
+    assert {"node": "stance_controller", "exit_code": -9} == {
+        k: faults[0][k] for k in ("node", "exit_code")
+    }
+    assert any(f.get("restarted") for f in faults)
+    assert result["bridge"]["watchdog_activations"] >= 1
+    assert not result["bridge"]["fell"]
+    with open(bag, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        truth = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/sim/ground_truth"])]
+    z = np.array([m.pose.pose.position.z for m in truth])
+    quat = np.array([[m.pose.pose.orientation.x, m.pose.pose.orientation.y] for m in truth])
+    tilt = np.arccos(np.clip(1.0 - 2.0 * (quat**2).sum(axis=1), -1.0, 1.0))
+    assert tilt.max() < np.pi / 4, "the robot tipped over"
+    assert z.min() < 0.2, "the watchdog should have let the robot sit down"
+    assert z[-100:].min() > 0.22, "the robot did not stand up again"
