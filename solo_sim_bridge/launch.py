@@ -37,7 +37,7 @@ from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
 RESPAWN_BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # s wall before restart n (launch_ros-like respawn)
 STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a child
-DRAIN_S = 0.5  # s wall: keep recording after the bridge finished, so the last ticks land
+DRAIN_S = 1.0  # s wall: keep recording after the bridge finished, so the last ticks land
 POLL_S = 0.05  # s: executor spin granularity of the launcher
 EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
 

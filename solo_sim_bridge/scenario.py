@@ -89,7 +89,10 @@ class Scenario:
 def _number(value: Any, key: str, lo: float = -math.inf, hi: float = math.inf) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{key}: expected a number, got {value!r}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # a YAML integer written out in more digits than a float holds
+        raise ScenarioError(f"{key}: integer too large for a float") from None
     if not math.isfinite(value):
         raise ScenarioError(f"{key}: must be finite, got {value}")
     if not lo <= value <= hi:

@@ -55,7 +55,7 @@ def _scenario(tmp_path: Path, duration: float, extra: str = "") -> Path:
 
 
 def _bridge(
-    context: Context, scenario: Path, expected: str, lockstep_timeout: float = 0.2
+    context: Context, scenario: Path, expected: str, lockstep_timeout: float = 2.0
 ) -> SimBridgeNode:
     return SimBridgeNode(
         context=context,

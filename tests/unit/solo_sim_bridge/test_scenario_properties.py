@@ -3,8 +3,8 @@ raises ScenarioError whose message starts with the key path of the offending val
 (``duration``, ``commands[2].vx``, ``scenario.foo`` for an unknown top-level key); a valid
 scenario keeps its values, also through a YAML dump and ``load_scenario``.
 
-Integers are drawn within ±2**63 (what any YAML-writing tool produces); larger ones are a known
-bug, pinned by ``test_integer_too_large_for_a_float_is_a_scenario_error``.
+Integers are drawn up to ±10**400, beyond what a float holds (YAML integers have no size
+limit); ``test_integer_too_large_for_a_float_is_a_scenario_error`` pins such values by key.
 """
 
 from __future__ import annotations
@@ -51,7 +51,8 @@ SUB_KEYS = (
     "step_period",
     "swing_height",
 )
-MAX_YAML_INT = 2**63  # bound of the drawn integers (see module docstring)
+INT64_BOUND = 2**63  # what most YAML-writing tools produce
+MAX_YAML_INT = 10**400  # bound of the drawn integers (see module docstring)
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 # A key path starts with a top-level name (or "scenario" for the mapping itself) followed by a
@@ -61,6 +62,7 @@ KEY_PATH = re.compile(r"^(scenario|" + "|".join(TOP_KEYS) + r")(\[\d+\]|\.|:)")
 scalars = (
     st.none()
     | st.booleans()
+    | st.integers(-INT64_BOUND, INT64_BOUND)
     | st.integers(-MAX_YAML_INT, MAX_YAML_INT)
     | st.floats(allow_nan=True, allow_infinity=True)
     | st.text(max_size=6)
@@ -247,6 +249,7 @@ BAD_NUMBERS = st.one_of(
     st.lists(st.floats(), max_size=3),
     st.dictionaries(st.text(max_size=2), st.integers(), max_size=2),
     st.sampled_from([math.nan, math.inf, -math.inf]),
+    st.integers(10**309, MAX_YAML_INT).map(lambda n: n * (-1) ** (n % 2)),
 )
 
 
@@ -288,13 +291,7 @@ def test_one_bad_value_is_named_by_its_key_path(case):
     assert str(info.value).startswith(f"{target}:"), str(info.value)
 
 
-# --------------------------------------------------------------------------- known bugs
-@pytest.mark.xfail(
-    strict=True,
-    reason="scenario._number calls float(value) on a YAML int too large for a float "
-    "(e.g. `duration: 1e400` written as digits) and raises OverflowError instead of "
-    "ScenarioError naming the key",
-)
+# --------------------------------------------------------------------------- huge integers
 @pytest.mark.parametrize(
     ("data", "key"),
     [
