@@ -15,6 +15,12 @@ so the node lengthens the period in force to keep the swing at least ``min_swing
 T = max(T_requested, min_swing_duration / (1 − β)). The change goes through the scheduler like
 any other, so it is blended and no phase jumps; ``step_period`` then reads the period in force.
 
+Recovery: when the estimated base height drops below ``recovery_low_fraction`` of the body
+height (the robot sat down, e.g. under the driver's watchdog while a controller restarted), the
+node holds every leg in stance (the ``stand`` template) and commands zero velocity, so the stance
+MPC stands the robot up; once the height is back above ``recovery_high_fraction`` for
+``recovery_hold_time`` the gait in force before resumes. The gait parameters are not changed.
+
 ``cmd_vel`` is validated at the boundary and rate-limited (``max_linear_acceleration``,
 ``max_yaw_acceleration``) so a step in the command does not kick the MPC.
 """
@@ -62,6 +68,9 @@ BODY_HEIGHT = 0.24  # m, base height the stance MPC tracks
 # footstep heuristic; the planner's smaller default left a 0.1 m/s lateral drift when trotting.
 FOOTSTEP_FEEDBACK_GAIN = 0.15
 MIN_SWING_DURATION = 0.15  # s, shortest swing the guard allows (a 0.3 s trot swings 0.15 s)
+RECOVERY_LOW_FRACTION = 0.75  # of body_height: below this the robot is standing up first
+RECOVERY_HIGH_FRACTION = 0.92  # of body_height: above this (held) the gait resumes
+RECOVERY_HOLD_TIME = 0.3  # s the height must stay up before walking resumes
 MAX_LINEAR_ACCELERATION = 1.0  # m/s^2, rate limit of the velocity command
 MAX_YAW_ACCELERATION = 3.0  # rad/s^2, rate limit of the yaw-rate command
 
@@ -91,6 +100,9 @@ class GaitNode(Node):
         self.declare_parameter("horizon_dt", HORIZON_DT)
         self.declare_parameter("footstep_feedback_gain", FOOTSTEP_FEEDBACK_GAIN)
         self.declare_parameter("min_swing_duration", MIN_SWING_DURATION)
+        self.declare_parameter("recovery_low_fraction", RECOVERY_LOW_FRACTION)
+        self.declare_parameter("recovery_high_fraction", RECOVERY_HIGH_FRACTION)
+        self.declare_parameter("recovery_hold_time", RECOVERY_HOLD_TIME)
         self.declare_parameter("max_linear_acceleration", MAX_LINEAR_ACCELERATION)
         self.declare_parameter("max_yaw_acceleration", MAX_YAW_ACCELERATION)
         values = {n: self.get_parameter(n).value for n in GAIT_PARAMETERS}
@@ -107,6 +119,11 @@ class GaitNode(Node):
         self._max_lin_acc = float(self.get_parameter("max_linear_acceleration").value)
         self._max_yaw_acc = float(self.get_parameter("max_yaw_acceleration").value)
         self._syncing_parameters = False
+        self._recovery_low = float(self.get_parameter("recovery_low_fraction").value)
+        self._recovery_high = float(self.get_parameter("recovery_high_fraction").value)
+        self._recovery_hold = float(self.get_parameter("recovery_hold_time").value)
+        self._recovering_from: GaitConfig | None = None  # the gait to resume after standing up
+        self._height_ok_since: float | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
 
@@ -146,6 +163,36 @@ class GaitNode(Node):
             self._requested_period = float(requested["step_period"])
         self.get_logger().info(f"gait parameters now {config}")
         return SetParametersResult(successful=True)
+
+    def _recover(self, t: float, height: float) -> bool:
+        """Stand up before walking when the base is low; True while recovering."""
+        if self._recovering_from is None:
+            if (
+                self.planner.config.gait == "stand"
+                or height >= self._recovery_low * self._body_height
+            ):
+                return False
+            self._recovering_from = self.planner.config
+            self._height_ok_since = None
+            self.planner.set_params(gait="stand")
+            self.get_logger().warning(
+                f"base at {height:.3f} m at t = {t:.3f} s: standing up before walking on"
+            )
+            return True
+        if height < self._recovery_high * self._body_height:
+            self._height_ok_since = None
+            return True
+        if self._height_ok_since is None:
+            self._height_ok_since = t
+        if t - self._height_ok_since < self._recovery_hold:
+            return True
+        resume = self._recovering_from
+        self._recovering_from = None
+        self.planner.set_params(
+            **{n: getattr(resume, n) for n in GAIT_PARAMETERS if n != "transition"}
+        )
+        self.get_logger().info(f"standing again at t = {t:.3f} s: resuming {resume.gait}")
+        return False
 
     def _target_duty_factor(self, changes: dict) -> float:
         """The duty factor that ``changes`` lead to (a new template brings its own)."""
@@ -234,6 +281,9 @@ class GaitNode(Node):
         v_world = R @ estimate.linear_velocity_body
         feet_world = estimate.position + all_foot_positions(joints.position) @ R.T
         command = self._ramp_command(t)
+        if self._recover(t, float(estimate.position[2])):
+            command = np.zeros(3)
+            self._command = command
         try:
             plan = self.planner.step(
                 t,

@@ -7,6 +7,7 @@ Time is carried as integer nanoseconds of sim time (``stamp_ns``) so that stamps
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -20,14 +21,41 @@ from sensor_msgs.msg import Imu, JointState
 from solo_msgs_py.robot import FOOT_NAMES, JOINT_NAMES, N_JOINTS
 
 NS_PER_S = 1_000_000_000
+# ns: the last instant builtin_interfaces/Time holds (int32 seconds, nanosec < 1 s); a larger
+# stamp would wrap silently in DDS serialisation.
+MAX_STAMP_NS = 2**31 * NS_PER_S - 1
+_REAL_KINDS = "biuf"  # numpy dtype kinds of real numbers: bool, int, unsigned int, float
+_PREVIEW_CHARS = 80  # characters of an offending value quoted in an error message
+
+
+def _preview(value: object) -> str:
+    """A short repr for an error message (the repr of a huge int can itself raise)."""
+    try:
+        text = repr(value)
+    except ValueError:
+        return f"<{type(value).__name__}>"
+    return text[:_PREVIEW_CHARS]
 
 
 # --------------------------------------------------------------------------- time
 def seconds_to_ns(t: float) -> int:
-    """Sim time in seconds -> integer nanoseconds (rounded)."""
-    if not np.isfinite(t) or t < 0:
+    """Sim time in seconds -> integer nanoseconds (rounded); ``ValueError`` naming ``stamp``.
+
+    ``t`` must be a real number >= 0 whose stamp fits ``MAX_STAMP_NS`` (a message stamp).
+    """
+    if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, float, np.integer, np.floating)):
+        raise ValueError(f"stamp must be a time in seconds, got {_preview(t)}")
+    try:
+        seconds_f = float(t)
+    except OverflowError:  # a Python int beyond float range
+        raise ValueError(f"stamp must be a finite, non-negative time, got {_preview(t)}") from None
+    stamp_f = seconds_f * NS_PER_S  # inf for a finite t beyond ~1.8e299 s
+    if not (math.isfinite(stamp_f) and stamp_f >= 0.0):
         raise ValueError(f"stamp must be a finite, non-negative time, got {t}")
-    return int(round(t * NS_PER_S))
+    stamp_ns = int(round(stamp_f))
+    if stamp_ns > MAX_STAMP_NS:
+        raise ValueError(f"stamp must be at most {MAX_STAMP_NS / NS_PER_S:.0f} s, got {t}")
+    return stamp_ns
 
 
 def seconds(stamp_ns: int) -> float:
@@ -35,10 +63,19 @@ def seconds(stamp_ns: int) -> float:
     return stamp_ns / NS_PER_S
 
 
+def _check_stamp(stamp_ns: object) -> int:
+    """``stamp_ns`` as a Python int in [0, ``MAX_STAMP_NS``]; ``ValueError`` naming ``stamp``."""
+    # A float stamp would build a Time that DDS cannot serialise; bool is an int subclass.
+    if isinstance(stamp_ns, (bool, np.bool_)) or not isinstance(stamp_ns, (int, np.integer)):
+        raise ValueError(f"stamp must be integer nanoseconds, got {_preview(stamp_ns)}")
+    if not 0 <= stamp_ns <= MAX_STAMP_NS:
+        raise ValueError(f"stamp must be in [0, {MAX_STAMP_NS}] ns, got {stamp_ns}")
+    return int(stamp_ns)
+
+
 def time_msg(stamp_ns: int) -> Time:
-    """``builtin_interfaces/Time`` of a nanosecond stamp."""
-    if stamp_ns < 0:
-        raise ValueError(f"stamp must be non-negative, got {stamp_ns} ns")
+    """``builtin_interfaces/Time`` of a nanosecond stamp (int or numpy integer, >= 0, int32 s)."""
+    stamp_ns = _check_stamp(stamp_ns)
     return Time(sec=stamp_ns // NS_PER_S, nanosec=stamp_ns % NS_PER_S)
 
 
@@ -53,10 +90,61 @@ def clock_to_msg(stamp_ns: int) -> Clock:
 
 # --------------------------------------------------------------------------- checks
 def _float_array(values: object, field: str) -> np.ndarray:
+    """``values`` as float64 (no copy for a float64 array); only real numbers are accepted."""
     try:
-        return np.asarray(values, dtype=np.float64)
+        arr = np.asarray(values)
+        if arr.dtype.kind not in _REAL_KINDS:
+            if arr.dtype.kind != "O":  # complex (its imaginary part would be dropped), text, ...
+                raise ValueError(f"{field}: expected real numbers, got dtype {arr.dtype}")
+            # Python objects (ints beyond int64, None, ...): float() each, as numpy does.
+            if any(isinstance(v, (complex, np.complexfloating)) for v in arr.flat):
+                raise ValueError(f"{field}: expected real numbers, got a complex value")
+        return arr.astype(np.float64, copy=False)
+    except OverflowError as exc:  # a Python int beyond float range
+        raise ValueError(f"{field}: a value is too large for a float") from exc
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{field}: expected numbers, got {values!r:.80}") from exc
+        if str(exc).startswith(f"{field}:"):
+            raise
+        raise ValueError(f"{field}: expected numbers, got {_preview(values)}") from exc
+
+
+def as_scalar(value: object, field: str) -> float:
+    """``value`` (a real number or 0-d array) as a finite float; ``ValueError`` naming ``field``."""
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise ValueError(f"{field}: expected a number, got {_preview(value)}")
+    try:
+        result = float(value)
+    except OverflowError:
+        raise ValueError(f"{field}: {type(value).__name__} too large for a float") from None
+    if not math.isfinite(result):
+        raise ValueError(f"{field}: not finite ({result})")
+    return result
+
+
+def as_flags(values: object, field: str) -> np.ndarray:
+    """``values`` as a bool array of its own shape: bools, integers or finite floats (non-zero is
+    true); ``ValueError`` naming ``field`` for ragged, non-real or non-finite data."""
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ValueError(f"{field}: expected true/false flags, got {_preview(values)}") from exc
+    if arr.dtype.kind != "b":
+        if arr.dtype.kind not in "iuf":
+            raise ValueError(f"{field}: expected true/false flags, got dtype {arr.dtype}")
+        if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+            raise ValueError(f"{field}: flags must be finite")
+    return arr.astype(bool, copy=False)
+
+
+def _check_text(value: object, field: str) -> str:
+    """A frame id or label: DDS serialisation fails on anything but a str."""
+    if not isinstance(value, str):
+        raise ValueError(f"{field}: expected a string, got {_preview(value)}")
+    return value
 
 
 def as_vector(values: object, length: int, field: str) -> np.ndarray:
@@ -168,7 +256,7 @@ def joint_command_from_msg(
 def partial_torques_to_msg(stamp_ns: int, effort: object, joint_mask: object) -> JointState:
     """Torques of a subset of joints (``joint_mask`` (12,) bool): only those names are sent."""
     eff = as_vector(effort, N_JOINTS, "effort")
-    mask = np.asarray(joint_mask, dtype=bool)
+    mask = as_flags(joint_mask, "joint_mask")
     if mask.shape != (N_JOINTS,):
         raise ValueError(f"joint_mask: expected 12 flags, got shape {mask.shape}")
     msg = JointState()
@@ -219,7 +307,7 @@ def imu_to_msg(
     acc = as_vector(linear_acceleration, 3, "linear_acceleration")
     msg = Imu()
     msg.header.stamp = time_msg(stamp_ns)
-    msg.header.frame_id = frame_id
+    msg.header.frame_id = _check_text(frame_id, "frame_id")
     msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = map(float, quat)
     msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, gyro)
     (
@@ -273,8 +361,8 @@ def odometry_to_msg(
     ang = as_vector(angular_velocity_body, 3, "angular_velocity_body")
     msg = Odometry()
     msg.header.stamp = time_msg(stamp_ns)
-    msg.header.frame_id = frame_id
-    msg.child_frame_id = child_frame_id
+    msg.header.frame_id = _check_text(frame_id, "frame_id")
+    msg.child_frame_id = _check_text(child_frame_id, "child_frame_id")
     p, o = msg.pose.pose.position, msg.pose.pose.orientation
     p.x, p.y, p.z = map(float, pos)
     o.x, o.y, o.z, o.w = map(float, quat)
@@ -358,16 +446,33 @@ def twist_from_msg(msg: Twist, limits: VelocityCommand = MAX_COMMAND) -> Velocit
 
 
 # --------------------------------------------------------------------------- labelled vector
+def _label_list(labels: object) -> list[str]:
+    """``labels`` as a list of str; ``ValueError`` naming ``labels`` (DDS rejects other names)."""
+    try:
+        if isinstance(labels, str):  # list("abc") would make one label per character
+            raise TypeError("a single string")
+        names = list(labels)  # type: ignore[call-overload]
+    except TypeError:
+        raise ValueError(f"labels: expected a sequence of strings, got {_preview(labels)}") from None
+    # One pass in C over the types (labels are built per message on the hot path), then a
+    # subclass check per distinct type only.
+    if not all(issubclass(t, str) for t in set(map(type, names))):
+        bad = next(n for n in names if not isinstance(n, str))
+        raise ValueError(f"labels: expected strings, got {_preview(bad)}")
+    return names
+
+
 def labelled_vector_to_msg(stamp_ns: int, labels: Sequence[str], values: object) -> JointState:
     """A stamped, self-describing float vector: ``name`` = labels, ``position`` = values.
 
     Used for internal topics, since only the standard message packages are available from PyPI
     (no custom ``.msg`` can be generated there).
     """
-    vec = as_vector(values, len(labels), "values")
+    names = _label_list(labels)
+    vec = as_vector(values, len(names), "values")
     msg = JointState()
     msg.header.stamp = time_msg(stamp_ns)
-    msg.name = list(labels)
+    msg.name = names
     msg.position = vec.tolist()
     return msg
 

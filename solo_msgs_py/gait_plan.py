@@ -15,6 +15,8 @@ from sensor_msgs.msg import JointState
 
 from solo_msgs_py.convert import (
     as_array,
+    as_flags,
+    as_scalar,
     as_vector,
     labelled_vector_from_msg,
     labelled_vector_to_msg,
@@ -77,19 +79,14 @@ class GaitPlanData:
 
 
 def gait_plan_to_msg(plan: GaitPlanData) -> JointState:
-    schedule = np.asarray(plan.contact_schedule, dtype=bool)
+    schedule = as_flags(plan.contact_schedule, "contact_schedule")
     if schedule.ndim != 2 or schedule.shape[1] != N_LEGS or schedule.shape[0] < 1:
         raise ValueError(f"contact_schedule: expected shape (K, 4), got {schedule.shape}")
-    values: list[float] = []
-    for name in _SCALARS:
-        value = float(getattr(plan, name))
-        if not np.isfinite(value):
-            raise ValueError(f"{name}: not finite ({value})")
-        values.append(value)
+    values = [as_scalar(getattr(plan, name), name) for name in _SCALARS]
     values += as_vector(plan.command, 3, "command").tolist()
     per_leg_scalars = {
         "phase": as_vector(plan.phase, N_LEGS, "phase"),
-        "in_stance": np.asarray(plan.in_stance, dtype=bool).astype(float),
+        "in_stance": as_flags(plan.in_stance, "in_stance").astype(float),
         "stance_progress": as_vector(plan.stance_progress, N_LEGS, "stance_progress"),
         "swing_progress": as_vector(plan.swing_progress, N_LEGS, "swing_progress"),
         "time_to_switch": as_vector(plan.time_to_switch, N_LEGS, "time_to_switch"),
@@ -179,8 +176,8 @@ class StanceForcesData:
 def stance_forces_to_msg(data: StanceForcesData) -> JointState:
     forces = as_array(data.forces, (N_LEGS, 3), "forces")
     values = forces.ravel().tolist() + [
-        float(data.status),
-        float(data.solve_time_ms),
+        as_scalar(data.status, "status"),
+        as_scalar(data.solve_time_ms, "solve_time_ms"),
         1.0 if data.used_fallback else 0.0,
     ]
     return labelled_vector_to_msg(data.stamp_ns, STANCE_FORCE_LABELS, values)

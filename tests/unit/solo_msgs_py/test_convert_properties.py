@@ -8,8 +8,8 @@
   raises ValueError naming the message field, or decodes exactly what a by-name lookup gives.
 - Valid data round-trips to 1e-12.
 
-Known bugs are excluded from the strategies by ``_known_bug`` (one clause per bug); each has a
-strict-xfail reproducer at the end of the file. Remove the clause with the xfail once fixed.
+Regression tests of the bugs these properties found (huge ints, complex arrays, ragged flags,
+bad stamps, non-string labels, unnamed scalar errors) are at the end of the file.
 """
 
 from __future__ import annotations
@@ -44,13 +44,14 @@ from solo_msgs_py.robot import FOOT_NAMES, JOINT_NAMES, LEGS
 
 SETTINGS = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 ROUND_TRIP_TOL = 1e-12
-MAX_STAMP_NS = (2**31 - 1) * convert.NS_PER_S  # ns, int32 seconds of builtin_interfaces/Time
-MAX_INT = 2**64  # drawn integers stay below; larger ones are a known bug (OverflowError)
+MAX_STAMP_NS = convert.MAX_STAMP_NS  # ns, int32 seconds of builtin_interfaces/Time
+INT64_BOUND = 2**64  # most drawn integers stay below: what a sensor or a driver produces
+MAX_INT = 10**400  # beyond float range (OverflowError in float()), rarer
 
 # --------------------------------------------------------------------------- strategies
 any_float = st.floats(allow_nan=True, allow_infinity=True)
 finite = st.floats(-1e6, 1e6)
-huge_ints = st.integers(-MAX_INT, MAX_INT)
+huge_ints = st.integers(-INT64_BOUND, INT64_BOUND) | st.integers(-MAX_INT, MAX_INT)
 junk_scalars = st.none() | st.booleans() | huge_ints | any_float | st.text(max_size=4)
 junk_scalars |= st.sampled_from(["1.5", "nan", "inf", "", "x"]) | st.complex_numbers(
     max_magnitude=5
@@ -88,44 +89,6 @@ def _unit_quaternions(draw) -> np.ndarray:
 
 
 stamps = st.integers(0, MAX_STAMP_NS)
-
-
-def _not_bool_array(value: Any) -> bool:
-    """True for data numpy cannot turn into a bool array (ragged or nested lists)."""
-    try:
-        np.asarray(value, dtype=bool)
-    except (TypeError, ValueError):
-        return True
-    return False
-
-
-def _has_huge_int(value: Any) -> bool:
-    if isinstance(value, bool):
-        return False
-    if isinstance(value, int):
-        return abs(value) > 2**1000
-    if isinstance(value, (list, tuple)):
-        return any(_has_huge_int(v) for v in value)
-    if isinstance(value, dict):
-        return any(_has_huge_int(v) for v in value.values())
-    return False
-
-
-def _known_bug(converter: str, argument: str, value: Any) -> bool:
-    """Inputs of the bugs pinned by the xfail tests below (excluded from the properties)."""
-    if _has_huge_int(value):  # test_huge_integer_is_a_named_value_error
-        return True
-    if isinstance(value, np.ndarray) and np.iscomplexobj(value):
-        return True  # test_complex_array_is_a_named_value_error
-    if argument == "joint_mask" and _not_bool_array(value):  # test_ragged_joint_mask...
-        return True
-    if converter == "stance_forces" and argument in ("status", "solve_time_ms"):
-        return True  # test_stance_forces_scalars_are_checked_by_name
-    if converter == "gait_plan" and argument in _PLAN_SCALARS:
-        return True  # test_gait_plan_scalars_are_checked_by_name
-    if converter == "gait_plan" and argument in ("in_stance", "contact_schedule"):
-        return _not_bool_array(value)  # test_gait_plan_flag_arrays_are_checked_by_name
-    return False
 
 
 # --------------------------------------------------------------------------- to_msg cases
@@ -393,7 +356,6 @@ def test_one_bad_argument_is_a_value_error_naming_it(data):
     kwargs = data.draw(case.valid, label="valid kwargs")
     argument = data.draw(st.sampled_from(case.vector_args), label="argument")
     bad = data.draw(bad_values, label="value")
-    assume(not _known_bug(name, argument, bad))
     kwargs[argument] = bad
     try:
         msg = case.build(**kwargs)
@@ -407,7 +369,7 @@ def test_one_bad_argument_is_a_value_error_naming_it(data):
 
 
 @SETTINGS
-@given(st.data(), st.integers(-MAX_INT, -1))
+@given(st.data(), st.integers(-INT64_BOUND, -1) | st.integers(-MAX_INT, -1))
 def test_negative_stamps_are_rejected_by_name(data, stamp):
     name = data.draw(st.sampled_from(sorted(set(TO_MSG) - {"twist"})), label="converter")
     case = TO_MSG[name]
@@ -433,6 +395,35 @@ def test_seconds_to_ns_is_exact_or_a_named_error(t):
     assert isinstance(ns, int) and ns >= 0
     assert abs(convert.seconds(ns) - t) <= 0.5e-9 + 1e-15 * t
     assert convert.stamp_ns_of(convert.time_msg(ns)) == ns
+
+
+@SETTINGS
+@given(
+    st.data(),
+    junk_scalars
+    | stamps.map(np.int64)
+    | st.integers(MAX_STAMP_NS + 1, MAX_INT)
+    | st.sampled_from([MAX_STAMP_NS, MAX_STAMP_NS + 1, 0.0, np.float64(3.0), np.True_]),
+)
+def test_any_stamp_is_exact_or_a_named_error(data, stamp):
+    name = data.draw(st.sampled_from(sorted(set(TO_MSG) - {"twist"})), label="converter")
+    case = TO_MSG[name]
+    kwargs = data.draw(case.valid, label="kwargs")
+    kwargs["stamp_ns"] = stamp
+    valid = (
+        isinstance(stamp, (int, np.integer))
+        and not isinstance(stamp, (bool, np.bool_))
+        and 0 <= stamp <= MAX_STAMP_NS
+    )
+    try:
+        msg = case.build(**kwargs)
+    except ValueError as exc:
+        assert str(exc).startswith("stamp"), str(exc)
+        assert not valid
+        return
+    assert valid
+    assert convert.stamp_ns_of(msg.header.stamp) == stamp
+    _serialises(msg)
 
 
 # --------------------------------------------------------------------------- from_msg
@@ -665,27 +656,17 @@ def test_twist_from_msg(values):
         assert tuple(decoded) == (vx, vy, wz)
 
 
-# --------------------------------------------------------------------------- known bugs
+# --------------------------------------------------------------------------- regressions
 def _joint_state_kwargs() -> dict:
     return {"stamp_ns": 0, "position": np.zeros(12), "velocity": np.zeros(12),
             "effort": np.zeros(12)}  # fmt: skip
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="convert._float_array catches TypeError/ValueError only: np.asarray of a Python int "
-    "beyond float range raises OverflowError, which escapes unnamed",
-)
 def test_huge_integer_is_a_named_value_error():
     with pytest.raises(ValueError, match=r"^position:"):
         convert.joint_state_to_msg(**{**_joint_state_kwargs(), "position": [10**400] + [0] * 11})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="convert._float_array: np.asarray(complex128 array, dtype=float64) only warns "
-    "(ComplexWarning) and drops the imaginary part, so complex data is accepted silently",
-)
 def test_complex_array_is_a_named_value_error():
     with np.testing.suppress_warnings() as sup:
         sup.filter(np.exceptions.ComplexWarning)
@@ -693,72 +674,64 @@ def test_complex_array_is_a_named_value_error():
             convert.joint_command_to_msg(0, np.full(12, 1 + 2j))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="partial_torques_to_msg: np.asarray(joint_mask, dtype=bool) of a ragged list raises "
-    "numpy's 'inhomogeneous shape' ValueError, which does not name joint_mask",
-)
 def test_ragged_joint_mask_is_named():
     with pytest.raises(ValueError, match=r"^joint_mask:"):
         convert.partial_torques_to_msg(0, np.zeros(12), [True, [True, False]] + [True] * 10)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="time_msg checks only stamp_ns < 0: a float stamp gives Time(sec=0.0, nanosec=1.5), "
-    "which serialize_message rejects with SystemError at publish time",
-)
 def test_float_stamp_is_a_named_value_error():
     with pytest.raises(ValueError, match=r"^stamp"):
         convert.joint_state_to_msg(**{**_joint_state_kwargs(), "stamp_ns": 1.5})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="time_msg has no upper bound: a stamp beyond int32 seconds (2**31 s) is accepted and "
-    "DDS serialisation silently turns it into a wrong stamp (sec 2**40 -> 0)",
-)
 def test_stamp_beyond_int32_seconds_is_a_named_value_error():
     with pytest.raises(ValueError, match=r"^stamp"):
         convert.joint_state_to_msg(**{**_joint_state_kwargs(), "stamp_ns": 2**40 * 10**9})
 
 
-@pytest.mark.xfail(
-    strict=True, reason="time_msg(None) raises TypeError ('<' between NoneType and int)"
-)
 def test_none_stamp_is_a_named_value_error():
     with pytest.raises(ValueError, match=r"^stamp"):
         convert.joint_state_to_msg(**{**_joint_state_kwargs(), "stamp_ns": None})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="seconds_to_ns: np.isfinite('a') raises TypeError, and 1e300 s passes the check then "
-    "int(round(inf)) raises OverflowError",
-)
-@pytest.mark.parametrize("t", ["a", None, 1e300])
+@pytest.mark.parametrize("t", ["a", None, 1e300, 10**400, True, [1.0], 2.0**31])
 def test_seconds_to_ns_rejects_non_numbers_and_overflow_by_name(t):
     with pytest.raises(ValueError, match=r"^stamp"):
         convert.seconds_to_ns(t)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="labelled_vector_to_msg and odometry_to_msg/imu_to_msg copy labels and frame ids "
-    "unchecked: non-str names/frame ids make a message that serialize_message rejects with "
-    "TypeError at publish time",
-)
 @pytest.mark.parametrize(
-    "build",
+    ("build", "field"),
     [
-        lambda: convert.labelled_vector_to_msg(0, [1, 2], [0.0, 1.0]),
-        lambda: convert.odometry_to_msg(0, 5, [0] * 3, [0, 0, 0, 1], [0] * 3, [0] * 3),
-        lambda: convert.imu_to_msg(0, [0, 0, 0, 1], [0] * 3, [0] * 3, frame_id=None),
+        (lambda: convert.labelled_vector_to_msg(0, [1, 2], [0.0, 1.0]), "labels"),
+        (lambda: convert.labelled_vector_to_msg(0, ["a", None], [0.0, 1.0]), "labels"),
+        (lambda: convert.labelled_vector_to_msg(0, "ab", [0.0, 1.0]), "labels"),
+        (lambda: convert.labelled_vector_to_msg(0, 3, [0.0, 1.0]), "labels"),
+        (
+            lambda: convert.odometry_to_msg(0, 5, [0] * 3, [0, 0, 0, 1], [0] * 3, [0] * 3),
+            "frame_id",
+        ),
+        (
+            lambda: convert.odometry_to_msg(
+                0, "odom", [0] * 3, [0, 0, 0, 1], [0] * 3, [0] * 3, child_frame_id=b"base"
+            ),
+            "child_frame_id",
+        ),
+        (
+            lambda: convert.imu_to_msg(0, [0, 0, 0, 1], [0] * 3, [0] * 3, frame_id=None),
+            "frame_id",
+        ),
     ],
 )
-def test_non_string_labels_and_frame_ids_are_named_value_errors(build):
-    with pytest.raises(ValueError):
+def test_non_string_labels_and_frame_ids_are_named_value_errors(build, field):
+    with pytest.raises(ValueError, match=rf"^{field}:"):
         _serialises(build())
+
+
+def test_numpy_string_labels_serialise():
+    msg = convert.labelled_vector_to_msg(np.int64(5), np.array(["a", "b"]), [0.0, 1.0])
+    _serialises(msg)
+    assert convert.labelled_vector_from_msg(msg, ("b", "a"), "v")[1].tolist() == [1.0, 0.0]
 
 
 def _stance(**changes: Any) -> StanceForcesData:
@@ -768,11 +741,6 @@ def _stance(**changes: Any) -> StanceForcesData:
     )  # fmt: skip
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="stance_forces_to_msg: float(status) of None/str raises TypeError/unnamed ValueError; "
-    "a NaN status is reported as 'values: value 12 is not finite', not naming status",
-)
 @pytest.mark.parametrize(
     ("field", "value"),
     [("status", math.nan), ("status", None), ("solve_time_ms", "x"), ("solve_time_ms", math.inf)],
@@ -782,11 +750,6 @@ def test_stance_forces_scalars_are_checked_by_name(field, value):
         stance_forces_to_msg(_stance(**{field: value}))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="gait_plan_to_msg: float(getattr(plan, name)) of None raises TypeError, of a string "
-    "or an array numpy/Python's unnamed ValueError/TypeError (only non-finite is named)",
-)
 @pytest.mark.parametrize("value", [None, "x", [0.1, 0.2]])
 def test_gait_plan_scalars_are_checked_by_name(value):
     plan = {
@@ -802,11 +765,6 @@ def test_gait_plan_scalars_are_checked_by_name(value):
         gait_plan_to_msg(GaitPlanData(**plan))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="gait_plan_to_msg: np.asarray(in_stance / contact_schedule, dtype=bool) of a ragged "
-    "list raises numpy's unnamed 'inhomogeneous shape' ValueError",
-)
 @pytest.mark.parametrize("field", ["in_stance", "contact_schedule"])
 def test_gait_plan_flag_arrays_are_checked_by_name(field):
     plan = {
