@@ -7,12 +7,31 @@ import math
 import numpy as np
 
 
+_REAL_SCALARS = (int, float, np.integer, np.floating)  # bool is excluded separately
+
+
+def _preview(value: object) -> str:
+    """repr for an error message; the repr of a huge int can itself raise."""
+    try:
+        return repr(value)[:80]
+    except ValueError:
+        return f"<{type(value).__name__}>"
+
+
 def finite_scalar(value: float, name: str) -> float:
-    """``value`` as a float; ValueError naming ``name`` when it is not a finite real number."""
+    """``value`` as a float; ValueError naming ``name`` when it is not a finite real number.
+
+    Accepts Python/numpy ints and floats and 0-d real arrays. Rejects text (``"0.3"`` is a
+    config typo, not a number), bools (``True`` is not an angle) and ints beyond float range.
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]  # the numpy scalar inside
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, _REAL_SCALARS):
+        raise ValueError(f"{name} must be a real number, got {_preview(value)}")
     try:
         x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real number, got {value!r}") from exc
+    except OverflowError:
+        raise ValueError(f"{name} must be finite, got an int too large for a float") from None
     if not math.isfinite(x):
         raise ValueError(f"{name} must be finite, got {x}")
     return x

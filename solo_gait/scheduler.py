@@ -168,6 +168,12 @@ class GaitConfig:
             raise ValueError(
                 f"blend_time must be in [{MIN_BLEND_TIME}, {MAX_BLEND_TIME}] s, got {blend}"
             )
+        # Store the checked floats, not what was given (an int or numpy scalar would otherwise
+        # leak into the scheduler's arithmetic and its cache keys).
+        object.__setattr__(self, "crab_angle", alpha)
+        object.__setattr__(self, "step_period", period)
+        object.__setattr__(self, "swing_height", height)
+        object.__setattr__(self, "blend_time", blend)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,15 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 
-from solo_mpc.convex_mpc import N_FEET, ConvexMpc, MpcConfig, MpcResult
+from solo_mpc.convex_mpc import (
+    MAX_ABS_ANGULAR_VELOCITY,
+    MAX_ABS_LINEAR_VELOCITY,
+    MAX_ABS_POSITION,
+    N_FEET,
+    ConvexMpc,
+    MpcConfig,
+    MpcResult,
+)
 from solo_mpc.reference import (
     DEFAULT_MAX_XY_ERROR,
     DEFAULT_MAX_YAW_ERROR,
@@ -27,6 +35,12 @@ from solo_msgs_py.robot import N_JOINTS, TORQUE_LIMIT_NM, load_pinocchio_model
 
 SOLVE_TIME_SLACK = 0.5  # fraction of a control tick tolerated early when deciding to solve
 MAX_ABS_PITCH = 1.5  # rad, pitch beyond which ZYX Euler angles are near their singularity
+# Input bounds far beyond the contract's command limits (2 m/s, 3 rad/s) and a leg's reach
+# (~0.35 m): they keep the MPC's reference and lever arms within its own bounds
+# (convex_mpc.MAX_ABS_*), so an absurd input is rejected here, by its own name.
+MAX_COMMAND_SPEED = 5.0  # m/s, |vx| and |vy| of cmd
+MAX_COMMAND_YAW_RATE = 10.0  # rad/s, |wz| of cmd
+MAX_FOOTHOLD_DISTANCE = 2.0  # m, per axis, of a foothold from base_pos
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,11 +103,36 @@ def quat_xyzw_to_rpy(quat_xyzw: np.ndarray) -> np.ndarray:
     return np.array([roll, pitch, yaw])
 
 
-def _vec(name: str, value, size: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+def _real_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a float64 array of real numbers; ``ValueError`` naming ``name``."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError, OverflowError) as exc:  # ragged lists, ...
+        raise ValueError(f"{name} must be a numeric array, got {type(value).__name__}") from exc
+    if arr.dtype.kind not in "biuf":  # None, text, complex, ints beyond float range, ...
+        raise ValueError(f"{name} must be real numbers, got dtype {arr.dtype}")
+    return arr.astype(float, copy=False)
+
+
+def _vec(name: str, value: object, size: int, bound: float = np.inf) -> np.ndarray:
+    """(size,) finite float vector with |entries| <= ``bound``; ``ValueError`` naming ``name``."""
+    arr = _real_array(name, value)
     if arr.shape != (size,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite with shape ({size},), got {arr.shape}")
+    if np.any(np.abs(arr) > bound):
+        raise ValueError(f"{name} must stay within ±{bound:g} (SI units), got {arr}")
     return arr
+
+
+def _scalar(name: str, value: object) -> float:
+    """A real, finite number (int, float, numpy scalar or 0-d array) as a float."""
+    arr = _real_array(name, value)
+    if arr.shape != () or isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be a number, got {value!r:.80}")
+    result = float(arr)
+    if not np.isfinite(result):
+        raise ValueError(f"{name} must be finite, got {result}")
+    return result
 
 
 class StanceController:
@@ -156,7 +195,7 @@ class StanceController:
         base_pos: np.ndarray, base_quat_xyzw: np.ndarray, q: np.ndarray
     ) -> np.ndarray:
         """pinocchio q (19,) from base position (3,) world m, quaternion (x y z w), joints (12,)."""
-        base_pos = _vec("base_pos", base_pos, 3)
+        base_pos = _vec("base_pos", base_pos, 3, MAX_ABS_POSITION)
         quat = _vec("base_quat_xyzw", base_quat_xyzw, 4)
         norm = np.linalg.norm(quat)
         if norm < 0.5:
@@ -185,22 +224,35 @@ class StanceController:
         footholds_world: (4, 3) next planned foothold of each foot, world m (foot centre).
         cmd: (vx, vy, wz) heading-frame m/s, m/s, rad/s. body_height: m.
         """
-        t = float(t)
-        if not np.isfinite(t):
-            raise ValueError("t must be finite")
+        t = _scalar("t", t)
         q_pin = self.pin_configuration(base_pos, base_quat_xyzw, q)
-        lin_vel = _vec("base_lin_vel_world", base_lin_vel_world, 3)
-        ang_vel = _vec("base_ang_vel_world", base_ang_vel_world, 3)
+        lin_vel = _vec("base_lin_vel_world", base_lin_vel_world, 3, MAX_ABS_LINEAR_VELOCITY)
+        ang_vel = _vec("base_ang_vel_world", base_ang_vel_world, 3, MAX_ABS_ANGULAR_VELOCITY)
         cmd = _vec("cmd", cmd, 3)
-        if not np.isfinite(body_height) or body_height <= 0.0:
-            raise ValueError(f"body_height must be finite and > 0, got {body_height!r}")
+        # The command becomes reference velocities (vx, vy) and a yaw rate (wz).
+        if np.any(np.abs(cmd[:2]) > MAX_COMMAND_SPEED) or abs(cmd[2]) > MAX_COMMAND_YAW_RATE:
+            raise ValueError(
+                f"cmd must stay within ±{MAX_COMMAND_SPEED:g} m/s and "
+                f"±{MAX_COMMAND_YAW_RATE:g} rad/s, got {cmd}"
+            )
+        body_height = _scalar("body_height", body_height)
+        if not 0.0 < body_height <= MAX_ABS_POSITION:
+            raise ValueError(f"body_height must be in (0, {MAX_ABS_POSITION:g}] m, got {body_height}")
         k = self.mpc_config.horizon_steps
-        contact = np.asarray(contact_schedule)
+        try:
+            contact = np.asarray(contact_schedule)
+        except (TypeError, ValueError) as exc:  # ragged lists
+            raise ValueError(f"contact_schedule must be a ({k}, {N_FEET}) bool array") from exc
         if contact.shape != (k, N_FEET):
             raise ValueError(f"contact_schedule must have shape {(k, N_FEET)}, got {contact.shape}")
-        footholds = np.asarray(footholds_world, dtype=float)
+        footholds = _real_array("footholds_world", footholds_world)
         if footholds.shape != (N_FEET, 3) or not np.all(np.isfinite(footholds)):
             raise ValueError(f"footholds_world must be finite (4, 3), got {footholds.shape}")
+        # Footholds become lever arms about the CoM: keep them within the MPC's bound.
+        if np.any(np.abs(footholds - q_pin[:3]) > MAX_FOOTHOLD_DISTANCE):
+            raise ValueError(
+                f"footholds_world must be within {MAX_FOOTHOLD_DISTANCE:g} m of base_pos per axis"
+            )
 
         last = self._last_update
         if last is not None and self._last_solve_t is not None:

@@ -101,10 +101,22 @@ STAND_STATE_WEIGHTS = (
 DEFAULT_FORCE_WEIGHT = 1e-4  # 1/N^2
 DEFAULT_COST_SCALE = 1e3  # unitless factor on the whole cost (conditioning of OSQP tolerances)
 
+# Magnitude bounds of the inputs, far beyond anything physical: they keep absurd (but finite)
+# numbers out of OSQP, whose data check rejects bounds beyond OSQP_INFTY (1e30) and whose KKT
+# factorisation breaks on lever arms ~1e20 (a rejected update would otherwise leave the
+# previous problem in place). Checked per component.
+MAX_ABS_ANGLE = 1e4  # rad, roll/pitch/yaw entries (yaw may be unwrapped: ~1600 turns)
+MAX_ABS_POSITION = 1e5  # m, base position in the world frame
+MAX_ABS_ANGULAR_VELOCITY = 1e3  # rad/s
+MAX_ABS_LINEAR_VELOCITY = 1e2  # m/s
+MAX_ABS_FOOT_OFFSET = 10.0  # m, foot position relative to the CoM (a Solo-12 leg is ~0.35 m)
+
 STATUS_SOLVED = "solved"
 STATUS_SOLVED_INACCURATE = "solved_inaccurate"  # accepted: constraints hold within tolerance
 STATUS_FALLBACK_SHIFTED = "fallback_shifted"  # previous horizon shifted by one step
 STATUS_FALLBACK_STATIC = "fallback_static"  # weight shared equally over the stance feet
+# solver_status of a solve whose OSQP data update was refused (the problem was not solved).
+SOLVER_STATUS_UPDATE_FAILED = "update failed"
 
 # Index offsets inside a 12-state.
 _ROT = slice(0, 3)
@@ -213,13 +225,44 @@ class MpcResult:
     iterations: int
 
 
-def _as_finite(name: str, value: np.ndarray | list, shape: tuple[int, ...]) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+def _real_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a float64 array of real numbers; ``ValueError`` naming ``name``."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError, OverflowError) as exc:  # ragged lists, ...
+        raise ValueError(f"{name} must be a numeric array, got {type(value).__name__}") from exc
+    # Not "O" (None, dicts, ints beyond float range), "U" (text) or "c" (complex: float()
+    # would drop the imaginary part).
+    if arr.dtype.kind not in "biuf":
+        raise ValueError(f"{name} must be real numbers, got dtype {arr.dtype}")
+    return arr.astype(float, copy=False)
+
+
+def _as_finite(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+    arr = _real_array(name, value)
     if arr.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite")
     return arr
+
+
+def _state_bounds() -> np.ndarray:
+    """(12,) largest accepted |entry| of a state, module doc order (SI units)."""
+    return np.repeat(
+        [MAX_ABS_ANGLE, MAX_ABS_POSITION, MAX_ABS_ANGULAR_VELOCITY, MAX_ABS_LINEAR_VELOCITY], 3
+    )
+
+
+def _check_magnitude(name: str, arr: np.ndarray, bound: np.ndarray | float) -> None:
+    """``ValueError`` naming ``name`` if an entry of ``arr`` exceeds ``bound`` (broadcast)."""
+    excess = np.abs(arr) > bound
+    if excess.any():
+        index = tuple(int(i) for i in np.argwhere(excess)[0])
+        raise ValueError(
+            f"{name}{list(index)} = {arr[index]:.3g} is beyond the MPC's bound "
+            f"{np.broadcast_to(bound, arr.shape)[index]:.3g} (SI units)"
+        )
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -447,6 +490,9 @@ class ConvexMpc:
                                shape=(self._m, self._n))  # fmt: skip
         contact = np.ones((k, N_FEET), dtype=bool)
         self._fill_box_bounds(contact)
+        # Step 0 dynamics rows as built (x0 = 0); a rebuild must not inherit a refused x0.
+        self._l[:N_STATE] = -self._g_d
+        self._u[:N_STATE] = -self._g_d
         self._solver = osqp.OSQP()
         self._solver.setup(
             p_mat,
@@ -466,6 +512,31 @@ class ConvexMpc:
             warm_starting=True,
             verbose=False,
         )
+        self._solver_broken = False  # set when OSQP refused an update: rebuild before use
+
+    def _update_solver(self, q: np.ndarray) -> str | None:
+        """Send ``q``, ``l``, ``u`` and ``Ax`` to OSQP; None on success, else the reason.
+
+        ``osqp.OSQP.update`` (osqp 1.1) drops the exit flags of the C update functions, so an
+        update OSQP refuses (data validation, a KKT matrix that is no longer quasi-definite)
+        would go unnoticed and the next solve would answer the previous problem, or a
+        half-updated one. This calls the same two extension methods and checks their flags;
+        the bounds are clipped to ±OSQP_INFTY as ``OSQP.update`` does.
+        """
+        solver = self._solver
+        infinity = solver.constant("OSQP_INFTY")
+        try:
+            flag = solver._solver.update_data_vec(
+                q=q, l=np.maximum(self._l, -infinity), u=np.minimum(self._u, infinity)
+            )
+            if flag:
+                return f"{SOLVER_STATUS_UPDATE_FAILED}: q/l/u refused (OSQP exit flag {flag})"
+            flag = solver._solver.update_data_mat(P_x=None, P_i=None, A_x=self._ax, A_i=None)
+            if flag:
+                return f"{SOLVER_STATUS_UPDATE_FAILED}: Ax refused (OSQP exit flag {flag})"
+        except (ValueError, osqp.OSQPException) as exc:
+            return f"{SOLVER_STATUS_UPDATE_FAILED}: {exc!r}"
+        return None
 
     # ------------------------------------------------------------------ per-solve updates
     def _fill_ax(self, yaw: np.ndarray, r_feet: np.ndarray) -> None:
@@ -490,7 +561,12 @@ class ConvexMpc:
 
     # ------------------------------------------------------------------ public API
     def reset(self) -> None:
-        """Forget the previous solution (shifted fallback and warm start)."""
+        """Forget the previous solution (shifted fallback and warm start).
+
+        A solver left broken by a refused update is rebuilt from the nominal data.
+        """
+        if self._solver_broken:
+            self._setup_solver()
         self._prev_forces = None
         self._prev_contact = None
         self._warm_x: np.ndarray | None = None  # (n,) shifted primal warm start
@@ -512,22 +588,29 @@ class ConvexMpc:
         Yaw of step 0 is x0's, of step k ≥ 1 the reference yaw x_ref[k-1].
         """
         cfg, k = self.config, self._k
-        x0 = np.asarray(x0, dtype=float)
+        x0 = _real_array("x0", x0)
         if x0.shape == (N_STATE + 1,):
             if not np.isclose(x0[-1], _GRAVITY_STATE_VALUE):
                 raise ValueError(f"x0[12] (gravity state) must be 1, got {x0[-1]!r}")
             x0 = x0[:N_STATE]
         x0 = _as_finite("x0", x0, (N_STATE,))
         x_ref = _as_finite("x_ref", x_ref, (k, N_STATE))
-        feet = np.asarray(foot_positions, dtype=float)
+        feet = _real_array("foot_positions", foot_positions)
         if feet.shape == (N_FEET, 3):
             feet = np.broadcast_to(feet, (k, N_FEET, 3))
         feet = _as_finite("foot_positions", feet, (k, N_FEET, 3))
-        contact_arr = np.asarray(contact)
+        state_bounds = _state_bounds()
+        _check_magnitude("x0", x0, state_bounds)
+        _check_magnitude("x_ref", x_ref, state_bounds)
+        _check_magnitude("foot_positions", feet, MAX_ABS_FOOT_OFFSET)
+        try:
+            contact_arr = np.asarray(contact)
+        except (TypeError, ValueError) as exc:  # ragged lists
+            raise ValueError(f"contact must be a ({k}, {N_FEET}) bool array") from exc
         if contact_arr.shape != (k, N_FEET):
             raise ValueError(f"contact must have shape {(k, N_FEET)}, got {contact_arr.shape}")
         if contact_arr.dtype != bool:
-            if not np.all(np.isin(contact_arr, (0, 1))):
+            if contact_arr.dtype.kind not in "iuf" or not np.all(np.isin(contact_arr, (0, 1))):
                 raise ValueError("contact must be boolean (or 0/1)")
             contact_arr = contact_arr.astype(bool)
 
@@ -545,14 +628,24 @@ class ConvexMpc:
         self._fill_box_bounds(contact_arr)
         q = np.zeros(self._n)
         q[: self._n_x] = self._q_weights * x_ref.ravel()
-        self._solver.update(q=q, l=self._l, u=self._u, Ax=self._ax)
-        if self._warm_x is not None:
-            self._solver.warm_start(x=self._warm_x, y=self._warm_y)
-        res = self._solver.solve(raise_error=False)
-        info = res.info
-        status_val = info.status_val
+        if self._solver_broken:  # a refused update earlier: start from a fresh problem
+            self._setup_solver()
+            self._warm_x = self._warm_y = None
+        update_error = self._update_solver(q)
         forces_h = None
-        if status_val in (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE):
+        if update_error is not None:
+            # Not solved: the solver holds the previous (or a half-updated) problem, so its
+            # answer must not be used, and its factorisation may be corrupt.
+            self._solver_broken = True
+            solver_status, iterations = update_error, 0
+        else:
+            if self._warm_x is not None:
+                self._solver.warm_start(x=self._warm_x, y=self._warm_y)
+            res = self._solver.solve(raise_error=False)
+            info = res.info
+            status_val = info.status_val
+            solver_status, iterations = str(info.status), int(info.iter)
+        if update_error is None and status_val in (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE):
             forces_h = res.x[self._n_x :].reshape(k, N_FEET, 3)
             states_h = res.x[: self._n_x].reshape(k, N_STATE).copy()  # own the memory
             if status_val == osqp.SolverStatus.OSQP_SOLVED:
@@ -579,9 +672,9 @@ class ConvexMpc:
             states_horizon=states_h,
             status=status,
             used_fallback=status in (STATUS_FALLBACK_SHIFTED, STATUS_FALLBACK_STATIC),
-            solver_status=str(info.status),
+            solver_status=solver_status,
             solve_time_s=elapsed,
-            iterations=int(info.iter),
+            iterations=iterations,
         )
 
     def _fallback(self, contact: np.ndarray) -> tuple[np.ndarray, str]:

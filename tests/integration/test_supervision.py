@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -48,9 +49,22 @@ def _wait_for(predicate, timeout_s: float) -> bool:
     return False
 
 
-def test_killed_stance_node_is_restarted_and_the_robot_stands_up_again(tmp_path):
-    scenario = tmp_path / "stand.yaml"
-    scenario.write_text("duration: 6.0\ngait: stand\n")
+SCENARIOS = {
+    "stand": "duration: 6.0\ngait: stand\n",
+    "trot": "duration: 8.0\ngait: trot\ncommands:\n  - {t: 0.0, vx: 0.0}\n  - {t: 0.3, vx: 0.3}\n",
+}
+
+
+@pytest.mark.parametrize(
+    ("gait", "module", "node"),
+    [
+        ("stand", "solo_mpc.node", "stance_controller"),
+        ("trot", "solo_estimator.node", "state_estimator"),
+    ],
+)
+def test_killed_node_is_restarted_and_the_robot_recovers(tmp_path, gait, module, node):
+    scenario = tmp_path / f"{gait}.yaml"
+    scenario.write_text(SCENARIOS[gait])
     logs, bag, summary = tmp_path / "logs", tmp_path / "run.mcap", tmp_path / "summary.json"
     launch = subprocess.Popen(
         [
@@ -68,7 +82,7 @@ def test_killed_stance_node_is_restarted_and_the_robot_stands_up_again(tmp_path)
             START_TIMEOUT_S,
         ), "the simulation never started"
         time.sleep(2.0)  # let it stand for a while
-        victims = _children_running(launch.pid, "solo_mpc.node")
+        victims = _children_running(launch.pid, module)
         assert len(victims) == 1
         os.kill(victims[0], signal.SIGKILL)
         output, _ = launch.communicate(timeout=RUN_TIMEOUT_S)
@@ -78,9 +92,7 @@ def test_killed_stance_node_is_restarted_and_the_robot_stands_up_again(tmp_path)
     assert launch.returncode == 0, output
     result = json.loads(summary.read_text())
     faults = result["nodes"]["faults"]
-    assert {"node": "stance_controller", "exit_code": -9} == {
-        k: faults[0][k] for k in ("node", "exit_code")
-    }
+    assert {"node": node, "exit_code": -9} == {k: faults[0][k] for k in ("node", "exit_code")}
     assert any(f.get("restarted") for f in faults)
     assert result["bridge"]["watchdog_activations"] >= 1
     assert not result["bridge"]["fell"]
@@ -93,3 +105,7 @@ def test_killed_stance_node_is_restarted_and_the_robot_stands_up_again(tmp_path)
     assert tilt.max() < np.pi / 4, "the robot tipped over"
     assert z.min() < 0.2, "the watchdog should have let the robot sit down"
     assert z[-100:].min() > 0.22, "the robot did not stand up again"
+    if gait == "trot":
+        x = np.array([m.pose.pose.position.x for m in truth])
+        speed = (x[-1] - x[-1000]) / (999 * 0.002)  # the last 2 s of sim, ticks of 2 ms
+        assert speed > 0.2, f"walking at {speed:.3f} m/s after the recovery, commanded 0.3"

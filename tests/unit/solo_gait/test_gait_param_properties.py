@@ -5,8 +5,8 @@ ValueError whose message starts with the field's name, or a valid config: every 
 real finite float in its documented range, and a scheduler that runs with it. A rejected
 ``set_params`` leaves the config (and the running scheduler) unchanged.
 
-Known bugs are kept out of the strategies by ``_known_bug``; each has a strict-xfail reproducer
-at the end. Remove the clause with the xfail once fixed.
+Regression tests of the bugs these properties found (huge ints, numeric text and bools stored
+unconverted) are at the end.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from solo_gait.generator import GAIT_TEMPLATES, STAND
@@ -50,6 +50,7 @@ values = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
     st.floats(-3.5, 3.5),
     st.integers(-(2**64), 2**64),
+    st.integers(-(10**400), 10**400),  # beyond float range
     st.booleans(),
     st.none(),
     st.text(max_size=5),
@@ -59,21 +60,6 @@ values = st.one_of(
     st.just(np.array(0.5)),
     st.complex_numbers(max_magnitude=2),
 )
-
-
-def _known_bug(value: Any) -> bool:
-    """Inputs of the bugs pinned by the xfail tests below (excluded from the properties)."""
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 2**1000:
-        return True  # test_huge_integer_is_a_named_value_error
-    if isinstance(value, (bool, str, np.ndarray)):
-        # test_numeric_text_and_bools_are_rejected_or_converted: a numeric-looking string or
-        # a bool passes finite_scalar but is stored unconverted.
-        try:
-            float(value)
-        except (TypeError, ValueError):
-            return False
-        return True
-    return False
 
 
 def _check_valid(config: GaitConfig) -> None:
@@ -110,7 +96,6 @@ def _named_error_or_valid(make) -> GaitConfig | None:
 @SETTINGS
 @given(field=st.sampled_from(FIELDS), value=values)
 def test_any_value_of_one_field_is_named_or_valid(field, value):
-    assume(not _known_bug(value))
     result = _named_error_or_valid(lambda: GaitConfig(**{field: value}))
     if isinstance(result, ValueError):
         assert str(result).startswith(field), str(result)
@@ -121,7 +106,6 @@ def test_any_value_of_one_field_is_named_or_valid(field, value):
 @SETTINGS
 @given(st.dictionaries(st.sampled_from(FIELDS), values, max_size=len(FIELDS)))
 def test_any_combination_is_named_or_valid(changes):
-    assume(not any(_known_bug(v) for v in changes.values()))
     result = _named_error_or_valid(lambda: GaitConfig(**changes))
     if isinstance(result, ValueError):
         assert str(result).split(" ")[0] in changes, str(result)  # a field that was given
@@ -151,7 +135,6 @@ def valid_configs(draw) -> GaitConfig:
     ),
 )
 def test_set_params_is_named_or_valid_and_a_rejection_changes_nothing(start, ticks, changes):
-    assume(not any(_known_bug(v) for v in changes.values()))
     scheduler = GaitScheduler(start)
     for i in range(ticks):
         scheduler.update(i * UPDATE_DT)
@@ -176,33 +159,36 @@ def test_set_params_is_named_or_valid_and_a_rejection_changes_nothing(start, tic
         scheduler.update(i * UPDATE_DT)
 
 
-# --------------------------------------------------------------------------- known bugs
-@pytest.mark.xfail(
-    strict=True,
-    reason="solo_gait._checks.finite_scalar catches TypeError/ValueError only: float() of an "
-    "int beyond float range raises OverflowError, which escapes unnamed",
-)
+# --------------------------------------------------------------------------- regressions
 @pytest.mark.parametrize("field", NUMERIC_FIELDS)
 def test_huge_integer_is_a_named_value_error(field):
     with pytest.raises(ValueError, match=rf"^{field}"):
         GaitConfig(**{field: 10**400})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="GaitConfig.__post_init__ validates float(value) but stores the original for "
-    "crab_angle, step_period, swing_height, blend_time: step_period='0.3' is accepted and the "
-    "next update raises TypeError (float / str); True is accepted as 1.0",
-)
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("step_period", "0.3"), ("blend_time", "0.5"), ("crab_angle", "0.1"), ("crab_angle", True)],
+    [
+        ("step_period", "0.3"),
+        ("blend_time", "0.5"),
+        ("crab_angle", "0.1"),
+        ("crab_angle", True),
+        ("swing_height", np.False_),
+        ("duty_factor", "0.5"),
+    ],
 )
-def test_numeric_text_and_bools_are_rejected_or_converted(field, value):
-    try:
-        config = GaitConfig(**{field: value})
-    except ValueError as exc:
-        assert str(exc).startswith(field)
-        return
-    _check_valid(config)
+def test_numeric_text_and_bools_are_rejected(field, value):
+    with pytest.raises(ValueError, match=rf"^{field} must be a real number"):
+        GaitConfig(**{field: value})
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("step_period", 1), ("crab_angle", np.float32(0.25)), ("blend_time", np.array(0.5))],
+)
+def test_numeric_values_are_stored_as_floats(field, value):
+    config = GaitConfig(**{field: value})
+    stored = getattr(config, field)
+    assert type(stored) is float
+    assert stored == float(value)
     _runs(config)

@@ -6,8 +6,8 @@
   documented status whose forces satisfy the friction pyramid and the normal-force bounds
   within tolerance and are exactly zero for swing feet; never an exception.
 
-Known bugs are kept out of the strategies by ``_known_bug``; each has a strict-xfail reproducer
-at the end. Remove the clause with the xfail once fixed.
+Regression tests of the bugs these properties found (unguarded conversions, OSQP update errors
+ignored) are at the end.
 """
 
 from __future__ import annotations
@@ -17,12 +17,14 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from solo_mpc import convex_mpc
 from solo_mpc.controller import StanceController
 from solo_mpc.convex_mpc import (
+    SOLVER_STATUS_UPDATE_FAILED,
     STATUS_FALLBACK_SHIFTED,
     STATUS_FALLBACK_STATIC,
     STATUS_SOLVED,
@@ -45,9 +47,9 @@ STATUSES = (
     STATUS_FALLBACK_STATIC,
 )
 FORCE_TOLERANCE = 0.05  # N, = MpcConfig.inaccurate_tolerance: accepted constraint violation
-# Largest magnitude of the drawn finite values: beyond ~1e20 the MPC is silently wrong (known
-# bug, test_huge_finite_inputs_...); states near standing stay far below.
-BIG = 1e6
+# Largest magnitude of the drawn finite values: far beyond the MPC's input bounds
+# (convex_mpc.MAX_ABS_*), which reject them by name; states near standing stay far below.
+BIG = 1e300
 NOMINAL_FEET = np.array(
     [[0.19, 0.15, -0.24], [0.19, -0.15, -0.24], [-0.19, 0.15, -0.24], [-0.19, -0.15, -0.24]]
 )  # m, world frame, relative to the CoM
@@ -83,6 +85,7 @@ def _valid_args() -> dict[str, Any]:
 finite_big = st.floats(-BIG, BIG)
 junk = st.recursive(
     st.none() | st.booleans() | st.integers(-(2**60), 2**60) | st.text(max_size=3)
+    | st.integers(-(10**400), 10**400) | st.complex_numbers(max_magnitude=2)
     | st.floats(allow_nan=True, allow_infinity=True),
     lambda c: st.lists(c, max_size=5) | st.dictionaries(st.text(max_size=2), c, max_size=2),
     max_leaves=20,
@@ -93,7 +96,7 @@ wrong_shapes = hnp.arrays(
     elements=st.floats(allow_nan=True, allow_infinity=True) | finite_big,
 )
 odd_dtypes = hnp.arrays(
-    st.sampled_from([np.int64, np.bool_, np.dtype("U2"), np.float32]),
+    st.sampled_from([np.int64, np.bool_, np.dtype("U2"), np.float32, np.complex128]),
     hnp.array_shapes(min_dims=1, max_dims=3, max_side=17),
 )
 bad_values = junk | wrong_shapes | odd_dtypes
@@ -112,25 +115,9 @@ def _with_non_finite(shape: tuple[int, ...]) -> st.SearchStrategy:
     return draw()
 
 
-def _known_bug(argument: str, value: Any) -> bool:
-    """Inputs of the bugs pinned by the xfail tests below (excluded from the properties)."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        return True  # test_non_numeric_input_is_a_named_value_error
-    del arr
-    if argument == "contact":
-        try:
-            np.asarray(value)
-        except ValueError:
-            return True  # test_ragged_contact_is_a_named_value_error
-    return False
-
-
 @SETTINGS
 @given(argument=st.sampled_from(["x0", "x_ref", "foot_positions", "contact"]), value=bad_values)
 def test_bad_argument_is_a_value_error_naming_it(mpc, argument, value):
-    assume(not _known_bug(argument, value))
     args = {**_valid_args(), argument: value}
     try:
         result = mpc.solve(**args)
@@ -227,7 +214,6 @@ CONTROLLER_ARRAYS = {
 @SETTINGS
 @given(argument=st.sampled_from(sorted(CONTROLLER_ARRAYS)), value=bad_values, t=st.floats(0, 10))
 def test_controller_bad_argument_is_a_value_error_naming_it(controller, argument, value, t):
-    assume(not _known_bug("contact" if argument == "contact_schedule" else argument, value))
     controller.reset()
     args = {**_controller_args(), argument: value, "t": t}
     try:
@@ -276,13 +262,7 @@ def test_controller_valid_inputs_give_feasible_forces(controller, inputs, dt):
         assert np.all(torques.tau.reshape(4, 3)[~mask] == 0.0)
 
 
-# --------------------------------------------------------------------------- known bugs
-@pytest.mark.xfail(
-    strict=True,
-    reason="ConvexMpc.solve (and StanceController.update via its _vec helper) call "
-    "np.asarray(value, dtype=float) unguarded: strings / ragged lists give numpy's unnamed "
-    "ValueError, dicts a TypeError, ints beyond float range an OverflowError",
-)
+# --------------------------------------------------------------------------- regressions
 @pytest.mark.parametrize(
     ("argument", "value"),
     [
@@ -291,6 +271,8 @@ def test_controller_valid_inputs_give_feasible_forces(controller, inputs, dt):
         ("x_ref", [[0.0] * 12, [0.0]]),
         ("foot_positions", [[10**400, 0, 0]] * 4),
         ("contact", [[True] * 4, [True]]),
+        ("x0", np.full(12, 1 + 2j)),
+        ("foot_positions", [[None, 0, 0]] * 4),
     ],
 )
 def test_non_numeric_input_is_a_named_value_error(mpc, argument, value):
@@ -298,38 +280,101 @@ def test_non_numeric_input_is_a_named_value_error(mpc, argument, value):
         mpc.solve(**{**_valid_args(), argument: value})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="StanceController.update: float(t) of None and np.isfinite(body_height) of None/str "
-    "raise TypeError; body_height=[0.2] raises TypeError from '<='",
-)
 @pytest.mark.parametrize(
-    ("argument", "value"), [("t", None), ("t", "x"), ("body_height", None), ("body_height", [0.2])]
+    ("argument", "value"),
+    [
+        ("t", None),
+        ("t", "x"),
+        ("t", 10**400),
+        ("body_height", None),
+        ("body_height", [0.2]),
+        ("body_height", True),
+        ("contact_schedule", [[True] * 4, [True]]),
+        ("footholds_world", NOMINAL_FEET + 1e20),
+        ("cmd", [1e3, 0.0, 0.0]),
+        ("base_lin_vel_world", [0.0, 0.0, 1e100]),
+    ],
 )
-def test_controller_scalars_are_named_value_errors(controller, argument, value):
+def test_controller_bad_inputs_are_named_value_errors(controller, argument, value):
     controller.reset()
     with pytest.raises(ValueError, match=rf"^{argument}"):
         controller.update(**{**_controller_args(), argument: value})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="ConvexMpc.solve ignores OSQP update errors: an x0 entry >= ~1e30 (OSQP_INFTY) fails "
-    "'Problem data validation' and the solve returns the PREVIOUS problem's solution with "
-    "status 'solved'; foot positions ~1e20 make the KKT matrix non-quasidefinite and every "
-    "later solve, even with valid input and after reset(), falls back",
+def _fresh_solution(args: dict[str, Any], solves: int = 1) -> np.ndarray:
+    """(4, 3) forces of a new MPC's ``solves``-th solve of ``args`` in a row: the reference.
+
+    The answer depends on the warm start at OSQP's tolerance (~0.02 N), hence the count.
+    """
+    mpc = ConvexMpc(MpcConfig(time_limit_s=1.0))
+    for _ in range(solves):
+        result = mpc.solve(**args)
+    assert result.status == STATUS_SOLVED
+    return result.forces
+
+
+FORCE_MATCH_TOL = 1e-9  # N: the same problem from the same warm start gives the same answer
+
+
+@pytest.mark.parametrize(
+    ("argument", "index", "value"),
+    [
+        ("x0", 9, 1e100),  # m/s
+        ("x0", 3, 1e35),  # m, beyond OSQP_INFTY
+        ("x_ref", (5, 0), 1e50),  # rad
+        ("foot_positions", (0, 2), -1e20),  # m
+        ("foot_positions", (3, 0), 11.0),  # m, just beyond MAX_ABS_FOOT_OFFSET
+    ],
 )
-def test_huge_finite_inputs_are_rejected_and_do_not_poison_the_solver():
+def test_huge_finite_inputs_are_rejected_and_do_not_poison_the_solver(argument, index, value):
     mpc = ConvexMpc(MpcConfig(time_limit_s=1.0))  # s: no time-limit fallback on a busy machine
     good = _valid_args()
+    good["foot_positions"] = np.broadcast_to(NOMINAL_FEET, (K, 4, 3))
     assert mpc.solve(**good).status == STATUS_SOLVED
-    x0 = _standing_x0()
-    x0[9] = 1e100  # m/s, finite
-    with pytest.raises(ValueError, match=r"^x0"):
-        mpc.solve(**{**good, "x0": x0})
-    try:
-        mpc.solve(**{**good, "foot_positions": NOMINAL_FEET * 1e20})
-    except ValueError:
-        pass
-    mpc.reset()
+    bad = {**good, argument: good[argument].copy()}
+    bad[argument][index] = value
+    with pytest.raises(ValueError, match=rf"^{argument}\[.*beyond the MPC's bound"):
+        mpc.solve(**bad)
+    # The rejected call changed nothing: this is the second solve of a fresh MPC.
+    result = mpc.solve(**good)
+    assert result.status == STATUS_SOLVED
+    np.testing.assert_allclose(result.forces, _fresh_solution(good, 2), atol=FORCE_MATCH_TOL)
+
+
+@pytest.mark.parametrize("reset", [False, True])
+@pytest.mark.parametrize(
+    ("argument", "scale", "refused"), [("x0", 1e100, "q/l/u"), ("foot_positions", 1e20, "Ax")]
+)
+def test_a_refused_osqp_update_is_a_fallback_and_the_solver_recovers(
+    monkeypatch, argument, scale, refused, reset
+):
+    """With the input bounds lifted, OSQP itself refuses the data: the solve must say so and
+    fall back (never return the previous problem's answer as solved), and the next valid
+    solve, with or without reset(), must be solved with the right forces."""
+    monkeypatch.setattr(convex_mpc, "MAX_ABS_LINEAR_VELOCITY", math.inf)
+    monkeypatch.setattr(convex_mpc, "MAX_ABS_FOOT_OFFSET", math.inf)
+    mpc = ConvexMpc(MpcConfig(time_limit_s=1.0))
+    good = _valid_args()
+    expected = _fresh_solution(good)
     assert mpc.solve(**good).status == STATUS_SOLVED
+    bad = dict(good)
+    if argument == "x0":
+        bad["x0"] = good["x0"].copy()
+        bad["x0"][9] = scale  # m/s
+    else:
+        bad["foot_positions"] = NOMINAL_FEET * scale
+    for _ in range(2):  # also from an already broken solver
+        result = mpc.solve(**bad)
+        assert result.used_fallback
+        assert result.status in (STATUS_FALLBACK_SHIFTED, STATUS_FALLBACK_STATIC)
+        assert result.solver_status.startswith(f"{SOLVER_STATUS_UPDATE_FAILED}: {refused}")
+        assert np.all(np.isnan(result.states_horizon))
+        _check_forces(result.forces_horizon, good["contact"], mpc.config)
+    if reset:
+        mpc.reset()
+    # The solver is rebuilt and starts cold: this is the first solve of a fresh MPC.
+    result = mpc.solve(**good)
+    assert result.status == STATUS_SOLVED
+    np.testing.assert_allclose(result.forces, expected, atol=FORCE_MATCH_TOL)
+    # The standing robot's weight is carried: Σ f_z = m g within the solver tolerance.
+    assert abs(result.forces[:, 2].sum() - mpc.config.mass * 9.81) < 0.5
