@@ -615,6 +615,9 @@ class ConvexMpc:
             contact_arr = contact_arr.astype(bool)
 
         start = time.perf_counter()
+        if self._solver_broken:  # a refused update earlier: start from a fresh problem
+            self._setup_solver()  # (overwrites the A / bounds arrays with nominal data)
+            self._warm_x = self._warm_y = None
         yaw = np.empty(k)
         yaw[0] = x0[_YAW]
         yaw[1:] = x_ref[:-1, _YAW]
@@ -628,9 +631,6 @@ class ConvexMpc:
         self._fill_box_bounds(contact_arr)
         q = np.zeros(self._n)
         q[: self._n_x] = self._q_weights * x_ref.ravel()
-        if self._solver_broken:  # a refused update earlier: start from a fresh problem
-            self._setup_solver()
-            self._warm_x = self._warm_y = None
         update_error = self._update_solver(q)
         forces_h = None
         if update_error is not None:
