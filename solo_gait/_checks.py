@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 
-
 _REAL_SCALARS = (int, float, np.integer, np.floating)  # bool is excluded separately
 
 

@@ -237,7 +237,9 @@ class StanceController:
             )
         body_height = _scalar("body_height", body_height)
         if not 0.0 < body_height <= MAX_ABS_POSITION:
-            raise ValueError(f"body_height must be in (0, {MAX_ABS_POSITION:g}] m, got {body_height}")
+            raise ValueError(
+                f"body_height must be in (0, {MAX_ABS_POSITION:g}] m, got {body_height}"
+            )
         k = self.mpc_config.horizon_steps
         try:
             contact = np.asarray(contact_schedule)

@@ -645,7 +645,10 @@ class ConvexMpc:
             info = res.info
             status_val = info.status_val
             solver_status, iterations = str(info.status), int(info.iter)
-        if update_error is None and status_val in (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE):
+        if update_error is None and status_val in (
+            osqp.SolverStatus.OSQP_SOLVED,
+            osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
+        ):
             forces_h = res.x[self._n_x :].reshape(k, N_FEET, 3)
             states_h = res.x[: self._n_x].reshape(k, N_STATE).copy()  # own the memory
             if status_val == osqp.SolverStatus.OSQP_SOLVED:

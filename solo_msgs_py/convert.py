@@ -65,12 +65,14 @@ def seconds(stamp_ns: int) -> float:
 
 def _check_stamp(stamp_ns: object) -> int:
     """``stamp_ns`` as a Python int in [0, ``MAX_STAMP_NS``]; ``ValueError`` naming ``stamp``."""
-    # A float stamp would build a Time that DDS cannot serialise; bool is an int subclass.
-    if isinstance(stamp_ns, (bool, np.bool_)) or not isinstance(stamp_ns, (int, np.integer)):
-        raise ValueError(f"stamp must be integer nanoseconds, got {_preview(stamp_ns)}")
+    if type(stamp_ns) is not int:  # the common case first: this runs for every message
+        # A float stamp would build a Time that DDS cannot serialise; bool is an int subclass.
+        if isinstance(stamp_ns, (bool, np.bool_)) or not isinstance(stamp_ns, (int, np.integer)):
+            raise ValueError(f"stamp must be integer nanoseconds, got {_preview(stamp_ns)}")
+        stamp_ns = int(stamp_ns)
     if not 0 <= stamp_ns <= MAX_STAMP_NS:
         raise ValueError(f"stamp must be in [0, {MAX_STAMP_NS}] ns, got {stamp_ns}")
-    return int(stamp_ns)
+    return stamp_ns
 
 
 def time_msg(stamp_ns: int) -> Time:
@@ -446,19 +448,30 @@ def twist_from_msg(msg: Twist, limits: VelocityCommand = MAX_COMMAND) -> Velocit
 
 
 # --------------------------------------------------------------------------- labelled vector
+_CHECKED_LABELS: dict[int, tuple] = {}  # id -> label tuple already checked (kept alive here)
+_MAX_CHECKED_LABELS = 64  # tuples remembered: the codecs use a handful of constant ones
+
+
 def _label_list(labels: object) -> list[str]:
     """``labels`` as a list of str; ``ValueError`` naming ``labels`` (DDS rejects other names)."""
+    # A tuple is immutable and the cache holds a reference (its id cannot be reused), so one
+    # checked before needs no new pass; the gait/stance codecs send constant tuples at 500 Hz.
+    if _CHECKED_LABELS.get(id(labels)) is labels:
+        return list(labels)  # type: ignore[arg-type]
     try:
         if isinstance(labels, str):  # list("abc") would make one label per character
             raise TypeError("a single string")
         names = list(labels)  # type: ignore[call-overload]
     except TypeError:
-        raise ValueError(f"labels: expected a sequence of strings, got {_preview(labels)}") from None
-    # One pass in C over the types (labels are built per message on the hot path), then a
-    # subclass check per distinct type only.
+        raise ValueError(
+            f"labels: expected a sequence of strings, got {_preview(labels)}"
+        ) from None
+    # One pass in C over the types, then a subclass check per distinct type only.
     if not all(issubclass(t, str) for t in set(map(type, names))):
         bad = next(n for n in names if not isinstance(n, str))
         raise ValueError(f"labels: expected strings, got {_preview(bad)}")
+    if type(labels) is tuple and len(_CHECKED_LABELS) < _MAX_CHECKED_LABELS:
+        _CHECKED_LABELS[id(labels)] = labels
     return names
 
 

@@ -101,7 +101,7 @@ def gait_plan_to_msg(plan: GaitPlanData) -> JointState:
         for v in _PER_LEG_VECTORS:
             values += per_leg_vectors[v][i].tolist()
     values += schedule.astype(float).ravel().tolist()
-    return labelled_vector_to_msg(plan.stamp_ns, gait_plan_labels(schedule.shape[0]), values)
+    return labelled_vector_to_msg(plan.stamp_ns, _labels_tuple(schedule.shape[0]), values)
 
 
 @functools.cache

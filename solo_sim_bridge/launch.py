@@ -2,8 +2,11 @@
 
 The sim bridge and every control node run as their own process by default (the layout of a real
 robot, where a crashed controller does not take the driver down), or all in this one process with
-``--single-process`` (one ``EventsExecutor``; fastest). The recorder always runs in the launcher
-itself, so the recording sees every topic of the run from the first tick.
+``--single-process`` (one ``EventsExecutor``; fastest). With one process per node the recorder
+is a supervised process of its own too: if it dies, the file written so far stays readable up to
+its last chunk and a restarted recorder continues the run in ``NAME.1.mcap``, ``NAME.2.mcap``...
+The launcher itself always runs a counting monitor for the summary. The sim bridge waits for
+the recorder before the first tick, so the recording starts at tick 0.
 
 Nothing here decides *what* happens in the run: the scenario file does (played by the sim
 bridge at exact sim times), and every node keeps its own defaults unless ``--params`` says
@@ -82,6 +85,7 @@ def _swing_factory(**kw: Any) -> Any:
     return SwingNode(**kw)
 
 
+RECORDER = NodeSpec(topics.RECORDER_NODE, "solo_sim_bridge.recorder", lambda **kw: None, False)
 BRIDGE = NodeSpec(topics.SIM_BRIDGE_NODE, "solo_sim_bridge.node", _bridge_factory, sim_time=False)
 STANCE = NodeSpec(topics.STANCE_NODE, "solo_mpc.node", _stance_factory)
 ESTIMATOR = NodeSpec(topics.ESTIMATOR_NODE, "solo_estimator.node", _estimator_factory)
@@ -108,6 +112,7 @@ def node_parameters(
     summary_path: Path,
     user_params: dict[str, dict[str, Any]],
     scenario_gait: str = "stand",
+    observers: tuple[str, ...] = (topics.RECORDER_NODE,),
 ) -> dict[str, dict[str, Any]]:
     """Parameters of every node: the launcher's wiring, then the user's ``--params`` on top."""
     controllers = graph_nodes(graph)
@@ -118,7 +123,7 @@ def node_parameters(
         params[topics.STANCE_NODE]["controller"] = "stand" if graph == "stand" else "mpc"
     if any(s.name == topics.GAIT_NODE for s in controllers):
         params[topics.GAIT_NODE]["gait"] = scenario_gait
-    expected = [s.name for s in controllers] + [topics.RECORDER_NODE]
+    expected = [s.name for s in controllers] + list(observers)
     params[topics.SIM_BRIDGE_NODE] = {
         "use_sim_time": False,
         "mode": mode,
@@ -165,12 +170,18 @@ class Child:
     """A node process; its output goes to a log file, warnings and errors also to stderr."""
 
     def __init__(
-        self, spec: NodeSpec, params_file: Path, log_dir: Path, incarnation: int = 0
+        self,
+        spec: NodeSpec,
+        params_file: Path,
+        log_dir: Path,
+        incarnation: int = 0,
+        extra_ros_args: tuple[str, ...] = (),
     ) -> None:
         self.spec = spec
         suffix = f".{incarnation}" if incarnation else ""
         self.log_path = log_dir / f"{spec.name}{suffix}.log"
         cmd = [sys.executable, "-m", spec.module, "--ros-args", "--params-file", str(params_file)]
+        cmd += list(extra_ros_args)
         self.process = subprocess.Popen(
             cmd,
             stdout=subprocess.PIPE,
@@ -336,6 +347,7 @@ def run(argv: list[str] | None = None) -> int:
             summary_path,
             user_params,
             scenario_gait=scenario.gait,
+            observers=_observers(args),
         )
     except ValueError as exc:
         print(f"solo-launch: {exc}", file=sys.stderr)
@@ -357,7 +369,7 @@ def run(argv: list[str] | None = None) -> int:
         "single_process": bool(args.single_process),
         "graph": args.graph,
         "domain_id": int(os.environ["ROS_DOMAIN_ID"]),
-        "record": str(args.record) if args.record else None,
+        "record": _recordings(args.record) if args.record else None,
         "log_dir": str(log_dir),
         "status": status,
         "bridge": bridge,
@@ -372,10 +384,35 @@ def run(argv: list[str] | None = None) -> int:
     return EXIT_INTERRUPTED if status == "interrupted" else EXIT_ERROR
 
 
+MONITOR_NODE = "launch_monitor"  # the launcher's own counting subscriber (multi-process)
+
+
+def _observers(args: argparse.Namespace) -> tuple[str, ...]:
+    """Nodes that only listen, which the bridge waits for before tick 0 (nothing is missed)."""
+    if args.single_process:
+        return (topics.RECORDER_NODE,)
+    return (MONITOR_NODE, topics.RECORDER_NODE) if args.record else (MONITOR_NODE,)
+
+
+def _recordings(path: Path) -> str:
+    files = [str(path)]
+    n = 1
+    while numbered_recording(path, n).exists():
+        files.append(str(numbered_recording(path, n)))
+        n += 1
+    return ", ".join(files)
+
+
+def numbered_recording(path: Path, incarnation: int) -> Path:
+    """The file of the ``incarnation``-th recorder of a run: ``run.mcap``, ``run.1.mcap``..."""
+    return path if incarnation == 0 else path.with_name(f"{path.stem}.{incarnation}{path.suffix}")
+
+
 def _make_recorder(args: argparse.Namespace, **kw: Any) -> Any:
     from solo_sim_bridge.recorder import RecorderNode
 
-    return RecorderNode(path=str(args.record) if args.record else "", **kw)
+    kw.setdefault("path", str(args.record) if args.record else "")
+    return RecorderNode(**kw)
 
 
 def _overrides(values: dict[str, Any]) -> list[Any]:
@@ -456,10 +493,18 @@ def _run_multi(
     status = "completed"
     info: dict[str, dict[str, Any]] = {}
     try:
-        recorder = _make_recorder(args)
+        # The launcher counts every topic for the summary; the file is the recorder process's.
+        recorder = _make_recorder(args, path="", node_name=MONITOR_NODE)
         executor = make_executor()
         executor.add_node(recorder)
-        supervisor = Supervisor(graph_nodes(args.graph), params_file, log_dir, recorder)
+        specs = graph_nodes(args.graph) + ((RECORDER,) if args.record else ())
+
+        def extra_args(spec: NodeSpec, incarnation: int) -> tuple[str, ...]:
+            if spec is not RECORDER:
+                return ()
+            return ("-p", f"path:={numbered_recording(args.record.resolve(), incarnation)}")
+
+        supervisor = Supervisor(specs, params_file, log_dir, recorder, extra_args)
         bridge = Child(BRIDGE, params_file, log_dir)
         children = supervisor.children
         while rclpy.ok():
@@ -508,10 +553,18 @@ class Supervisor:
     """
 
     def __init__(
-        self, specs: tuple[NodeSpec, ...], params_file: Path, log_dir: Path, recorder: Any
+        self,
+        specs: tuple[NodeSpec, ...],
+        params_file: Path,
+        log_dir: Path,
+        recorder: Any,
+        extra_args: Callable[[NodeSpec, int], tuple[str, ...]] = lambda spec, n: (),
     ) -> None:
         self._params_file, self._log_dir, self._recorder = params_file, log_dir, recorder
-        self.children: list[Child] = [Child(spec, params_file, log_dir) for spec in specs]
+        self._extra_args = extra_args
+        self.children: list[Child] = [
+            Child(spec, params_file, log_dir, 0, extra_args(spec, 0)) for spec in specs
+        ]
         self.retired: list[Child] = []
         self.faults: list[dict[str, Any]] = []
         self._restarts: dict[str, int] = {spec.name: 0 for spec in specs}
@@ -551,8 +604,9 @@ class Supervisor:
             if now >= due:
                 del self._pending[name]
                 self._restarts[name] += 1
+                n = self._restarts[name]
                 self.children.append(
-                    Child(spec, self._params_file, self._log_dir, self._restarts[name])
+                    Child(spec, self._params_file, self._log_dir, n, self._extra_args(spec, n))
                 )
                 self.faults.append(
                     {"node": name, "restarted": True, "sim_time_s": self._sim_time()}

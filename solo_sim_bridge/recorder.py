@@ -39,9 +39,10 @@ class RecorderNode(Node):
         topic_specs: tuple[topics.TopicSpec, ...] = topics.ALL_TOPICS,
         *,
         qos: QoSProfile = RECORDER_QOS,
+        node_name: str = topics.RECORDER_NODE,
         **node_kwargs,
     ) -> None:
-        super().__init__(topics.RECORDER_NODE, **node_kwargs)
+        super().__init__(node_name, **node_kwargs)
         self.declare_parameter("path", path)
         path = self.get_parameter("path").value
         self.writer = BagWriter(path) if path else None

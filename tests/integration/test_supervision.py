@@ -109,3 +109,65 @@ def test_killed_node_is_restarted_and_the_robot_recovers(tmp_path, gait, module,
         x = np.array([m.pose.pose.position.x for m in truth])
         speed = (x[-1] - x[-1000]) / (999 * 0.002)  # the last 2 s of sim, ticks of 2 ms
         assert speed > 0.2, f"walking at {speed:.3f} m/s after the recovery, commanded 0.3"
+
+
+def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path):
+    """SIGKILL on the recorder process: the partial MCAP stays readable with the official
+    reader up to its last chunk, and the restarted recorder goes on in ``run.1.mcap``."""
+    from mcap.exceptions import McapError
+    from mcap.reader import NonSeekingReader
+
+    scenario = tmp_path / "stand.yaml"
+    scenario.write_text("duration: 8.0\ngait: stand\n")
+    logs, bag, summary = tmp_path / "logs", tmp_path / "run.mcap", tmp_path / "summary.json"
+    launch = subprocess.Popen(
+        [
+            sys.executable, "-m", "solo_sim_bridge.launch", "--scenario", str(scenario),
+            "--graph", "stand", "--record", str(bag), "--summary-json", str(summary),
+            "--log-dir", str(logs),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )  # fmt: skip
+    try:
+        bridge_log = logs / "sim_bridge.log"
+        assert _wait_for(
+            lambda: bridge_log.exists() and "simulation running" in bridge_log.read_text(),
+            START_TIMEOUT_S,
+        ), "the simulation never started"
+        time.sleep(3.0)
+        victims = _children_running(launch.pid, "solo_sim_bridge.recorder")
+        assert len(victims) == 1
+        os.kill(victims[0], signal.SIGKILL)
+        output, _ = launch.communicate(timeout=RUN_TIMEOUT_S)
+    finally:
+        if launch.poll() is None:
+            launch.kill()
+    assert launch.returncode == 0, output
+    result = json.loads(summary.read_text())
+    kill = next(
+        f for f in result["nodes"]["faults"] if f["node"] == "recorder" and "exit_code" in f
+    )
+    assert kill["exit_code"] == -9
+    clocks_before_kill = int(kill["sim_time_s"] / 0.002) + 1
+
+    partial_clock = 0
+    with open(bag, "rb") as f:
+        # The official reader in streaming mode (a killed file has no footer or summary, so the
+        # seeking reader cannot open it); file order, so nothing waits for the end to sort.
+        try:
+            for _, channel, _ in NonSeekingReader(f).iter_messages(log_time_order=False):
+                partial_clock += channel.topic == "/clock"
+        except McapError:
+            pass  # EndOfFile: the cut at the end of the killed file
+    assert partial_clock >= 0.9 * clocks_before_kill, (partial_clock, clocks_before_kill)
+
+    continued = tmp_path / "run.1.mcap"
+    assert continued.exists()
+    with open(continued, "rb") as f:
+        reader = make_reader(f)
+        stats = reader.get_summary().statistics
+        assert stats.message_count > 0
+        first_ns = min(m.log_time for _, _, m in reader.iter_messages(topics=["/clock"]))
+    assert first_ns / 1e9 >= kill["sim_time_s"] - 1e-9
