@@ -69,6 +69,7 @@ class EstimatorNode(Node):
         self._pending: tuple[int, dict] | None = None
         self._reset_requested = False
         self._last_output: Odometry | None = None
+        self._last_estimated_ns = -1
         self.rejected = 0
         if self.passthrough:
             self.get_logger().warning(
@@ -132,10 +133,12 @@ class EstimatorNode(Node):
             self._pending = None
             self._estimate(old_stamp, old_inputs, self._latest_plan())
         plan = self._plans.get(stamp_ns - self._period_ns)
-        if plan is None and self._seen_plan:
+        previous_tick_done = self._last_estimated_ns == stamp_ns - self._period_ns
+        if plan is None and self._seen_plan and previous_tick_done:
+            # The gait node answers every tick we answered: wait for that plan.
             self._pending = (stamp_ns, ready)
             return
-        self._estimate(stamp_ns, ready, plan)
+        self._estimate(stamp_ns, ready, plan if plan is not None else self._latest_plan())
 
     def _latest_plan(self) -> GaitPlanData | None:
         return self._plans[max(self._plans)] if self._plans else None
@@ -144,6 +147,7 @@ class EstimatorNode(Node):
     def _estimate(self, stamp_ns: int, inputs: dict, plan: GaitPlanData | None) -> None:
         joints: convert.JointArrays = inputs["joints"]
         imu: convert.ImuArrays = inputs["imu"]
+        self._last_estimated_ns = stamp_ns
         trust = (
             FULL_TRUST
             if plan is None

@@ -53,9 +53,15 @@ cost multiplied by ``cost_scale`` so that the absolute dual tolerance does not l
 forces loose, and a wall-time limit. An OSQP "solved inaccurate" answer is used only if its
 force-constraint violation is within ``inaccurate_tolerance``.
 
-On failure (time limit, iteration limit, infeasibility) the result carries the OSQP status
-and a fallback: the previous force horizon shifted by one step when the previous schedule,
-shifted, equals the new one; otherwise the weight shared equally over the stance feet.
+Inputs beyond physical sense (``MAX_ABS_*``: states, lever arms) raise ``ValueError`` naming
+the argument before anything reaches OSQP. An update OSQP still refuses is a failure like any
+other (``solver_status`` starts with ``SOLVER_STATUS_UPDATE_FAILED``): the solver is not asked
+for an answer, which would be the previous problem's, and it is rebuilt from the nominal data
+before the next solve (a refused ``Ax`` update can leave its factorisation corrupt).
+
+On failure (time limit, iteration limit, infeasibility, refused update) the result carries the
+OSQP status and a fallback: the previous force horizon shifted by one step when the previous
+schedule, shifted, equals the new one; otherwise the weight shared equally over the stance feet.
 """
 
 from __future__ import annotations
@@ -211,7 +217,9 @@ class MpcResult:
     states_horizon: (K, 12) predicted states x_1 .. x_K (NaN when a fallback was used).
     status: one of STATUS_SOLVED, STATUS_SOLVED_INACCURATE, STATUS_FALLBACK_SHIFTED,
     STATUS_FALLBACK_STATIC. used_fallback: True for the two fallback statuses.
-    solver_status: OSQP's own status string. solve_time_s: wall time of update + solve, s.
+    solver_status: OSQP's own status string, or ``SOLVER_STATUS_UPDATE_FAILED: <reason>``
+    when OSQP refused the problem data (not solved; status is then a fallback).
+    solve_time_s: wall time of update + solve, s.
     iterations: ADMM iterations.
     """
 

@@ -26,6 +26,7 @@ class BridgeConfig:
     sensor_noise: bool = False  # seeded noise on encoders and IMU
     seed: int = 0  # noise seed
     friction: float = 1.0  # floor friction coefficient
+    message_loss: float = 0.0  # test option: fraction of sensor and of command messages dropped
     fall_height: float = 0.05  # m: a base below this counts as a fall (damped sitting: ~0.067)
     fall_tilt: float = 1.0  # rad: a base tilted more than this counts as a fall
 
@@ -53,6 +54,12 @@ class BridgeConfig:
                 isinstance(value, (int, float)) and math.isfinite(value) and value >= 0
             ):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if isinstance(self.message_loss, bool) or not (
+            isinstance(self.message_loss, (int, float)) and 0.0 <= self.message_loss <= 0.5
+        ):
+            raise ValueError(
+                f"message_loss must be a fraction in [0, 0.5], got {self.message_loss!r}"
+            )
         ratio = self.control_period / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError(

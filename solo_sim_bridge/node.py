@@ -18,6 +18,13 @@ happen at exact sim times): ``cmd_vel`` set points are published and gait change
 gait node's parameter service *between* two ticks — after tick k's command arrived and before tick
 k+1's sensors go out — so every node sees them at the same tick in every run. Pushes are applied
 to the base from their start time for their duration.
+
+Lossy transport (a test option, ``message_loss``): that fraction of ticks publishes no
+``joint_states``/``imu`` (the controllers never see the tick), and independently that fraction of
+received ``joint_commands`` is thrown away (the motors hold the last command). The draws come
+from a generator seeded with ``seed``, so a lockstep run with loss is still deterministic: the
+bridge knows what it dropped and steps on at once instead of waiting for a command that cannot
+come.
 """
 
 from __future__ import annotations
@@ -57,6 +64,7 @@ STARTUP_REPUBLISH_S = 0.5  # s wall: re-send tick 0 while no controller has answ
 GRAPH_SETTLE_S = 0.3
 SUPERVISION_PERIOD_S = 0.01  # s wall: how often timeouts are checked
 PARAMETER_CALL_TIMEOUT_S = 2.0  # s wall: longest wait for the gait node to accept a change
+LOSS_SEED_OFFSET = 7919  # the loss generator's seed is seed + this (independent of sensor noise)
 LOG_THROTTLE_S = 1.0  # s: repeated rejections are logged at most this often
 
 
@@ -149,6 +157,10 @@ class SimBridgeNode(Node):
             "gait_changes_failed": 0,
             "pushes_applied": 0,
         }
+        self.stats["sensor_ticks_dropped"] = 0
+        self.stats["commands_dropped"] = 0
+        self._loss_rng = np.random.default_rng(cfg.seed + LOSS_SEED_OFFSET)
+        self._drop_sensors = False
         self.rejection_reasons: dict[str, int] = {}
         self.fell = False
         self.fall_time: float | None = None
@@ -194,14 +206,21 @@ class SimBridgeNode(Node):
         self._last_reading = reading
         stamp = self.stamp_ns
         self._pub_clock.publish(convert.clock_to_msg(stamp))
-        self._pub_imu.publish(
-            convert.imu_to_msg(
-                stamp,
-                reading.imu_quaternion_xyzw,
-                reading.imu_angular_velocity,
-                reading.imu_linear_acceleration,
-            )
+        loss = self.config.message_loss
+        self._drop_sensors = (
+            loss > 0.0 and self.phase == "running" and self._loss_rng.random() < loss
         )
+        if self._drop_sensors:
+            self.stats["sensor_ticks_dropped"] += 1
+        else:
+            self._pub_imu.publish(
+                convert.imu_to_msg(
+                    stamp,
+                    reading.imu_quaternion_xyzw,
+                    reading.imu_angular_velocity,
+                    reading.imu_linear_acceleration,
+                )
+            )
         self._pub_contacts.publish(convert.foot_contacts_to_msg(stamp, reading.foot_contact_forces))
         self._pub_truth.publish(
             convert.odometry_to_msg(
@@ -213,11 +232,12 @@ class SimBridgeNode(Node):
                 reading.base_angular_velocity_body,
             )
         )
-        self._pub_joints.publish(
-            convert.joint_state_to_msg(
-                stamp, reading.joint_positions, reading.joint_velocities, reading.joint_torques
+        if not self._drop_sensors:
+            self._pub_joints.publish(
+                convert.joint_state_to_msg(
+                    stamp, reading.joint_positions, reading.joint_velocities, reading.joint_torques
+                )
             )
-        )
         self._track_fall(reading)
 
     def _track_fall(self, reading: SimReading) -> None:
@@ -258,6 +278,11 @@ class SimBridgeNode(Node):
             return
         if self._last_valid_tick == self.tick:
             return  # a second answer for the same tick (e.g. tick 0 re-sent at start-up)
+        loss = self.config.message_loss
+        if loss > 0.0 and self.phase == "running" and self._loss_rng.random() < loss:
+            self.stats["commands_dropped"] += 1
+            self._between_ticks()  # lost on the way: the motors hold the last command
+            return
         self._accept(torques)
         if self.phase == "startup":
             self._begin_running()
@@ -376,18 +401,23 @@ class SimBridgeNode(Node):
         return self._torques
 
     def _step_and_publish(self) -> None:
-        torques = self._torques_for_step()
-        if np.any(np.abs(torques) > TORQUE_LIMIT_NM):
-            self.stats["torque_clamped_ticks"] += 1
-        self._apply_due_pushes()
-        self.sim.step(torques, self.config.substeps)
-        self.tick += 1
-        self.stats["ticks"] += 1
-        self._publish_due_commands()
-        self._publish_state()
-        self._awaiting_since = time.monotonic()
-        if self.duration and self.sim_time >= self.duration - 1e-9:
-            self._finish()
+        while True:
+            torques = self._torques_for_step()
+            if np.any(np.abs(torques) > TORQUE_LIMIT_NM):
+                self.stats["torque_clamped_ticks"] += 1
+            self._apply_due_pushes()
+            self.sim.step(torques, self.config.substeps)
+            self.tick += 1
+            self.stats["ticks"] += 1
+            self._publish_due_commands()
+            self._publish_state()
+            self._awaiting_since = time.monotonic()
+            if self.duration and self.sim_time >= self.duration - 1e-9:
+                self._finish()
+                return
+            # A tick whose sensors were dropped gets no command: in lockstep step on at once.
+            if not (self._drop_sensors and self.config.mode == "lockstep"):
+                return
 
     def _realtime_tick(self) -> None:
         if self.phase == "running":

@@ -87,6 +87,7 @@ def _run_walk_graph(
     scenario: Path,
     record: Path,
     estimator_overrides: tuple[Parameter, ...] = (),
+    bridge_overrides: tuple[Parameter, ...] = (),
 ) -> Any:
     controllers = [
         EstimatorNode(
@@ -117,6 +118,7 @@ def _run_walk_graph(
             Parameter("scenario_path", value=str(scenario)),
             Parameter("expected_nodes", value=expected),
             Parameter("lockstep_timeout", value=LOCKSTEP_TIMEOUT_S),
+            *bridge_overrides,
         ],
     )
     nodes = [*controllers, recorder, bridge]
@@ -139,11 +141,14 @@ def run_walk_graph(ros_context: Context) -> Callable[..., Any]:
     """Runs the whole walk graph (estimator, gait, swing, stance MPC, sim bridge, recorder) in
     ``ros_context`` on a scenario to its end; returns the bridge node (``fell``, ``stats``).
 
-    Call as ``run_walk_graph(scenario_path, record_path, estimator_overrides=())``.
+    Call as ``run_walk_graph(scenario_path, record_path, estimator_overrides=(),
+    bridge_overrides=())`` (tuples of ``rclpy.parameter.Parameter``).
     """
 
-    def run(scenario: Path, record: Path, estimator_overrides: tuple = ()) -> Any:
-        return _run_walk_graph(ros_context, scenario, record, estimator_overrides)
+    def run(
+        scenario: Path, record: Path, estimator_overrides: tuple = (), bridge_overrides: tuple = ()
+    ) -> Any:
+        return _run_walk_graph(ros_context, scenario, record, estimator_overrides, bridge_overrides)
 
     return run
 

@@ -112,3 +112,21 @@ def test_gait_parameters_through_the_parameter_service(
         for node in (gait, client_node):
             executor.remove_node(node)
             node.destroy_node()
+
+
+def test_trot_degrades_gracefully_with_5_percent_message_loss(run_walk_graph, tmp_path):
+    """The bridge drops 5 % of the sensor ticks and 5 % of the commands (seeded): it still
+    walks at the commanded speed, and lockstep never waits for a command that cannot come."""
+    scenario = _write_scenario(tmp_path / "trot.yaml", duration=2.5, vx=0.3)
+    bridge = run_walk_graph(
+        scenario, tmp_path / "loss.mcap", bridge_overrides=(Parameter("message_loss", value=0.05),)
+    )
+    assert not bridge.fell
+    assert bridge.stats["lockstep_timeouts"] == 0
+    ticks = bridge.stats["ticks"]
+    for dropped in (bridge.stats["sensor_ticks_dropped"], bridge.stats["commands_dropped"]):
+        assert 0.02 * ticks < dropped < 0.09 * ticks
+    truth = _read(tmp_path / "loss.mcap", "/sim/ground_truth")
+    x = np.array([m.pose.pose.position.x for _, m in truth])
+    speed = (x[-1] - x[-500]) / (499 * 0.002)  # the last second
+    assert 0.3 * 0.85 < speed < 0.3 * 1.15
