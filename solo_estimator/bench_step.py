@@ -9,13 +9,11 @@ median's speed-up over ``BASELINE_MEDIAN_US``.
 
 from __future__ import annotations
 
-import argparse
-import time
-
 import numpy as np
 
 from solo_estimator.estimator import StateEstimator, contact_trust_from_schedule
 from solo_estimator.orientation import quat_exp
+from solo_msgs_py.benchmarking import calls_argument, report, time_calls
 from solo_msgs_py.robot import GRAVITY, STANDING_JOINT_POSITIONS
 
 TICK_S = 0.002  # s, sensor period
@@ -58,31 +56,12 @@ def run(n_calls: int = N_CALLS) -> np.ndarray:
     """Per-call times [µs] of ``n_calls`` ``StateEstimator.step`` calls."""
     estimator = StateEstimator()
     samples = [sample(k * TICK_S) for k in range(N_WARMUP + n_calls)]
-    for args in samples[:N_WARMUP]:
-        estimator.step(*args)
-    times = np.empty(n_calls)
-    clock = time.perf_counter
-    for k, args in enumerate(samples[N_WARMUP:]):
-        start = clock()
-        estimator.step(*args)
-        times[k] = clock() - start
-    return times * 1e6
+    return time_calls(estimator.step, samples, N_WARMUP)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--calls", type=int, default=N_CALLS)
-    n = parser.parse_args().calls
-    us = run(n)
-    median = float(np.median(us))
-    print(
-        f"StateEstimator.step, {n} trot samples: median {median:.1f} us, "
-        f"p99 {np.percentile(us, 99):.1f} us"
-    )
-    print(
-        f"baseline median {BASELINE_MEDIAN_US:.1f} us -> speed-up "
-        f"{BASELINE_MEDIAN_US / median:.2f}x"
-    )
+    n = calls_argument(__doc__.splitlines()[0], N_CALLS)
+    report("StateEstimator.step (trot samples)", run(n), BASELINE_MEDIAN_US)
 
 
 if __name__ == "__main__":

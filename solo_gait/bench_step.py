@@ -7,12 +7,10 @@ median and 99th percentile in microseconds and the median's speed-up over ``BASE
 
 from __future__ import annotations
 
-import argparse
-import time
-
 import numpy as np
 
 from solo_gait.planner import GaitPlanner
+from solo_msgs_py.benchmarking import calls_argument, report, time_calls
 
 TICK_S = 0.002  # s, control period
 WARMUP_S = 1.0  # s, past the stand -> trot transition (blend_time 0.5 s)
@@ -54,31 +52,12 @@ def run(n_calls: int = N_CALLS) -> np.ndarray:
     planner = GaitPlanner()
     n_warm = int(round(WARMUP_S / TICK_S))
     inputs = [tick_inputs(k * TICK_S) for k in range(n_warm + n_calls)]
-    for args in inputs[:n_warm]:
-        planner.step(*args)
-    times = np.empty(n_calls)
-    clock = time.perf_counter
-    for k, args in enumerate(inputs[n_warm:]):
-        start = clock()
-        planner.step(*args)
-        times[k] = clock() - start
-    return times * 1e6
+    return time_calls(planner.step, inputs, n_warm)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--calls", type=int, default=N_CALLS)
-    n = parser.parse_args().calls
-    us = run(n)
-    median = float(np.median(us))
-    print(
-        f"GaitPlanner.step, {n} trot ticks: median {median:.1f} us, "
-        f"p99 {np.percentile(us, 99):.1f} us"
-    )
-    print(
-        f"baseline median {BASELINE_MEDIAN_US:.1f} us -> speed-up "
-        f"{BASELINE_MEDIAN_US / median:.2f}x"
-    )
+    n = calls_argument(__doc__.splitlines()[0], N_CALLS)
+    report("GaitPlanner.step (trot ticks)", run(n), BASELINE_MEDIAN_US)
 
 
 if __name__ == "__main__":
