@@ -27,7 +27,7 @@ from solo_swing import kinematics as kin
 from solo_swing import whole_body_ik as wbik
 
 # Median of SwingController.step on these ticks for the implementation before the speed-up
-# (commit 52bec2d; the frozen copy tests/unit/solo_swing/data/swing_regression.npz), timed back to back
+# (commit 52bec2d; its outputs are pinned in tests/unit/solo_swing/data), timed back to back
 # with the optimised one on the shared 2-core dev machine on 2026-12-14: medians of 600-call
 # runs were 883-1065 us when the machine was quiet, up to 1760 us under load.
 BASELINE_MEDIAN_US = 930.0  # us
