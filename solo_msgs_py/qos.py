@@ -2,8 +2,10 @@
 
 Why the control chain is *reliable*: in lockstep the simulator waits for the command of each
 tick, so a dropped sample would stall the loop until its timeout. Over shared memory on one
-machine reliability costs almost nothing. Depths are sized for the ~22 ms subscriber stalls seen
-with rclpy (SOLO12_FACTS): at 500 Hz that is ~11 messages.
+machine reliability costs almost nothing. The depth is also the *writer's* history: a reliable
+reader that falls further behind than that (the recorder on a loaded machine) loses samples, so
+it holds 1 s at 500 Hz (a few hundred kB per publisher), far more than the ~22 ms subscriber
+stalls seen with rclpy (SOLO12_FACTS).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from rclpy.qos import (
 
 CONTROL_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=20,
+    depth=500,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

@@ -61,7 +61,7 @@ STARTUP_REPUBLISH_S = 0.5  # s wall: re-send tick 0 while no controller has answ
 # s wall: once every expected node is in the graph, wait this long before tick 0 so that their
 # endpoints have matched each other too (a tick-0 message sent to an unmatched reader is lost,
 # and the chain would stall on it).
-GRAPH_SETTLE_S = 0.3
+GRAPH_SETTLE_S = 1.0
 SUPERVISION_PERIOD_S = 0.01  # s wall: how often timeouts are checked
 PARAMETER_CALL_TIMEOUT_S = 2.0  # s wall: longest wait for the gait node to accept a change
 LOSS_SEED_OFFSET = 7919  # the loss generator's seed is seed + this (independent of sensor noise)

@@ -47,6 +47,13 @@ def next_domain_id() -> int:
 
 
 @pytest.fixture
+def free_domain_id() -> int:
+    """A fresh ``ROS_DOMAIN_ID`` for a graph started as subprocesses, with no participant in
+    this test process (a context here on the same domain is not needed to drive a launch)."""
+    return next_domain_id()
+
+
+@pytest.fixture
 def ros_context() -> Iterator[Context]:
     """A fresh, initialised ``rclpy.Context`` on a unique ``ROS_DOMAIN_ID``; shut down after."""
     saved = {name: os.environ.get(name) for name in _DDS_VARIABLES}
