@@ -1,8 +1,12 @@
-"""The recorder node: every topic of the graph, raw, into one MCAP file (see :mod:`.bag`).
+"""The recorder node: every topic of the graph into one MCAP file (see :mod:`.bag`).
 
-Subscriptions are *raw* (``raw=True``): the CDR bytes are written as they came off the wire,
-never deserialised, so recording costs little and loses nothing. Without a path the node only
-counts messages (the launcher's summary uses the counts either way).
+Messages are written as CDR, serialised again from the received message (decoded values are
+what is recorded; rclpy leaves CDR padding bytes undefined anyway). Raw subscriptions
+(``raw=True``, no deserialisation) would be cheaper, but with rclpy 7.1.6 / Fast DDS 2.14 from
+PyPI they now and then received nothing at all from one writer for a whole run (seen in about
+half of the multi-process stand runs: no ``joint_commands`` in the recording while the bridge
+got every one); typed subscriptions never showed it. Without a path the node only counts
+messages (the launcher's summary uses the counts either way).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
 
 from solo_msgs_py import topics
 from solo_msgs_py.definitions import message_class
@@ -58,9 +63,8 @@ class RecorderNode(Node):
             self.create_subscription(
                 message_class(spec.type_name),
                 spec.name,
-                lambda data, topic=name: self._on_message(topic, data),
+                lambda msg, topic=name: self._on_message(topic, serialize_message(msg)),
                 qos,
-                raw=True,
             )
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(FLUSH_TIMER_S, self._flush, clock=steady)

@@ -85,11 +85,6 @@ def test_launch_stands_and_records(
     assert counts["/joint_states"] / run["sim_time_s"] >= CONTROL_RATE_HZ
     assert run["commands_accepted"] >= DURATION_S * CONTROL_RATE_HZ  # the bridge got them all
     missing = [topic for topic in SIM_TOPICS if counts[topic] == 0]
-    if missing == ["/joint_commands"] and not single_process:
-        # Known open bug (issue #8 note): in the multi-process stand graph, now and then no
-        # observer (the launcher's monitor, the recorder process) receives the stance node's
-        # joint_commands, although the graph matches them and the bridge receives every one.
-        pytest.xfail("known bug: observers sometimes get no /joint_commands (multi-process)")
     assert not missing, missing
 
     with open(bag, "rb") as f:
