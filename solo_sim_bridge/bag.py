@@ -2,7 +2,7 @@
 
 - one schema per message type, encoding ``ros2msg``, data = the full definition text;
 - one channel per topic (absolute name), message encoding ``cdr``;
-- messages are the raw CDR bytes as they came off the wire (no deserialisation);
+- messages are CDR bytes, written as given (the recorder serialises what it received);
 - log time = the sim time of the message's header stamp (or, for ``rosgraph_msgs/Clock``, its
   ``clock`` field); a message without a stamp gets the latest sim time seen.
 
