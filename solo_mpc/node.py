@@ -93,7 +93,6 @@ class StanceNode(Node):
             self.create_subscription(
                 JointState, topics.SWING_TORQUES.name, self._on_swing, control_qos
             )
-        self.ticks = 0
         self.mpc_failures = 0
         self._last_command: JointState | None = None
 
@@ -211,7 +210,6 @@ class StanceNode(Node):
     def _publish(self, stamp_ns: int, torques: np.ndarray) -> None:
         self._last_command = convert.joint_command_to_msg(stamp_ns, torques)
         self._pub_command.publish(self._last_command)
-        self.ticks += 1
 
 
 def main(args: list[str] | None = None) -> None:

@@ -52,7 +52,6 @@ class NodeSpec:
     name: str
     module: str
     factory: Callable[..., Any]
-    sim_time: bool = True
 
 
 def _bridge_factory(**kw: Any) -> Any:
@@ -85,8 +84,8 @@ def _swing_factory(**kw: Any) -> Any:
     return SwingNode(**kw)
 
 
-RECORDER = NodeSpec(topics.RECORDER_NODE, "solo_sim_bridge.recorder", lambda **kw: None, False)
-BRIDGE = NodeSpec(topics.SIM_BRIDGE_NODE, "solo_sim_bridge.node", _bridge_factory, sim_time=False)
+RECORDER = NodeSpec(topics.RECORDER_NODE, "solo_sim_bridge.recorder", lambda **kw: None)
+BRIDGE = NodeSpec(topics.SIM_BRIDGE_NODE, "solo_sim_bridge.node", _bridge_factory)
 STANCE = NodeSpec(topics.STANCE_NODE, "solo_mpc.node", _stance_factory)
 ESTIMATOR = NodeSpec(topics.ESTIMATOR_NODE, "solo_estimator.node", _estimator_factory)
 GAIT = NodeSpec(topics.GAIT_NODE, "solo_gait.node", _gait_factory)
@@ -442,6 +441,7 @@ def _run_single(
     rclpy.init()
     nodes: list[Any] = []
     recorder = None
+    bridge = None
     status = "completed"
     try:
         recorder = _make_recorder(args)
@@ -466,9 +466,9 @@ def _run_single(
         counts = dict(recorder.counts) if recorder is not None else {}
         if recorder is not None:
             recorder.close()
+        if bridge is not None:
+            bridge._finish()  # writes the summary even when interrupted
         for node in nodes:
-            if node.__class__.__name__ == "SimBridgeNode":
-                node._finish()
             node.destroy_node()
         rclpy.try_shutdown()
     return status, {}, counts

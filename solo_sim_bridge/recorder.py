@@ -52,7 +52,6 @@ class RecorderNode(Node):
         path = self.get_parameter("path").value
         self.writer = BagWriter(path) if path else None
         self.counts: dict[str, int] = {}
-        self.first_receive: dict[str, float] = {}
         self.latest_stamp_ns: int | None = None  # sim time of the last /clock seen
         self._clock_topic = absolute_topic(self.resolve_topic_name(topics.CLOCK.name))
         for spec in topic_specs:
@@ -76,8 +75,6 @@ class RecorderNode(Node):
         self.counts[topic] += 1
         if topic == self._clock_topic:
             self.latest_stamp_ns = stamp_ns_from_cdr(data)
-        if topic not in self.first_receive:
-            self.first_receive[topic] = time.monotonic()
         if self.writer is not None and not self.writer.closed:
             self.writer.write(topic, data, receive_time_ns=time.time_ns())
 
