@@ -54,8 +54,11 @@ _REL_POS_ROW = 0
 _VEL_ROW = 12
 _HEIGHT_ROW = 24
 # Measurement rows whose noise is inflated by the trust (velocities, heights), and their foot.
-_INFLATED_ROWS = np.arange(_VEL_ROW, DIM_Z)
 _FOOT_OF_ROW = np.concatenate([np.repeat(np.arange(N_FEET), 3), np.arange(N_FEET)])
+# Diagonal entries are addressed through ``matrix.flat`` with a stride of n + 1: a basic slice,
+# several times cheaper per tick than the equivalent ``matrix[rows, rows]`` fancy indexing, and
+# in place whatever the matrix layout. ``_INFLATED_DIAGONAL``: R[k, k] for the inflated rows.
+_INFLATED_DIAGONAL = slice(_VEL_ROW * (DIM_Z + 1), None, DIM_Z + 1)
 
 
 def _foot(i: int) -> slice:
@@ -63,13 +66,15 @@ def _foot(i: int) -> slice:
     return slice(6 + 3 * i, 9 + 3 * i)
 
 
-# State indices of the 12 foot coordinates and the foot (0..3) each belongs to.
-_FOOT_STATES = np.arange(6, DIM_X)
+# P[k, k] for the 12 foot coordinates (states 6..17), and the foot (0..3) each belongs to.
+_FOOT_DIAGONAL = slice(6 * (DIM_X + 1), None, DIM_X + 1)
 _FOOT_OF_STATE = np.repeat(np.arange(N_FEET), 3)
-# Flat indices of the dt-dependent entries: F[p_k, v_k], B[p_k, k] and B[v_k, k], k = x, y, z.
-_F_POS_VEL = np.arange(3) * DIM_X + 3 + np.arange(3)
-_B_POS = np.arange(3) * DIM_U + np.arange(3)
-_B_VEL = (3 + np.arange(3)) * DIM_U + np.arange(3)
+# The dt-dependent entries as flat slices: F[p_k, v_k], B[p_k, k] and B[v_k, k], k = x, y, z
+# (each a diagonal of a 3 × 3 block), and the diagonal of Q.
+_F_POS_VEL = slice(3, 3 * DIM_X, DIM_X + 1)
+_B_POS = slice(0, 3 * DIM_U, DIM_U + 1)
+_B_VEL = slice(3 * DIM_U, 6 * DIM_U, DIM_U + 1)
+_Q_DIAGONAL = slice(None, None, DIM_X + 1)
 
 
 def _lu_inverse(matrix: np.ndarray) -> np.ndarray:
@@ -82,7 +87,7 @@ def _lu_inverse(matrix: np.ndarray) -> np.ndarray:
     """
     lu, piv, info = _getrf(matrix)
     if info == 0:
-        inverse, info = _getri(lu, piv)
+        inverse, info = _getri(lu, piv, overwrite_lu=True)  # lu is ours: no copy
     if info != 0:
         raise np.linalg.LinAlgError(f"singular innovation covariance (LAPACK info {info})")
     return inverse
@@ -158,13 +163,25 @@ class BaseKalmanFilter:
         self._B = np.zeros((DIM_X, DIM_U))
         self._Q = np.zeros((DIM_X, DIM_X))
         self._model_dt = 0.0  # s, dt of the cached F, B, Q (0: none yet)
+        cfg = self.config
+        # Process noise densities squared per state (diag Q = these × dt).
+        self._noise_density_sq = np.concatenate(
+            [
+                np.full(3, cfg.position_noise_density**2),
+                np.full(3, cfg.accel_noise_density**2),
+                np.full(3 * N_FEET, cfg.foot_noise_density**2),
+            ]
+        )
         # Measurement buffers reused every update: z (28, 1) and the diagonal R (28, 28). The
         # height measurement and the relative-position noise are constant; update() rewrites
-        # the other rows (filterpy copies z and only reads R).
-        cfg = self.config
+        # the other rows (filterpy copies z and only reads R), through the (4, 3) views below.
         self._z = np.zeros((DIM_Z, 1))
         self._z[_HEIGHT_ROW:, 0] = cfg.ground_height + cfg.foot_radius
+        self._z_rel_pos = self._z[_REL_POS_ROW:_VEL_ROW, 0].reshape(N_FEET, 3)
+        self._z_vel = self._z[_VEL_ROW:_HEIGHT_ROW, 0].reshape(N_FEET, 3)
         self._R = np.diag(np.full(DIM_Z, cfg.foot_position_noise**2))
+        # (ρ, −ρ): the rolling-ball velocity ρ (ω_y, −ω_x) is ω[:, 1::-1] times these.
+        self._roll_factors = np.array([cfg.foot_radius, -cfg.foot_radius])
         # Nominal (trusted) variances of the inflated rows: velocities, then heights.
         self._nominal_var = np.concatenate(
             [
@@ -231,14 +248,10 @@ class BaseKalmanFilter:
         jitters in the last bits, so caching by value would rebuild them every tick anyway).
         filterpy only reads F, B and Q.
         """
-        cfg = self.config
-        self._F.reshape(-1)[_F_POS_VEL] = dt
-        self._B.reshape(-1)[_B_POS] = 0.5 * dt**2
-        self._B.reshape(-1)[_B_VEL] = dt
-        q_diag = self._Q.reshape(-1)[:: DIM_X + 1]
-        q_diag[_P] = cfg.position_noise_density**2 * dt
-        q_diag[_V] = cfg.accel_noise_density**2 * dt
-        q_diag[6:] = cfg.foot_noise_density**2 * dt
+        self._F.flat[_F_POS_VEL] = dt
+        self._B.flat[_B_POS] = 0.5 * dt**2
+        self._B.flat[_B_VEL] = dt
+        self._Q.flat[_Q_DIAGONAL] = self._noise_density_sq * dt
         self._model_dt = dt
 
     def update(
@@ -282,8 +295,10 @@ class BaseKalmanFilter:
     ) -> None:
         """``update`` on validated float arrays (``StateEstimator.step`` checks them once)."""
         cfg = self.config
-        inflation = 1.0 + (1.0 - trust) * cfg.untrusted_inflation  # (4,)
-        z = self._z
+        # Per-foot covariance inflation, in Python floats (the same operations as the (4,)-array
+        # expression 1 + (1 − trust) · inflation; four values do not repay numpy's dispatch).
+        k = cfg.untrusted_inflation
+        inflation = [1.0 + (1.0 - c) * k for c in trust.tolist()]
         # ω × r_i for the four feet as r @ [ω]ₓᵀ (one product instead of np.cross).
         wx, wy, wz = omega.tolist()
         skew_t = np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
@@ -293,26 +308,26 @@ class BaseKalmanFilter:
             # is vertical in the world, so the cross product is two scaled components.
             w_world = (w_feet + omega) @ rot.T
             v_roll = np.zeros((N_FEET, 3))
-            v_roll[:, 0] = w_world[:, 1] * cfg.foot_radius
-            v_roll[:, 1] = -(w_world[:, 0] * cfg.foot_radius)
+            v_roll[:, :2] = w_world[:, 1::-1] * self._roll_factors
             # A rolling stance foot's centre moves with the ball: a known motion of its state.
             self._kf.x[6:, 0] += (trust[:, None] * v_roll * self._last_dt).ravel()
-            z[_VEL_ROW:_HEIGHT_ROW, 0] = (v_roll - vel).ravel()
+            np.subtract(v_roll, vel, out=self._z_vel)
         else:
-            z[_VEL_ROW:_HEIGHT_ROW, 0] = (-vel).ravel()
-        z[_REL_POS_ROW:_VEL_ROW, 0] = (r @ rot.T).ravel()
+            np.negative(vel, out=self._z_vel)
+        np.matmul(r, rot.T, out=self._z_rel_pos)
 
         # A foot that is not (yet, still) firmly in stance may move: grow its state variance.
         # Done here rather than in predict() because the trust arrives with the measurement;
         # F is the identity on the feet, so adding it after the prediction is the same. The
         # increment is a multiple of the identity per foot: only diagonal entries change.
-        extra_foot_var = (inflation - 1.0) * cfg.foot_noise_density**2 * self._last_dt
-        self._kf.P[_FOOT_STATES, _FOOT_STATES] += extra_foot_var[_FOOT_OF_STATE]
+        foot_var = cfg.foot_noise_density**2
+        extra_foot_var = np.array([(f - 1.0) * foot_var * self._last_dt for f in inflation])
+        self._kf.P.flat[_FOOT_DIAGONAL] += extra_foot_var[_FOOT_OF_STATE]
 
         # R is diagonal and only its velocity and height entries depend on the trust: rewrite
         # those in place, inflation of the row's foot times the row's nominal variance.
-        self._R[_INFLATED_ROWS, _INFLATED_ROWS] = inflation[_FOOT_OF_ROW] * self._nominal_var
-        self._kf.update(z, R=self._R, H=self._H)
+        self._R.flat[_INFLATED_DIAGONAL] = np.array(inflation)[_FOOT_OF_ROW] * self._nominal_var
+        self._kf.update(self._z, R=self._R, H=self._H)
 
     @property
     def state(self) -> np.ndarray:

@@ -231,7 +231,8 @@ class StateEstimator:
                 (contact_trust, "contact_trust", (N_FEET,)),
             )
         )
-        if trust.min() < 0.0 or trust.max() > 1.0:
+        trust_values = trust.tolist()  # four floats: min/max in Python beat numpy's reductions
+        if min(trust_values) < 0.0 or max(trust_values) > 1.0:
             raise ValueError(f"contact_trust must lie in [0, 1], got {trust}")
         if self._t is None:
             self._check_plausible(None, quat, gyro, accel, dq)
@@ -257,7 +258,7 @@ class StateEstimator:
         )
         self._t = t
         status = (
-            EstimateStatus.OK if np.any(trust > MIN_STANCE_TRUST) else EstimateStatus.NO_CONTACT
+            EstimateStatus.OK if max(trust_values) > MIN_STANCE_TRUST else EstimateStatus.NO_CONTACT
         )
         self._last = self._make_estimate(t, q, dq, orientation, status)
         return self._last
@@ -293,7 +294,7 @@ class StateEstimator:
             raise SensorRejected(
                 "gyro_body", f"|ω| = {gyro_norm:.4g} rad/s > {cfg.max_gyro_rad_s} rad/s"
             )
-        fastest = float(np.abs(dq).max())
+        fastest = max(map(abs, dq.tolist()))
         if fastest > cfg.max_joint_velocity_rad_s:
             raise SensorRejected(
                 "dq", f"|q̇| = {fastest:.4g} rad/s > {cfg.max_joint_velocity_rad_s} rad/s"
@@ -334,16 +335,26 @@ def contact_trust_from_schedule(
     if stance.shape != (N_FEET,):
         raise ValueError(f"in_stance must have shape ({N_FEET},), got {stance.shape}")
     stance = stance.astype(bool)
-    sp = as_finite_array(stance_progress, "stance_progress", (N_FEET,))
-    wp = as_finite_array(swing_progress, "swing_progress", (N_FEET,))
+    sp, wp = as_finite_arrays(
+        (
+            (stance_progress, "stance_progress", (N_FEET,)),
+            (swing_progress, "swing_progress", (N_FEET,)),
+        )
+    )
     for name, value in (("stance_progress", sp), ("swing_progress", wp)):
-        if np.any((value < 0.0) | (value > 1.0)):
+        values = value.tolist()
+        if min(values) < 0.0 or max(values) > 1.0:
             raise ValueError(f"{name} must lie in [0, 1], got {value}")
     window = as_finite_float(window, "window")
     if not 0.0 < window <= 0.5:
         raise ValueError(f"window must lie in (0, 0.5], got {window}")
-    ramp = np.minimum(np.minimum(sp, 1.0 - sp) / window, 1.0)
-    return np.where(stance, ramp, 0.0)
+    # Four feet in Python floats: np.where(stance, min(min(sp, 1 - sp) / window, 1), 0).
+    return np.array(
+        [
+            min(min(s, 1.0 - s) / window, 1.0) if in_contact else 0.0
+            for in_contact, s in zip(stance.tolist(), sp.tolist(), strict=True)
+        ]
+    )
 
 
 __all__ = [

@@ -49,16 +49,19 @@ class LegKinematics:
 
         The caller validates shape and finiteness; this is an inner-loop function.
         """
+        model, data = self._model, self._data
         self._q[_BASE_DOF_Q:] = q
         self._v[_BASE_DOF_V:] = dq
-        pin.forwardKinematics(self._model, self._data, self._q, self._v)
-        positions = np.empty((N_FEET, 3))
-        velocities = np.empty((N_FEET, 3))
-        angular = np.empty((N_FEET, 3))
-        for i, fid in enumerate(self._frame_ids):
-            # With the base at identity, world == base_link, so this is r_i in base_link.
-            positions[i] = pin.updateFramePlacement(self._model, self._data, fid).translation
-            twist = pin.getFrameVelocity(self._model, self._data, fid, pin.LOCAL_WORLD_ALIGNED)
-            velocities[i] = twist.linear
-            angular[i] = twist.angular
-        return FootKinematics(positions, velocities, angular)
+        pin.forwardKinematics(model, data, self._q, self._v)
+        # With the base at identity, world == base_link, so these are r_i in base_link. One
+        # array per quantity from the per-foot results (row-by-row writes cost more per tick).
+        positions = np.array(
+            [pin.updateFramePlacement(model, data, fid).translation for fid in self._frame_ids]
+        )
+        twists = np.array(  # (4, 6): linear, angular
+            [
+                pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+                for fid in self._frame_ids
+            ]
+        )
+        return FootKinematics(positions, twists[:, :3], twists[:, 3:])

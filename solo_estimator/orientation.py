@@ -99,7 +99,12 @@ def _qlog(q: tuple[float, ...]) -> tuple[float, float, float]:
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of the unit xyzw quaternion ``q`` (maps body to world)."""
-    x, y, z, w = np.asarray(q, dtype=float).tolist()  # Python floats: cheaper scalar arithmetic
+    # Python floats: cheaper scalar arithmetic
+    return _rotation_matrix(*np.asarray(q, dtype=float).tolist())
+
+
+def _rotation_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """``quat_to_matrix`` of the unit quaternion (x, y, z, w) given as floats."""
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -192,31 +197,35 @@ class OrientationFilter:
         # the public ``quat_*`` functions): a dozen (4,)-array operations per tick cost far
         # more in numpy dispatch than in arithmetic.
         cfg = self.config
-        gyro = [float(v) for v in gyro_body]
-        bias = self._bias.tolist()
-        prev = self._gyro_prev.tolist()
-        omega = np.array([g - b for g, b in zip(gyro, bias, strict=True)])  # old bias, rad/s
+        gx, gy, gz = np.asarray(gyro_body, dtype=float).tolist()
+        bx, by, bz = self._bias.tolist()
+        px, py, pz = self._gyro_prev.tolist()
+        omega = np.array([gx - bx, gy - by, gz - bz])  # old bias, rad/s
+        self._gyro_prev = np.array([gx, gy, gz])
         # Trapezoidal rule over [t - dt, t]: the mean of the two gyro samples is second-order
         # accurate, the latest sample alone lags by dt/2 (a few mrad at trot roll rates).
-        omega_mean = [(0.5 * (g + p) - b) * dt for g, p, b in zip(gyro, prev, bias, strict=True)]
-        self._gyro_prev = np.array(gyro)
-        q_pred = _qmul(tuple(self._q.tolist()), _qexp(*omega_mean))
-        mx, my, mz, mw = (float(v) for v in imu_quat_xyzw)
+        step = _qexp(
+            (0.5 * (gx + px) - bx) * dt, (0.5 * (gy + py) - by) * dt, (0.5 * (gz + pz) - bz) * dt
+        )
+        q_pred = _qmul(tuple(self._q.tolist()), step)
+        mx, my, mz, mw = np.asarray(imu_quat_xyzw, dtype=float).tolist()
         m_norm = math.sqrt(mx * mx + my * my + mz * mz + mw * mw)
         q_meas = (mx / m_norm, my / m_norm, mz / m_norm, mw / m_norm)
-        px, py, pz, pw = q_pred
-        residual = _qlog(_qmul((-px, -py, -pz, pw), q_meas))
+        qx, qy, qz, qw = q_pred
+        ex, ey, ez = _qlog(_qmul((-qx, -qy, -qz, qw), q_meas))  # residual, rad
         gain = min(1.0, dt / cfg.correction_time_constant_s)
-        nx, ny, nz, nw = _qmul(q_pred, _qexp(*(gain * e for e in residual)))
+        nx, ny, nz, nw = _qmul(q_pred, _qexp(gain * ex, gain * ey, gain * ez))
         n_norm = math.sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
-        self._q = np.array([nx / n_norm, ny / n_norm, nz / n_norm, nw / n_norm])
+        q_new = (nx / n_norm, ny / n_norm, nz / n_norm, nw / n_norm)
+        self._q = np.array(q_new)
         if cfg.estimate_gyro_bias:
             bias_gain = dt / (cfg.correction_time_constant_s * cfg.gyro_bias_time_constant_s)
             limit = cfg.max_gyro_bias_rad_s
             self._bias = np.array(
                 [
-                    min(max(b - bias_gain * e, -limit), limit)
-                    for b, e in zip(bias, residual, strict=True)
+                    min(max(bx - bias_gain * ex, -limit), limit),
+                    min(max(by - bias_gain * ey, -limit), limit),
+                    min(max(bz - bias_gain * ez, -limit), limit),
                 ]
             )
         if cfg.gyro_lowpass_cutoff_hz > 0.0:
@@ -224,7 +233,11 @@ class OrientationFilter:
             self._omega_filtered = self._omega_filtered + alpha * (omega - self._omega_filtered)
         else:
             self._omega_filtered = omega
-        return self.current()
+        # current(), with the rotation matrix from the floats at hand.
+        rotation = _rotation_matrix(*q_new)
+        return OrientationEstimate(
+            self._q.copy(), rotation, self._omega_filtered.copy(), self._bias.copy()
+        )
 
     def current(self) -> OrientationEstimate:
         """The present estimate, without advancing."""

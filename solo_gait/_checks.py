@@ -49,6 +49,22 @@ def finite_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray
     return arr
 
 
+def finite_arrays(specs: tuple[tuple[object, tuple[int, ...], str], ...]) -> list[np.ndarray]:
+    """``finite_array`` of each ``(value, shape, name)`` in ``specs``, with ONE finiteness test
+    over all of them (a control tick checks several small arrays). On any failure it falls back
+    to the per-argument checks, so the error raised, and the argument it names first, are those
+    of calling ``finite_array`` on each in order."""
+    try:
+        arrays = [np.array(value, dtype=float) for value, _, _ in specs]
+        if all(a.shape == spec[1] for a, spec in zip(arrays, specs, strict=True)) and (
+            np.isfinite(np.concatenate(arrays, axis=None)).all()
+        ):
+            return arrays
+    except Exception:  # whatever it was, the per-argument checks below report it
+        pass
+    return [finite_array(value, shape, name) for value, shape, name in specs]
+
+
 def check_leg_index(value: int, name: str = "leg_index") -> int:
     """``value`` as a leg index 0..3 (FL FR HL HR); ValueError naming ``name`` otherwise."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):

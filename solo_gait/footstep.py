@@ -118,19 +118,29 @@ def predict_base_xy(
     ``velocity_xy`` (2,) is the world-frame velocity now [m/s]; it turns with the yaw rate
     [rad/s] (constant velocity in the heading frame), so the path is a circular arc.
     """
-    angle = yaw_rate * dt
+    xy, yaws = _predict_base_xy_stacked(position_xy, yaw, velocity_xy, yaw_rate, [dt])
+    return xy[0], yaws[0]
+
+
+def _predict_base_xy_stacked(
+    position_xy: np.ndarray, yaw: float, velocity_xy: np.ndarray, yaw_rate: float, dts: list
+) -> tuple[np.ndarray, list[float]]:
+    """``predict_base_xy`` after each of the times ``dts`` [s]: (n, 2) positions [m] and n
+    yaws [rad]. The n arc integrals are stacked into one (n, 2, 2) product, which numpy
+    evaluates as the n separate (2, 2) products (the same values, a fraction of the calls)."""
+    angles = [yaw_rate * dt for dt in dts]
     if abs(yaw_rate) < SMALL_YAW_RATE:
-        displacement = velocity_xy * dt
+        displacement = np.array(dts)[:, None] * velocity_xy
     else:
-        # integral_0^dt R_z(w tau) v dtau
-        integral = (
-            np.array(
-                [[math.sin(angle), math.cos(angle) - 1.0], [1.0 - math.cos(angle), math.sin(angle)]]
-            )
-            / yaw_rate
-        )
-        displacement = integral @ velocity_xy
-    return position_xy + displacement, yaw + angle
+        # integral_0^dt R_z(w tau) v dtau, its entries divided by the rate one by one (the
+        # values of the matrix divided by it); row-major 2 × 2 blocks in one flat list, which
+        # numpy converts faster than nested ones
+        integrals = []
+        for angle in angles:
+            s, c = math.sin(angle), math.cos(angle)
+            integrals += (s / yaw_rate, (c - 1.0) / yaw_rate, (1.0 - c) / yaw_rate, s / yaw_rate)
+        displacement = np.array(integrals).reshape(-1, 2, 2) @ velocity_xy
+    return position_xy + displacement, [yaw + angle for angle in angles]
 
 
 class FootstepPlanner:
@@ -139,7 +149,8 @@ class FootstepPlanner:
     def __init__(self, config: FootstepConfig | None = None) -> None:
         self._config = config if config is not None else FootstepConfig()
         self._hips = np.array(self._config.hip_offsets)
-        self._last: list[np.ndarray | None] = [None] * N_LEGS
+        self._hip_offsets = self._config.hip_offsets  # the same as float tuples
+        self._last: list[tuple[float, float, float] | None] = [None] * N_LEGS
 
     @property
     def config(self) -> FootstepConfig:
@@ -207,17 +218,54 @@ class FootstepPlanner:
         t_td: float,
         h: float,
     ) -> Foothold:
-        """``plan`` on validated inputs (the planner's per-tick path): ``p`` (>= 2,) [m],
-        ``v`` and ``v_cmd`` (>= 2,) [m/s] (only x, y used), the rest as in ``plan``."""
-        cfg = self._config
-        last = self._last[i]
-        if t_td < cfg.lock_time and last is not None:
-            return Foothold(last.copy(), STATUS_LOCKED)
+        """``plan`` on validated inputs: ``p`` (>= 2,) [m], ``v`` and ``v_cmd`` (>= 2,) [m/s]
+        (only x, y used), the rest as in ``plan``."""
+        [(target, status)] = self._targets([i], [t_td], p, yaw, v, v_cmd, wz, t_stance, h)
+        return Foothold(np.array(target), status)
 
-        base_xy, yaw_td = predict_base_xy(p[:2], yaw, v_cmd[:2], wz, t_td)
-        shoulder = base_xy + rot_z(yaw_td) @ self._hips[i]
-        vx, vy = float(v[0]), float(v[1])
-        cx, cy = float(v_cmd[0]), float(v_cmd[1])
+    def _targets(
+        self,
+        legs: list[int],
+        times_to_touchdown: list[float],
+        p: np.ndarray,
+        yaw: float,
+        v: np.ndarray,
+        v_cmd: np.ndarray,
+        wz: float,
+        t_stance: float,
+        h: float,
+    ) -> list[tuple[tuple[float, float, float], str]]:
+        """``_plan`` for several legs at once (the planner's per-tick path): per leg of
+        ``legs``, touching down after the matching ``times_to_touchdown`` [s], the foothold as
+        a float 3-tuple [m] and its status; the other inputs as in ``_plan``."""
+        cfg = self._config
+        results: list = [None] * len(legs)
+        planned = []  # (position in legs, leg, time to touchdown) of the legs not locked
+        for n, (i, t_td) in enumerate(zip(legs, times_to_touchdown, strict=True)):
+            last = self._last[i]
+            if t_td < cfg.lock_time and last is not None:
+                results[n] = (last, STATUS_LOCKED)
+            else:
+                planned.append((n, i, t_td))
+        if not planned:
+            return results
+
+        # Shoulder points at touchdown: the predicted base plus the hip offset rotated by the
+        # predicted yaw, for all the planned legs in stacked (n, 2, 2) products (the values of
+        # the per-leg products, see _predict_base_xy_stacked).
+        base_xy, yaws = _predict_base_xy_stacked(
+            p[:2], yaw, v_cmd[:2], wz, [t_td for _, _, t_td in planned]
+        )
+        rotations, hips = [], []  # rot_z of each predicted yaw, and each leg's hip offset
+        for (_, i, _), yaw_td in zip(planned, yaws, strict=True):
+            c, s = math.cos(yaw_td), math.sin(yaw_td)
+            rotations += (c, -s, s, c)
+            hips += self._hip_offsets[i]
+        hip_offsets = np.array(rotations).reshape(-1, 2, 2) @ np.array(hips).reshape(-1, 2, 1)
+        shoulders = (base_xy + hip_offsets[:, :, 0]).tolist()
+
+        vx, vy = v[:2].tolist()
+        cx, cy = v_cmd[:2].tolist()
         # Scalar arithmetic, the same operations as the former (2,)-array expressions.
         k, half_stance = cfg.feedback_gain, 0.5 * t_stance
         centrifugal = 0.5 * math.sqrt(h / cfg.gravity)
@@ -229,8 +277,9 @@ class FootstepPlanner:
             scale = cfg.max_step_radius / length
             step_x, step_y = step_x * scale, step_y * scale
             status = STATUS_CLIPPED
-        target = np.array(
-            [shoulder[0] + step_x, shoulder[1] + step_y, cfg.ground_height + cfg.foot_radius]
-        )
-        self._last[i] = target
-        return Foothold(target.copy(), status)
+        z = cfg.ground_height + cfg.foot_radius
+        for (n, i, _), (shoulder_x, shoulder_y) in zip(planned, shoulders, strict=True):
+            target = (shoulder_x + step_x, shoulder_y + step_y, z)
+            self._last[i] = target
+            results[n] = (target, status)
+        return results

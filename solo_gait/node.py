@@ -38,9 +38,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
-from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 
+from solo_gait._node_math import foot_positions_base, rotation_and_yaw
 from solo_gait.footstep import FootstepConfig
 from solo_gait.planner import GaitPlanner
 from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
@@ -50,7 +50,6 @@ from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
-from solo_swing.kinematics import all_foot_positions
 
 GAIT_PARAMETERS = (
     "gait",
@@ -267,19 +266,27 @@ class GaitNode(Node):
     def _ramp_command(self, t: float) -> np.ndarray:
         dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
-        step = np.array([self._max_lin_acc, self._max_lin_acc, self._max_yaw_acc]) * dt
-        self._command = self._command + np.clip(self._target_command - self._command, -step, step)
+        # Three components in Python floats: command + clip(target - command, -step, step).
+        steps = (self._max_lin_acc * dt, self._max_lin_acc * dt, self._max_yaw_acc * dt)
+        self._command = np.array(
+            [
+                value + min(max(goal - value, -step), step)
+                for value, goal, step in zip(
+                    self._command.tolist(), self._target_command.tolist(), steps, strict=True
+                )
+            ]
+        )
         return self._command
 
     def _plan(
         self, stamp_ns: int, joints: convert.JointArrays, estimate: convert.OdometryArrays
     ) -> None:
         t = convert.seconds(stamp_ns)
-        rotation = Rotation.from_quat(estimate.orientation_xyzw)
-        R = rotation.as_matrix()
-        yaw = float(rotation.as_euler("ZYX")[0])
+        # scipy's Rotation and solo_swing's all_foot_positions, computed without their
+        # per-call overhead (same values, see _node_math).
+        R, yaw = rotation_and_yaw(estimate.orientation_xyzw)
         v_world = R @ estimate.linear_velocity_body
-        feet_world = estimate.position + all_foot_positions(joints.position) @ R.T
+        feet_world = estimate.position + foot_positions_base(joints.position) @ R.T
         command = self._ramp_command(t)
         if self._recover(t, float(estimate.position[2])):
             command = np.zeros(3)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solo_gait._checks import finite_array, finite_scalar
+from solo_gait._checks import finite_array, finite_arrays, finite_scalar
 from solo_gait.footstep import FootstepConfig, FootstepPlanner, rot_z
 from solo_gait.scheduler import GaitConfig, GaitScheduler, GaitState
 from solo_gait.swing_trajectory import SwingConfig, SwingTrajectory
@@ -36,6 +36,7 @@ N_LEGS = 4
 DEFAULT_HORIZON_STEPS = 16  # MPC horizon length, steps
 DEFAULT_HORIZON_DT = 0.02  # s, MPC horizon step
 _MIN_SWING = 1e-3  # s, shortest swing handed to SwingTrajectory.start
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -73,8 +74,9 @@ class GaitPlanner:
         self._scheduler = GaitScheduler(config)
         self._footsteps = FootstepPlanner(footstep_config)
         self._swings = [SwingTrajectory(swing_config) for _ in range(N_LEGS)]
-        self._was_stance: np.ndarray | None = None
-        self._stance_pos = np.zeros((N_LEGS, 3))
+        self._was_stance: list[bool] | None = None  # per leg, stance at the previous step
+        # m, per leg the latched stance (touchdown) position, world frame
+        self._stance_pos: list[tuple[float, float, float]] = [_ZERO3] * N_LEGS
 
     @property
     def config(self) -> GaitConfig:
@@ -106,70 +108,86 @@ class GaitPlanner:
         ``foot_positions_world`` (4, 3) [m] measured or estimated foot-ball centres.
         """
         t = finite_scalar(t, "t")
-        p_base = finite_array(base_position_world, (3,), "base_position_world")
-        yaw = finite_scalar(base_yaw, "base_yaw")
-        v_base = finite_array(base_velocity_world, (3,), "base_velocity_world")
-        command = finite_array(cmd, (3,), "cmd")
-        feet = finite_array(foot_positions_world, (N_LEGS, 3), "foot_positions_world")
+        try:
+            yaw = finite_scalar(base_yaw, "base_yaw")
+        except ValueError:
+            finite_array(base_position_world, (3,), "base_position_world")  # checked first
+            raise
+        p_base, v_base, command, feet = finite_arrays(
+            (
+                (base_position_world, (3,), "base_position_world"),
+                (base_velocity_world, (3,), "base_velocity_world"),
+                (cmd, (3,), "cmd"),
+                (foot_positions_world, (N_LEGS, 3), "foot_positions_world"),
+            )
+        )
 
         # The inputs are validated once above; the per-leg calls below use the modules'
         # unchecked entry points (same computations as the public, validating methods).
         state = self._scheduler.update(t)
         schedule = self._scheduler.contact_schedule(horizon_steps, horizon_dt)
-        v_cmd = np.array([*(rot_z(yaw) @ command[:2]), 0.0])
+        v_cmd = np.array([*(rot_z(yaw) @ command[:2]).tolist(), 0.0])
         wz = float(command[2])
         height = max(float(p_base[2]) - self._footsteps.config.ground_height, 0.0)
         cfg = self._scheduler.config
 
         if self._was_stance is None:
-            self._was_stance = np.ones(N_LEGS, dtype=bool)
-            self._stance_pos = feet.copy()
+            self._was_stance = [True] * N_LEGS
+            self._stance_pos = [tuple(foot) for foot in feet.tolist()]
 
-        pos = np.zeros((N_LEGS, 3))
-        vel = np.zeros((N_LEGS, 3))
-        acc = np.zeros((N_LEGS, 3))
-        footholds = np.zeros((N_LEGS, 3))
+        # Footholds, planned for all legs in one call: a swinging leg's current touchdown, a
+        # stance leg's next one (time to lift-off + swing; none while held by stand).
         in_stance = state.in_stance.tolist()
-        was_stance = self._was_stance.tolist()
         time_to_switch = state.time_to_switch.tolist()
-        t_stance = state.stance_duration
+        time_to_touchdown = [
+            tts + state.swing_duration if stance else tts
+            for stance, tts in zip(in_stance, time_to_switch, strict=True)
+        ]
+        legs = [i for i in range(N_LEGS) if not in_stance[i] or math.isfinite(time_to_touchdown[i])]
+        planned = self._footsteps._targets(
+            legs,
+            [time_to_touchdown[i] for i in legs],
+            p_base,
+            yaw,
+            v_base,
+            v_cmd,
+            wz,
+            state.stance_duration,
+            height,
+        )
+        targets = {i: target for i, (target, _) in zip(legs, planned, strict=True)}
 
-        def plan(i: int, time_to_touchdown: float) -> np.ndarray:
-            foothold = self._footsteps._plan(
-                i, p_base, yaw, v_base, v_cmd, wz, t_stance, time_to_touchdown, height
-            )
-            return foothold.position
-
-        for i in range(N_LEGS):
-            stance = in_stance[i]
-            if stance and not was_stance[i]:
-                self._stance_pos[i] = feet[i]  # touchdown: latch where the foot landed
+        # Rows of the four legs as float 3-tuples, stacked into (4, 3) arrays at the end.
+        pos, vel, acc, footholds = [], [], [], []
+        for i, (stance, was_stance) in enumerate(zip(in_stance, self._was_stance, strict=True)):
             if stance:
-                pos[i] = self._stance_pos[i]
-                to_next_td = time_to_switch[i] + state.swing_duration
-                if math.isfinite(to_next_td):
-                    footholds[i] = plan(i, to_next_td)
-                else:
-                    footholds[i] = self._stance_pos[i]
+                if not was_stance:
+                    self._stance_pos[i] = tuple(feet[i].tolist())  # touchdown: latch the foot
+                pos.append(self._stance_pos[i])
+                vel.append(_ZERO3)
+                acc.append(_ZERO3)
+                footholds.append(targets.get(i, self._stance_pos[i]))
                 continue
             ttd = time_to_switch[i]
-            target = plan(i, ttd)
+            target = targets[i]
             swing = self._swings[i]
-            if was_stance[i]:
+            if was_stance:
                 swing._start(feet[i], t, max(ttd, _MIN_SWING), target, cfg.swing_height)
             else:
                 swing._update_target(target, t, t + ttd)
-            ref = swing._evaluate(t)
-            pos[i], vel[i], acc[i] = ref.position, ref.velocity, ref.acceleration
-            footholds[i] = swing.target
-        self._was_stance = state.in_stance.copy()
+            position, velocity, acceleration, _ = swing._evaluate_values(t)
+            pos.append(position)
+            vel.append(velocity)
+            acc.append(acceleration)
+            footholds.append(swing._target)
+        self._was_stance = in_stance
         return GaitPlan(
             state=state,
             contact_schedule=schedule,
-            foot_position_ref=pos,
-            foot_velocity_ref=vel,
-            foot_acceleration_ref=acc,
-            footholds=footholds,
+            foot_position_ref=np.array(pos),
+            foot_velocity_ref=np.array(vel),
+            foot_acceleration_ref=np.array(acc),
+            footholds=np.array(footholds),
             base_velocity_cmd_world=v_cmd,
             yaw_rate_cmd=wz,
             status=state.status,

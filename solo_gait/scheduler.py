@@ -237,13 +237,19 @@ def _alignment_shift(current: np.ndarray, target: np.ndarray) -> float:
 def _target_offsets_cached(
     gait: str, beta: float, crab_angle: float, shift: float
 ) -> tuple[float, ...]:
-    return tuple(np.mod(phase_offsets(gait, beta, crab_angle) + shift, 1.0))
+    return tuple(np.mod(phase_offsets(gait, beta, crab_angle) + shift, 1.0).tolist())
 
 
 def _target_offsets(gait: str, beta: float, crab_angle: float, shift: float) -> np.ndarray:
     """(4,) target offsets [cycles] shifted by the alignment ``shift``; cached because the
     horizon prediction asks for the same values many times per tick."""
     return np.array(_target_offsets_cached(gait, beta, crab_angle, shift))
+
+
+def _offsets_at_target(offsets: np.ndarray, cfg: GaitConfig, beta: float, shift: float) -> bool:
+    """True when ``offsets`` (4,) equal the targets of ``cfg`` at duty factor ``beta`` exactly
+    (``np.array_equal``, compared as float tuples: this test runs every tick)."""
+    return tuple(offsets.tolist()) == _target_offsets_cached(cfg.gait, beta, cfg.crab_angle, shift)
 
 
 def _leg_phases(core: _Core) -> np.ndarray:
@@ -348,8 +354,8 @@ class GaitScheduler:
     def _is_settled(core: _Core, cfg: GaitConfig, shift: float) -> bool:
         """True when ``_advance`` keeps the offsets and beta of ``core`` for good (the common
         steady-gait case): both already equal their targets exactly (a moving template)."""
-        return core.beta == float(cfg.duty_factor) and np.array_equal(
-            core.offsets, _target_offsets(cfg.gait, core.beta, cfg.crab_angle, shift)
+        return core.beta == float(cfg.duty_factor) and _offsets_at_target(
+            core.offsets, cfg, core.beta, shift
         )
 
     def _fixed_pattern_schedule(
@@ -365,13 +371,14 @@ class GaitScheduler:
         released at its first stance tick) as cumulative or/and along the horizon.
         """
         rate = dt / cfg.step_period  # cycles per horizon step
-        thetas = np.empty(n_steps)
         theta = core.theta
-        thetas[0] = theta
-        for k in range(1, n_steps):
+        thetas = [theta]
+        for _ in range(1, n_steps):
             theta = (theta + rate) % 1.0  # == float(np.mod(theta + rate, 1.0)) for theta >= 0
-            thetas[k] = theta
-        stance = np.mod(thetas[:, None] - core.offsets, 1.0) < core.beta  # (n_steps, 4)
+            thetas.append(theta)
+        stance = np.mod(np.array(thetas)[:, None] - core.offsets, 1.0) < core.beta  # (n_steps, 4)
+        if cfg.gait != STAND and not any(core.held.tolist()):
+            return stance  # a moving gait with no leg held: no hold to release (most ticks)
         held = np.empty((n_steps, N_LEGS), dtype=bool)
         held[0] = core.held
         if cfg.gait == STAND:
@@ -401,26 +408,28 @@ class GaitScheduler:
     def _advance(core: _Core, dt: float, cfg: GaitConfig, shift: float) -> _Core:
         """Pure integration step of length ``dt`` [s] toward the parameters ``cfg``."""
         period = cfg.step_period
-        offset_rate = min(MAX_OFFSET_CHANGE / cfg.blend_time, OFFSET_RATE_FRACTION / period)
-        duty_rate = min(MAX_DUTY_CHANGE / cfg.blend_time, DUTY_RATE_FRACTION / period)
-        theta = float(np.mod(core.theta + dt / period, 1.0))
-        held = core.held.copy()
+        # Python float arithmetic: the value of float(np.mod(core.theta + dt / period, 1.0)).
+        theta = (core.theta + dt / period) % 1.0
         if cfg.gait == STAND:
             # Hold each leg as soon as it is in stance; offsets and beta stay where they are.
-            phases = np.mod(theta - core.offsets, 1.0)
-            held |= phases < core.beta
+            held = core.held | (np.mod(theta - core.offsets, 1.0) < core.beta)
             return _Core(theta=theta, offsets=core.offsets, beta=core.beta, held=held)
         beta_target = float(cfg.duty_factor)
-        if np.all(held):
+        held_legs = core.held.tolist()
+        if all(held_legs):
             # Standing: nothing depends on the offsets or beta, jump to the targets.
             beta = beta_target
             offsets = _target_offsets(cfg.gait, beta, cfg.crab_angle, shift)
-        elif core.beta == beta_target and np.array_equal(
-            core.offsets, _target_offsets(cfg.gait, beta_target, cfg.crab_angle, shift)
-        ):
+        elif core.beta == beta_target and _offsets_at_target(core.offsets, cfg, beta_target, shift):
             # Settled (the common case): only the global phase moves.
+            if not any(held_legs):
+                # No leg held either (a steady gait): nothing to release, the arrays carry over
+                # (no _Core array is ever modified in place).
+                return _Core(theta=theta, offsets=core.offsets, beta=core.beta, held=core.held)
             beta, offsets = core.beta, core.offsets
         else:
+            offset_rate = min(MAX_OFFSET_CHANGE / cfg.blend_time, OFFSET_RATE_FRACTION / period)
+            duty_rate = min(MAX_DUTY_CHANGE / cfg.blend_time, DUTY_RATE_FRACTION / period)
             step = duty_rate * dt
             # Land exactly on the target once within reach, so "settled" is an exact test.
             beta = (
@@ -439,46 +448,61 @@ class GaitScheduler:
                 beta_velocity = (beta - core.beta) / dt
             else:
                 offset_velocity, beta_velocity = core.offset_velocity, core.beta_velocity
-            phases = np.mod(theta - offsets, 1.0)
-            held &= ~(phases < beta)
+            held = core.held & ~(np.mod(theta - offsets, 1.0) < beta)
             return _Core(theta, offsets, beta, held, offset_velocity, beta_velocity)
-        phases = np.mod(theta - offsets, 1.0)
-        held &= ~(phases < beta)  # release held legs only inside their stance interval
+        # Release held legs only inside their stance interval.
+        held = core.held & ~(np.mod(theta - offsets, 1.0) < beta)
         return _Core(theta=theta, offsets=offsets, beta=beta, held=held)
 
     def _make_state(self, core: _Core, t: float, cfg: GaitConfig) -> GaitState:
         period = cfg.step_period
-        phases = _leg_phases(core)
         beta = core.beta
-        standing = bool(np.all(core.held))
+        held = core.held.tolist()
+        standing = all(held)
         beta_report = 1.0 if standing else beta
-        walking_stance = phases < beta
-        in_stance = core.held | walking_stance
-        swing = ~in_stance
-        swing_progress = np.where(swing, (phases - beta) / max(1.0 - beta, 1e-12), 0.0)
-        stance_progress = np.where(~core.held & walking_stance, phases / beta, 0.0)
         rate = 1.0 / period  # cycles/s, nominal phase rate
-        # Each leg's phase rate and its rate relative to beta at the current blend rates; both
-        # stay >= 0.5/T (module docstring), so the divisions are safe.
-        leg_rate = rate - core.offset_velocity
-        stance_rate = leg_rate - core.beta_velocity
-        time_to_switch = np.where(
-            walking_stance, (beta - phases) / stance_rate, (1.0 - phases) / leg_rate
-        )
-        if cfg.gait == STAND:
-            time_to_switch = np.where(core.held, math.inf, time_to_switch)
-        else:
-            # A held leg is released at its next stance interval, then lifts at phi = beta.
-            wait = np.where(walking_stance, beta - phases, 1.0 - phases + beta) / rate
-            time_to_switch = np.where(core.held, wait, time_to_switch)
+        swing_share = max(1.0 - beta, 1e-12)
+        # Leg by leg in Python floats, with the elementwise operations of the (4,)-array
+        # formulation (np.mod is %, np.where a conditional, np.clip min/max): four legs do not
+        # repay numpy's per-call dispatch.
+        phase, in_stance, swing_progress, stance_progress, time_to_switch = [], [], [], [], []
+        for offset, is_held, offset_velocity in zip(
+            core.offsets.tolist(), held, core.offset_velocity.tolist(), strict=True
+        ):
+            phi = (core.theta - offset) % 1.0
+            walking_stance = phi < beta
+            stance = is_held or walking_stance
+            if is_held:
+                if cfg.gait == STAND:
+                    switch = math.inf
+                else:
+                    # A held leg is released at its next stance interval, then lifts at phi = beta.
+                    switch = ((beta - phi) if walking_stance else (1.0 - phi + beta)) / rate
+            else:
+                # The leg's phase rate and its rate relative to beta at the current blend rates;
+                # both stay >= 0.5/T (module docstring), so the divisions are safe.
+                leg_rate = rate - offset_velocity
+                if walking_stance:
+                    switch = (beta - phi) / (leg_rate - core.beta_velocity)
+                else:
+                    switch = (1.0 - phi) / leg_rate
+            phase.append(phi)
+            in_stance.append(stance)
+            swing_progress.append(0.0 if stance else min(max((phi - beta) / swing_share, 0.0), 1.0))
+            walking = walking_stance and not is_held
+            stance_progress.append(min(max(phi / beta, 0.0), 1.0) if walking else 0.0)
+            time_to_switch.append(switch)
         if standing:
             status = STATUS_STANDING
         else:
-            target = _target_offsets(cfg.gait, beta, cfg.crab_angle, self._shift)
+            target = _target_offsets_cached(cfg.gait, beta, cfg.crab_angle, self._shift)
             settled = (
-                not np.any(core.held)
+                not any(held)
                 and abs(beta - cfg.duty_factor) < ANGLE_TOLERANCE
-                and np.all(np.abs(_wrap_half(target - core.offsets)) < ANGLE_TOLERANCE)
+                and all(
+                    abs((goal - offset + 0.5) % 1.0 - 0.5) < ANGLE_TOLERANCE  # _wrap_half
+                    for goal, offset in zip(target, core.offsets.tolist(), strict=True)
+                )
             )
             status = STATUS_WALKING if settled else STATUS_BLENDING
         return GaitState(
@@ -486,11 +510,11 @@ class GaitScheduler:
             gait=cfg.gait,
             duty_factor=float(beta_report),
             step_period=period,
-            phase=phases,
-            in_stance=in_stance,
-            swing_progress=np.clip(swing_progress, 0.0, 1.0),
-            stance_progress=np.clip(stance_progress, 0.0, 1.0),
-            time_to_switch=time_to_switch,
+            phase=np.array(phase),
+            in_stance=np.array(in_stance),
+            swing_progress=np.array(swing_progress),
+            stance_progress=np.array(stance_progress),
+            time_to_switch=np.array(time_to_switch),
             swing_duration=(1.0 - beta_report) * period,
             stance_duration=beta_report * period,
             status=status,

@@ -36,6 +36,8 @@ After touchdown time the reference holds the target horizontally and continues v
 
 from __future__ import annotations
 
+import itertools
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -121,9 +123,11 @@ _Axis = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
 
 def _axis(coeffs: Sequence[float]) -> _Axis:
     """A polynomial (increasing powers) and its first two derivatives, fitted once per plan."""
-    value = tuple(float(c) for c in coeffs)
-    first = tuple(c * float(k) for k, c in enumerate(value[1:], start=1))
-    second = tuple(c * float(k) for k, c in enumerate(first[1:], start=1))
+    value = tuple(map(float, coeffs))
+    # (c_1 * 1.0, c_2 * 2.0, ...) with map rather than a generator: three fits per swinging
+    # leg and tick.
+    first = tuple(map(operator.mul, value[1:], itertools.count(1.0)))
+    second = tuple(map(operator.mul, first[1:], itertools.count(1.0)))
     return value, first, second
 
 
@@ -137,7 +141,19 @@ def _horner(coeffs: tuple[float, ...], x: float) -> float:
 
 def _eval_axis(axis: _Axis, x: float) -> tuple[float, float, float]:
     """Value, first and second derivative at ``x`` of an ``_axis``."""
-    return _horner(axis[0], x), _horner(axis[1], x), _horner(axis[2], x)
+    value, first, second = axis
+    if len(value) == 6:
+        # A quintic (every axis but the base vertical curve, several times per tick): the
+        # recurrences of _horner written out, the same operations in the same order.
+        c0, c1, c2, c3, c4, c5 = value
+        d0, d1, d2, d3, d4 = first
+        e0, e1, e2, e3 = second
+        return (
+            c0 + (c1 + (c2 + (c3 + (c4 + c5 * x) * x) * x) * x) * x,
+            d0 + (d1 + (d2 + (d3 + d4 * x) * x) * x) * x,
+            e0 + (e1 + (e2 + e3 * x) * x) * x,
+        )
+    return _horner(value, x), _horner(first, x), _horner(second, x)
 
 
 def _quintic_axis(
@@ -153,6 +169,8 @@ def _quintic_axis(
 
 
 _ZERO_AXIS = _axis((0.0,) * 6)
+Vec3 = tuple[float, float, float]
+_ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
 class SwingTrajectory:
@@ -167,7 +185,7 @@ class SwingTrajectory:
         self._base_z = _axis((0.0,) * 7)  # z_b in s and its derivatives
         self._base_z1 = 0.0  # m, z_b at s = 1
         self._t_end = 1.0  # s, current touchdown time
-        self._target = np.zeros(3)
+        self._target = (0.0, 0.0, 0.0)  # m, (x, y, z)
         self._t_xy = 0.0  # s, start of the current horizontal quintic
         self._xy = (_ZERO_AXIS, _ZERO_AXIS)  # x and y quintics in t - t_xy
         self._t_e = 0.0  # s, start of the current vertical correction quintic
@@ -182,7 +200,7 @@ class SwingTrajectory:
     @property
     def target(self) -> np.ndarray:
         """(3,) current target [m], world frame."""
-        return self._target.copy()
+        return np.array(self._target)
 
     def start(
         self,
@@ -223,11 +241,13 @@ class SwingTrajectory:
         self._base_z = _axis(base.tolist())
         self._base_z1 = z1
         self._t_end = t0 + duration
-        self._target = np.array(goal, dtype=float)
+        x0, y0, _ = p0.tolist()
+        gx, gy, gz = np.asarray(goal, dtype=float).tolist()
+        self._target = (gx, gy, gz)
         self._t_xy = t0
         self._xy = (
-            _quintic_axis(float(p0[0]), 0.0, 0.0, float(goal[0]), 0.0, 0.0, duration),
-            _quintic_axis(float(p0[1]), 0.0, 0.0, float(goal[1]), 0.0, 0.0, duration),
+            _quintic_axis(x0, 0.0, 0.0, gx, 0.0, 0.0, duration),
+            _quintic_axis(y0, 0.0, 0.0, gy, 0.0, 0.0, duration),
         )
         self._t_e = t0
         self._e = _ZERO_AXIS
@@ -254,19 +274,19 @@ class SwingTrajectory:
             if touchdown_time is None
             else finite_scalar(touchdown_time, "touchdown_time")
         )
-        return self._update_target(goal, t_now, new_end)
+        return self._update_target(tuple(goal.tolist()), t_now, new_end)
 
-    def _update_target(self, goal: np.ndarray, t_now: float, new_end: float) -> bool:
-        """``update_target`` on validated inputs, after ``start``: ``goal`` (3,) [m], re-plan
-        time ``t_now`` [s], requested touchdown time ``new_end`` [s]."""
+    def _update_target(self, goal: Vec3, t_now: float, new_end: float) -> bool:
+        """``update_target`` on validated inputs, after ``start``: ``goal`` (x, y, z) floats
+        [m], re-plan time ``t_now`` [s], requested touchdown time ``new_end`` [s]."""
         t_now = max(t_now, self._t0)
         min_gap = self._config.min_replan_time
         if self._t_end - t_now < min_gap:
             return False
         new_end = max(new_end, t_now + max(min_gap, MIN_DURATION))
-        gx, gy, gz = float(goal[0]), float(goal[1]), float(goal[2])
-        old = self._target
-        moved = max(abs(gx - old[0]), abs(gy - old[1]), abs(gz - old[2])) > TARGET_TOLERANCE
+        gx, gy, gz = goal
+        ox, oy, oz = self._target
+        moved = max(abs(gx - ox), abs(gy - oy), abs(gz - oz)) > TARGET_TOLERANCE
         retimed = abs(new_end - self._t_end) > TIME_TOLERANCE
         if not (moved or retimed):
             return False
@@ -285,7 +305,7 @@ class SwingTrajectory:
         self._e = _quintic_axis(e, de, dde, gz - zb, v_td - dzb, -ddzb, remaining)
         self._t_e = t_now
         self._t_end = new_end
-        self._target = np.array([gx, gy, gz])
+        self._target = (gx, gy, gz)
         return True
 
     def evaluate(self, t: float) -> SwingReference:
@@ -295,28 +315,28 @@ class SwingTrajectory:
 
     def _evaluate(self, t: float) -> SwingReference:
         """``evaluate`` at a validated time ``t`` [s]."""
+        position, velocity, acceleration, status = self._evaluate_values(t)
+        return SwingReference(
+            np.array(position), np.array(velocity), np.array(acceleration), status
+        )
+
+    def _evaluate_values(self, t: float) -> tuple[Vec3, Vec3, Vec3, str]:
+        """``_evaluate`` as float 3-tuples (position, velocity, acceleration) and the status;
+        the planner's per-tick path, which assembles the four legs into arrays itself."""
         if not self._started:
-            zero = np.zeros(3)
-            return SwingReference(zero, zero.copy(), zero.copy(), STATUS_IDLE)
+            return _ZERO3, _ZERO3, _ZERO3, STATUS_IDLE
         t = max(t, self._t0)
         self._t_last = t
         if t >= self._t_end:
             v_td = self._config.touchdown_velocity
-            pos = self._target.copy()
-            pos[2] += v_td * (t - self._t_end)
-            vel = np.array([0.0, 0.0, v_td])
-            return SwingReference(pos, vel, np.zeros(3), STATUS_DONE)
+            x, y, z = self._target
+            return (x, y, z + v_td * (t - self._t_end)), (0.0, 0.0, v_td), _ZERO3, STATUS_DONE
         tau = t - self._t_xy
         px, vx, ax = _eval_axis(self._xy[0], tau)
         py, vy, ay = _eval_axis(self._xy[1], tau)
         zb, dzb, ddzb = self._base_vertical(t)
         e, de, dde = _eval_axis(self._e, t - self._t_e)
-        return SwingReference(
-            np.array([px, py, zb + e]),
-            np.array([vx, vy, dzb + de]),
-            np.array([ax, ay, ddzb + dde]),
-            STATUS_SWINGING,
-        )
+        return (px, py, zb + e), (vx, vy, dzb + de), (ax, ay, ddzb + dde), STATUS_SWINGING
 
     def _base_vertical(self, t: float) -> tuple[float, float, float]:
         """z_b, dz_b/dt, d2z_b/dt2 [m, m/s, m/s^2] of the base vertical curve at time ``t``."""

@@ -9,11 +9,13 @@ at the control rate with the current configuration and stance mask.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pinocchio as pin
 
 from solo_mpc.convex_mpc import (
+    _FINITE,
     MAX_ABS_ANGULAR_VELOCITY,
     MAX_ABS_LINEAR_VELOCITY,
     MAX_ABS_POSITION,
@@ -21,16 +23,17 @@ from solo_mpc.convex_mpc import (
     ConvexMpc,
     MpcConfig,
     MpcResult,
+    _within,
 )
 from solo_mpc.reference import (
     DEFAULT_MAX_XY_ERROR,
     DEFAULT_MAX_YAW_ERROR,
     DEFAULT_MAX_Z_ERROR,
-    clamp_reference_start,
-    predict_foot_positions,
-    reference_trajectory,
+    _clamp_reference_start,
+    _predict_foot_positions,
+    _reference_trajectory,
 )
-from solo_mpc.stance import StanceTorqueMapper, StanceTorques
+from solo_mpc.stance import StanceTorqueMapper, StanceTorques, check_stance_mask
 from solo_msgs_py.robot import N_JOINTS, TORQUE_LIMIT_NM, load_pinocchio_model
 
 SOLVE_TIME_SLACK = 0.5  # fraction of a control tick tolerated early when deciding to solve
@@ -98,7 +101,7 @@ def quat_xyzw_to_rpy(quat_xyzw: np.ndarray) -> np.ndarray:
     """(3,) ZYX Euler angles [roll, pitch, yaw], rad, of a unit quaternion (x, y, z, w)."""
     rot = pin.Quaternion(np.asarray(quat_xyzw, dtype=float)).normalized().toRotationMatrix()
     roll = np.arctan2(rot[2, 1], rot[2, 2])
-    pitch = np.arcsin(np.clip(-rot[2, 0], -1.0, 1.0))
+    pitch = np.arcsin(min(max(-rot[2, 0], -1.0), 1.0))  # = np.clip, cheaper on one number
     yaw = np.arctan2(rot[1, 0], rot[0, 0])
     return np.array([roll, pitch, yaw])
 
@@ -133,6 +136,57 @@ def _scalar(name: str, value: object) -> float:
     if not np.isfinite(result):
         raise ValueError(f"{name} must be finite, got {result}")
     return result
+
+
+# Fast input checks. update() and torques() run every 2 ms tick, and the named checks above
+# cost a few microseconds per argument, so the common case (float64 arrays of the right shapes,
+# all in bounds) is tested in one go; anything else takes the named checks, which raise on the
+# first bad argument in signature order (or accept what the fast test was too strict for).
+# |x| <= _FINITE holds exactly for finite x (never for NaN or inf): one comparison against a
+# vector of bounds checks finiteness and magnitude together (convex_mpc._within).
+_POSE_SHAPES = ((3,), (4,), (N_JOINTS,))  # base_pos, base_quat_xyzw, q
+_POSE_BOUNDS = np.array([MAX_ABS_POSITION] * 3 + [_FINITE] * (4 + N_JOINTS))
+# base_lin_vel_world, base_ang_vel_world, cmd, footholds_world (4, 3)
+_MOTION_SHAPES = ((3,), (3,), (3,), (N_FEET, 3))
+# bounds of base_lin_vel_world, base_ang_vel_world, cmd, footholds_world - base_pos
+_MOTION_BOUNDS = np.array(
+    [MAX_ABS_LINEAR_VELOCITY] * 3
+    + [MAX_ABS_ANGULAR_VELOCITY] * 3
+    + [MAX_COMMAND_SPEED, MAX_COMMAND_SPEED, MAX_COMMAND_YAW_RATE]
+    + [MAX_FOOTHOLD_DISTANCE] * (3 * N_FEET)
+)
+
+
+def _float_arrays(
+    values: tuple[object, ...], shapes: tuple[tuple[int, ...], ...]
+) -> list[np.ndarray] | None:
+    """``values`` as arrays when each already is a float64 array of its shape, else None."""
+    try:
+        arrays = [np.asarray(value) for value in values]
+    except (TypeError, ValueError, OverflowError):
+        return None
+    for arr, shape in zip(arrays, shapes, strict=True):
+        if arr.dtype != np.float64 or arr.shape != shape:
+            return None
+    return arrays
+
+
+def _pin_configuration_fast(
+    base_pos: object, base_quat_xyzw: object, q: object
+) -> np.ndarray | None:
+    """:meth:`StanceController.pin_configuration` of valid float64 arrays, else None."""
+    arrays = _float_arrays((base_pos, base_quat_xyzw, q), _POSE_SHAPES)
+    if arrays is None:
+        return None
+    q_pin = np.concatenate(arrays)
+    if not _within(q_pin, _POSE_BOUNDS):
+        return None
+    quat = arrays[1]
+    norm = math.sqrt(quat.dot(quat))  # = np.linalg.norm(quat), bit for bit
+    if norm < 0.5:
+        return None
+    q_pin[3:7] /= norm
+    return q_pin
 
 
 class StanceController:
@@ -180,6 +234,7 @@ class StanceController:
             self.stand_mpc.reset()
         self._last_solve_t: float | None = None
         self._last_update: StanceUpdate | None = None
+        self._held_update: StanceUpdate | None = None
         self._desired_pos: np.ndarray | None = None  # (3,) world, m
         self._desired_yaw = 0.0  # rad
 
@@ -195,6 +250,9 @@ class StanceController:
         base_pos: np.ndarray, base_quat_xyzw: np.ndarray, q: np.ndarray
     ) -> np.ndarray:
         """pinocchio q (19,) from base position (3,) world m, quaternion (x y z w), joints (12,)."""
+        q_pin = _pin_configuration_fast(base_pos, base_quat_xyzw, q)
+        if q_pin is not None:
+            return q_pin
         base_pos = _vec("base_pos", base_pos, 3, MAX_ABS_POSITION)
         quat = _vec("base_quat_xyzw", base_quat_xyzw, 4)
         norm = np.linalg.norm(quat)
@@ -224,6 +282,78 @@ class StanceController:
         footholds_world: (4, 3) next planned foothold of each foot, world m (foot centre).
         cmd: (vx, vy, wz) heading-frame m/s, m/s, rad/s. body_height: m.
         """
+        args = (
+            t, base_pos, base_quat_xyzw, base_lin_vel_world, base_ang_vel_world, q,
+            contact_schedule, footholds_world, cmd, body_height,
+        )  # fmt: skip
+        checked = self._update_inputs_fast(*args)
+        if checked is None:
+            checked = self._update_inputs(*args)
+        t, q_pin, lin_vel, ang_vel, contact, footholds, cmd, body_height = checked
+
+        last = self._last_update
+        if last is not None and self._last_solve_t is not None:
+            elapsed = t - self._last_solve_t
+            period = self.config.solve_period_s
+            if 0.0 <= elapsed < period - SOLVE_TIME_SLACK * self.config.control_dt:
+                return self._held_update
+            if elapsed < 0.0:  # time went backwards (sim reset): start over
+                self.reset()
+        return self._solve(t, q_pin, lin_vel, ang_vel, contact, footholds, cmd, body_height)
+
+    def _update_inputs_fast(
+        self,
+        t: object,
+        base_pos: object,
+        base_quat_xyzw: object,
+        base_lin_vel_world: object,
+        base_ang_vel_world: object,
+        q: object,
+        contact_schedule: object,
+        footholds_world: object,
+        cmd: object,
+        body_height: object,
+    ) -> tuple | None:
+        """The result of :meth:`_update_inputs` when every input is valid and plain (floats,
+        float64 arrays), in one combined test; else None."""
+        if not (isinstance(t, float) and isinstance(body_height, float)):
+            return None
+        if not (math.isfinite(t) and 0.0 < body_height <= MAX_ABS_POSITION):
+            return None
+        q_pin = _pin_configuration_fast(base_pos, base_quat_xyzw, q)
+        motion = _float_arrays(
+            (base_lin_vel_world, base_ang_vel_world, cmd, footholds_world), _MOTION_SHAPES
+        )
+        if q_pin is None or motion is None:
+            return None
+        lin_vel, ang_vel, cmd_arr, footholds = motion
+        # Footholds become lever arms about the CoM: bounded relative to base_pos.
+        lever = (footholds - q_pin[:3]).ravel()
+        if not _within(np.concatenate([lin_vel, ang_vel, cmd_arr, lever]), _MOTION_BOUNDS):
+            return None
+        try:
+            contact = np.asarray(contact_schedule)
+        except (TypeError, ValueError):
+            return None
+        if contact.shape != (self.mpc_config.horizon_steps, N_FEET):
+            return None
+        return float(t), q_pin, lin_vel, ang_vel, contact, footholds, cmd_arr, float(body_height)
+
+    def _update_inputs(
+        self,
+        t: object,
+        base_pos: object,
+        base_quat_xyzw: object,
+        base_lin_vel_world: object,
+        base_ang_vel_world: object,
+        q: object,
+        contact_schedule: object,
+        footholds_world: object,
+        cmd: object,
+        body_height: object,
+    ) -> tuple:
+        """The inputs of :meth:`update` checked one by one; ``ValueError`` naming the first bad
+        one. (t, q_pin, lin_vel, ang_vel, contact, footholds, cmd, body_height)."""
         t = _scalar("t", t)
         q_pin = self.pin_configuration(base_pos, base_quat_xyzw, q)
         lin_vel = _vec("base_lin_vel_world", base_lin_vel_world, 3, MAX_ABS_LINEAR_VELOCITY)
@@ -255,16 +385,7 @@ class StanceController:
             raise ValueError(
                 f"footholds_world must be within {MAX_FOOTHOLD_DISTANCE:g} m of base_pos per axis"
             )
-
-        last = self._last_update
-        if last is not None and self._last_solve_t is not None:
-            elapsed = t - self._last_solve_t
-            period = self.config.solve_period_s
-            if 0.0 <= elapsed < period - SOLVE_TIME_SLACK * self.config.control_dt:
-                return StanceUpdate(last.forces, last.mpc, False, last.x_ref)
-            if elapsed < 0.0:  # time went backwards (sim reset): start over
-                self.reset()
-        return self._solve(t, q_pin, lin_vel, ang_vel, contact, footholds, cmd, body_height)
+        return t, q_pin, lin_vel, ang_vel, contact, footholds, cmd, body_height
 
     def _solve(
         self,
@@ -296,29 +417,34 @@ class StanceController:
             self._desired_pos[1] += dt * (s * cmd[0] + c * cmd[1])
             self._desired_yaw += cmd[2] * dt
         self._desired_pos[2] = body_height
-        p_start, yaw_start = clamp_reference_start(
-            x0, self._desired_pos, self._desired_yaw, body_height,
-            cfg.max_xy_error, cfg.max_z_error, cfg.max_yaw_error,
-        )  # fmt: skip
+        # The inputs are validated (update), so the reference helpers run unchecked.
+        limits = (cfg.max_xy_error, cfg.max_z_error, cfg.max_yaw_error)
+        p_start, yaw_start = _clamp_reference_start(
+            x0, self._desired_pos, float(self._desired_yaw), body_height, *limits
+        )
         self._desired_pos, self._desired_yaw = p_start.copy(), yaw_start
         self._desired_pos[2] = body_height
-        x_ref = reference_trajectory(
-            x0, cmd[:2], cmd[2], mpc_cfg.horizon_steps, mpc_cfg.dt, body_height,
-            start_position=p_start, start_yaw=yaw_start,
-            max_xy_error=cfg.max_xy_error, max_z_error=cfg.max_z_error,
-            max_yaw_error=cfg.max_yaw_error,
-        )  # fmt: skip
+        # = reference_trajectory(x0, cmd[:2], cmd[2], ..., start_position=p_start,
+        # start_yaw=yaw_start), which clamps its start once more (a no-op up to rounding).
+        ref_start, ref_yaw = _clamp_reference_start(x0, p_start, yaw_start, body_height, *limits)
+        x_ref = _reference_trajectory(
+            ref_start, ref_yaw, cmd[:2], float(cmd[2]), mpc_cfg.horizon_steps, float(mpc_cfg.dt)
+        )
 
         # Lever arms about the CoM: the CoM offset from the base origin is held constant
         # over the horizon, so the base position's dynamics equal the CoM's.
         com_offset = pin.centerOfMass(self.model, self._data, q_pin) - q_pin[:3]
-        feet_now = self.mapper.foot_positions(q_pin)
+        feet_now = self.mapper._foot_positions_unchecked(q_pin)
         base_path = np.vstack([q_pin[:3], x_ref[:-1, 3:6]])  # (K,3) base position at step k
-        r_feet = predict_foot_positions(feet_now, footholds, contact, base_path + com_offset)
+        r_feet = _predict_foot_positions(
+            feet_now, footholds, contact.astype(bool, copy=False), base_path + com_offset
+        )
         mpc = self.stand_mpc if self.stand_mpc is not None and contact.all() else self.mpc
         result = mpc.solve(x0, x_ref, r_feet, contact)
         self._last_solve_t = t
         self._last_update = StanceUpdate(result.forces, result, True, x_ref)
+        # What update() returns until the next solve (immutable: built once, not per tick).
+        self._held_update = StanceUpdate(result.forces, result, False, x_ref)
         return self._last_update
 
     def torques(
@@ -333,4 +459,6 @@ class StanceController:
         q: (12,) rad. base_pos: (3,) world m. base_quat_xyzw: (4,). stance_mask: (4,) bool.
         """
         q_pin = self.pin_configuration(base_pos, base_quat_xyzw, q)
-        return self.mapper.torques(q_pin, self.forces, stance_mask)
+        mask = check_stance_mask(stance_mask)
+        # The held forces are the MPC's own (4, 3) finite output: no re-check per tick.
+        return self.mapper._torques_unchecked(q_pin, self.forces, mask)

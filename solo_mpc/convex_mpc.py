@@ -255,6 +255,16 @@ def _as_finite(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
     return arr
 
 
+_FINITE = float(np.finfo(float).max)  # |x| <= _FINITE exactly for finite x
+
+
+def _within(values: np.ndarray, bounds: np.ndarray | float) -> bool:
+    """True when every ``|value| <= bound`` (broadcast); False for NaN, and for inf when the
+    bounds are finite (cap them at ``_FINITE``). The fast-path input test of the per-tick
+    calls: np.count_nonzero has no Python-level wrapper, unlike ``.all()`` (~1 us)."""
+    return np.count_nonzero(np.abs(values) <= bounds) == values.size
+
+
 def _state_bounds() -> np.ndarray:
     """(12,) largest accepted |entry| of a state, module doc order (SI units)."""
     return np.repeat(
@@ -596,31 +606,10 @@ class ConvexMpc:
         Yaw of step 0 is x0's, of step k ≥ 1 the reference yaw x_ref[k-1].
         """
         cfg, k = self.config, self._k
-        x0 = _real_array("x0", x0)
-        if x0.shape == (N_STATE + 1,):
-            if not np.isclose(x0[-1], _GRAVITY_STATE_VALUE):
-                raise ValueError(f"x0[12] (gravity state) must be 1, got {x0[-1]!r}")
-            x0 = x0[:N_STATE]
-        x0 = _as_finite("x0", x0, (N_STATE,))
-        x_ref = _as_finite("x_ref", x_ref, (k, N_STATE))
-        feet = _real_array("foot_positions", foot_positions)
-        if feet.shape == (N_FEET, 3):
-            feet = np.broadcast_to(feet, (k, N_FEET, 3))
-        feet = _as_finite("foot_positions", feet, (k, N_FEET, 3))
-        state_bounds = _state_bounds()
-        _check_magnitude("x0", x0, state_bounds)
-        _check_magnitude("x_ref", x_ref, state_bounds)
-        _check_magnitude("foot_positions", feet, MAX_ABS_FOOT_OFFSET)
-        try:
-            contact_arr = np.asarray(contact)
-        except (TypeError, ValueError) as exc:  # ragged lists
-            raise ValueError(f"contact must be a ({k}, {N_FEET}) bool array") from exc
-        if contact_arr.shape != (k, N_FEET):
-            raise ValueError(f"contact must have shape {(k, N_FEET)}, got {contact_arr.shape}")
-        if contact_arr.dtype != bool:
-            if contact_arr.dtype.kind not in "iuf" or not np.all(np.isin(contact_arr, (0, 1))):
-                raise ValueError("contact must be boolean (or 0/1)")
-            contact_arr = contact_arr.astype(bool)
+        checked = self._solve_inputs_fast(x0, x_ref, foot_positions, contact)
+        if checked is None:
+            checked = self._solve_inputs(x0, x_ref, foot_positions, contact)
+        x0, x_ref, feet, contact_arr = checked
 
         start = time.perf_counter()
         if self._solver_broken:  # a refused update earlier: start from a fresh problem
@@ -687,6 +676,62 @@ class ConvexMpc:
             solve_time_s=elapsed,
             iterations=iterations,
         )
+
+    def _solve_inputs_fast(
+        self, x0: object, x_ref: object, foot_positions: object, contact: object
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """The result of :meth:`_solve_inputs` when x0 (12,), x_ref (K, 12) and
+        foot_positions (K, 4, 3) already are float64 arrays within the bounds and contact is
+        a (K, 4) bool array (the stance controller's case), in one test per array; else None."""
+        k = self._k
+        shapes = ((N_STATE,), (k, N_STATE), (k, N_FEET, 3), (k, N_FEET))
+        for arr, shape, dtype in zip(
+            (x0, x_ref, foot_positions, contact), shapes, (float, float, float, bool), strict=True
+        ):
+            if not (isinstance(arr, np.ndarray) and arr.dtype == dtype and arr.shape == shape):
+                return None
+        # |entry| <= bound, the bound capped at the largest float: False for NaN and inf too.
+        state_bounds = np.minimum(_state_bounds(), _FINITE)
+        if not (
+            _within(x0, state_bounds)
+            and _within(x_ref, state_bounds)
+            and _within(foot_positions, min(MAX_ABS_FOOT_OFFSET, _FINITE))
+        ):
+            return None
+        return x0, x_ref, foot_positions, contact
+
+    def _solve_inputs(
+        self, x0: object, x_ref: object, foot_positions: object, contact: object
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(x0 (12,), x_ref, foot positions (K, 4, 3), contact (K, 4) bool) of :meth:`solve`,
+        checked one by one; ``ValueError`` naming the first bad argument."""
+        k = self._k
+        x0 = _real_array("x0", x0)
+        if x0.shape == (N_STATE + 1,):
+            if not np.isclose(x0[-1], _GRAVITY_STATE_VALUE):
+                raise ValueError(f"x0[12] (gravity state) must be 1, got {x0[-1]!r}")
+            x0 = x0[:N_STATE]
+        x0 = _as_finite("x0", x0, (N_STATE,))
+        x_ref = _as_finite("x_ref", x_ref, (k, N_STATE))
+        feet = _real_array("foot_positions", foot_positions)
+        if feet.shape == (N_FEET, 3):
+            feet = np.broadcast_to(feet, (k, N_FEET, 3))
+        feet = _as_finite("foot_positions", feet, (k, N_FEET, 3))
+        state_bounds = _state_bounds()
+        _check_magnitude("x0", x0, state_bounds)
+        _check_magnitude("x_ref", x_ref, state_bounds)
+        _check_magnitude("foot_positions", feet, MAX_ABS_FOOT_OFFSET)
+        try:
+            contact_arr = np.asarray(contact)
+        except (TypeError, ValueError) as exc:  # ragged lists
+            raise ValueError(f"contact must be a ({k}, {N_FEET}) bool array") from exc
+        if contact_arr.shape != (k, N_FEET):
+            raise ValueError(f"contact must have shape {(k, N_FEET)}, got {contact_arr.shape}")
+        if contact_arr.dtype != bool:
+            if contact_arr.dtype.kind not in "iuf" or not np.all(np.isin(contact_arr, (0, 1))):
+                raise ValueError("contact must be boolean (or 0/1)")
+            contact_arr = contact_arr.astype(bool)
+        return x0, x_ref, feet, contact_arr
 
     def _fallback(self, contact: np.ndarray) -> tuple[np.ndarray, str]:
         """Previous horizon shifted by one step if it matches the schedule, else static."""

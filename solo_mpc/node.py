@@ -23,7 +23,6 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, JointState
 
 from solo_mpc.controller import StanceController, StanceControllerConfig
@@ -40,6 +39,7 @@ from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CONTROL_QOS
 from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
+from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
 
@@ -152,7 +152,7 @@ class StanceNode(Node):
         plan = inputs["plan"]
         swing_torques, swing_mask = inputs["swing"]
         t = convert.seconds(stamp_ns)
-        R = Rotation.from_quat(estimate.orientation_xyzw).as_matrix()
+        R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
         started = time.perf_counter()
         try:
             update = self.stance.update(
@@ -200,7 +200,8 @@ class StanceNode(Node):
                 )
             )
         )
-        self._publish(stamp_ns, np.clip(torques, -TORQUE_LIMIT_NM, TORQUE_LIMIT_NM))
+        # Same values as np.clip, without its Python wrapper (a few us per call).
+        self._publish(stamp_ns, np.minimum(np.maximum(torques, -TORQUE_LIMIT_NM), TORQUE_LIMIT_NM))
 
     def _fallback(self, joints, estimate, plan) -> np.ndarray:
         return self.standing.torques(

@@ -6,6 +6,8 @@ angular velocity (rad/s), linear velocity (m/s)], all in the world frame.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from solo_mpc.convex_mpc import N_FEET, N_STATE
@@ -48,24 +50,44 @@ def clamp_reference_start(
     ):
         if not np.isfinite(value) or value < 0.0:
             raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    if start_position is not None:
+        start_position = _finite("start_position", start_position, (3,))
+    if start_yaw is not None:
+        start_yaw = float(_finite("start_yaw", start_yaw, ()))
+    return _clamp_reference_start(
+        x0, start_position, start_yaw, body_height, max_xy_error, max_z_error, max_yaw_error
+    )
+
+
+def _clamp_reference_start(
+    x0: np.ndarray,
+    start_position: np.ndarray | None,
+    start_yaw: float | None,
+    body_height: float,
+    max_xy_error: float,
+    max_z_error: float,
+    max_yaw_error: float,
+) -> tuple[np.ndarray, float]:
+    """:func:`clamp_reference_start` on validated inputs (``start_yaw`` a float or None)."""
     pos_est = x0[3:6]
     if start_position is None:
         target = np.array([pos_est[0], pos_est[1], float(body_height)])
     else:
-        target = _finite("start_position", start_position, (3,)).copy()
+        target = start_position.copy()
     err_xy = target[:2] - pos_est[:2]
-    norm_xy = float(np.linalg.norm(err_xy))
+    norm_xy = math.sqrt(err_xy.dot(err_xy))  # = np.linalg.norm(err_xy), bit for bit
     if norm_xy > max_xy_error:
         err_xy *= max_xy_error / norm_xy
     p_start = np.empty(3)
     p_start[:2] = pos_est[:2] + err_xy
-    p_start[2] = pos_est[2] + np.clip(target[2] - pos_est[2], -max_z_error, max_z_error)
+    # min/max: np.clip on one number (these are finite) costs more than the rest together.
+    p_start[2] = pos_est[2] + min(max(target[2] - pos_est[2], -max_z_error), max_z_error)
     yaw_est = float(x0[2])
     if start_yaw is None:
         return p_start, yaw_est
-    yaw_err = float(_finite("start_yaw", start_yaw, ())) - yaw_est
+    yaw_err = start_yaw - yaw_est
     yaw_err = (yaw_err + np.pi) % (2.0 * np.pi) - np.pi  # shortest way round
-    return p_start, yaw_est + float(np.clip(yaw_err, -max_yaw_error, max_yaw_error))
+    return p_start, yaw_est + float(min(max(yaw_err, -max_yaw_error), max_yaw_error))
 
 
 def reference_trajectory(
@@ -106,6 +128,19 @@ def reference_trajectory(
     p_start, yaw_start = clamp_reference_start(
         x0, start_position, start_yaw, height, max_xy_error, max_z_error, max_yaw_error
     )
+    return _reference_trajectory(p_start, yaw_start, v_cmd, wz, horizon_steps, dt)
+
+
+def _reference_trajectory(
+    p_start: np.ndarray,
+    yaw_start: float,
+    v_cmd: np.ndarray,
+    wz: float,
+    horizon_steps: int,
+    dt: float,
+) -> np.ndarray:
+    """:func:`reference_trajectory` from its clamped start pose, on validated inputs
+    (``v_cmd`` a (2,) float array, ``wz`` and ``dt`` floats)."""
     k = np.arange(1, horizon_steps + 1)
     yaw = yaw_start + wz * dt * k
     yaw_mid = yaw - 0.5 * wz * dt
@@ -147,22 +182,38 @@ def predict_foot_positions(
     contact = contact.astype(bool)
     k = contact.shape[0]
     com_world = _finite("com_world", com_world, (k, 3))
+    return _predict_foot_positions(feet_world, footholds_world, contact, com_world)
 
+
+def _predict_foot_positions(
+    feet_world: np.ndarray,
+    footholds_world: np.ndarray,
+    contact: np.ndarray,
+    com_world: np.ndarray,
+) -> np.ndarray:
+    """:func:`predict_foot_positions` on validated inputs (``contact`` (K, 4) bool)."""
+    k = contact.shape[0]
     positions = np.empty((k, N_FEET, 3))
+    schedule = contact.tolist()  # plain bools: the loop below tests every (step, foot)
     for foot in range(N_FEET):
         current = feet_world[foot]
+        since = 0  # first step at `current`; rows are written once per change, not per step
         first_touchdown: int | None = None
         for step in range(k):
-            in_stance = contact[step, foot]
-            was_stance = contact[step - 1, foot] if step > 0 else in_stance
+            in_stance = schedule[step][foot]
+            was_stance = schedule[step - 1][foot] if step > 0 else in_stance
+            new = None
             if in_stance and not was_stance:  # touchdown
                 if first_touchdown is None:
                     first_touchdown = step
-                    current = footholds_world[foot]
+                    new = footholds_world[foot]
                 else:
                     shift = com_world[step] - com_world[first_touchdown]
-                    current = footholds_world[foot] + np.array([shift[0], shift[1], 0.0])
+                    new = footholds_world[foot] + np.array([shift[0], shift[1], 0.0])
             elif not in_stance and (step == 0 or was_stance) and first_touchdown is None:
-                current = footholds_world[foot]  # first swing: heading for the foothold
-            positions[step, foot] = current
+                new = footholds_world[foot]  # first swing: heading for the foothold
+            if new is not None:
+                positions[since:step, foot] = current
+                current, since = new, step
+        positions[since:, foot] = current
     return positions - com_world[:, None, :]

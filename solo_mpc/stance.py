@@ -21,6 +21,7 @@ equilibrium (checked against pinocchio ABA in the tests).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -65,10 +66,21 @@ class StanceTorqueMapper:
         self.torque_limit = float(torque_limit)
         self.gravity_compensation = bool(gravity_compensation)
         self._foot_ids = [self.model.getFrameId(name) for name in FOOT_NAMES]
+        # Per leg: its Jacobian columns in the floating model and its joints in (12,).
+        self._leg_columns = [
+            slice(BASE_DOF + JOINTS_PER_LEG * leg, BASE_DOF + JOINTS_PER_LEG * (leg + 1))
+            for leg in range(N_FEET)
+        ]
+        self._leg_joints = [
+            slice(JOINTS_PER_LEG * leg, JOINTS_PER_LEG * (leg + 1)) for leg in range(N_FEET)
+        ]
 
     def foot_positions(self, q_pin: np.ndarray) -> np.ndarray:
         """(4, 3) foot ball centres in the world frame, m, for pinocchio q (19,)."""
-        q_pin = self._check_q(q_pin)
+        return self._foot_positions_unchecked(self._check_q(q_pin))
+
+    def _foot_positions_unchecked(self, q_pin: np.ndarray) -> np.ndarray:
+        """:meth:`foot_positions` of a validated ``q_pin``."""
         pin.framesForwardKinematics(self.model, self.data, q_pin)
         return np.array([self.data.oMf[fid].translation for fid in self._foot_ids])
 
@@ -82,13 +94,14 @@ class StanceTorqueMapper:
         """
         q_pin = self._check_q(q_pin)
         forces = np.asarray(forces_world, dtype=float)
-        if forces.shape != (N_FEET, 3) or not np.all(np.isfinite(forces)):
+        if forces.shape != (N_FEET, 3) or not np.isfinite(forces).all():
             raise ValueError(f"forces_world must be finite with shape (4, 3), got {forces.shape}")
-        mask = np.asarray(stance_mask)
-        if mask.shape != (N_FEET,):
-            raise ValueError(f"stance_mask must have shape (4,), got {mask.shape}")
-        mask = mask.astype(bool)
+        return self._torques_unchecked(q_pin, forces, check_stance_mask(stance_mask))
 
+    def _torques_unchecked(
+        self, q_pin: np.ndarray, forces: np.ndarray, mask: np.ndarray
+    ) -> StanceTorques:
+        """:meth:`torques` on validated inputs (``mask`` a (4,) bool array)."""
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q_pin)
         pin.updateFramePlacements(model, data)
@@ -98,15 +111,15 @@ class StanceTorqueMapper:
             else np.zeros(model.nv - BASE_DOF)
         )
         tau = np.zeros(model.nv - BASE_DOF)
-        for leg, fid in enumerate(self._foot_ids):
-            if not mask[leg]:
+        for leg, in_stance in enumerate(mask.tolist()):
+            if not in_stance:
                 continue
-            cols = slice(BASE_DOF + JOINTS_PER_LEG * leg, BASE_DOF + JOINTS_PER_LEG * (leg + 1))
-            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, cols]
-            joints = slice(JOINTS_PER_LEG * leg, JOINTS_PER_LEG * (leg + 1))
-            tau[joints] = gravity[joints] - jac.T @ forces[leg]
-        clipped_tau = np.clip(tau, -self.torque_limit, self.torque_limit)
-        clipped = bool(np.any(clipped_tau != tau))
+            cols, joints = self._leg_columns[leg], self._leg_joints[leg]
+            jac = pin.getFrameJacobian(model, data, self._foot_ids[leg], pin.LOCAL_WORLD_ALIGNED)
+            tau[joints] = gravity[joints] - jac[:3, cols].T @ forces[leg]
+        # np.minimum/np.maximum: np.clip's Python wrapper costs more than the clip itself.
+        clipped_tau = np.minimum(np.maximum(tau, -self.torque_limit), self.torque_limit)
+        clipped = np.count_nonzero(clipped_tau != tau) > 0
         return StanceTorques(
             tau=clipped_tau,
             tau_unclipped=tau,
@@ -117,9 +130,18 @@ class StanceTorqueMapper:
     @staticmethod
     def _check_q(q_pin: np.ndarray) -> np.ndarray:
         q_pin = np.asarray(q_pin, dtype=float)
-        if q_pin.shape != (NQ,) or not np.all(np.isfinite(q_pin)):
+        if q_pin.shape != (NQ,) or not np.isfinite(q_pin).all():
             raise ValueError(f"q_pin must be finite with shape (19,), got {q_pin.shape}")
-        quat_norm = np.linalg.norm(q_pin[3:7])
+        quat = q_pin[3:7]
+        quat_norm = math.sqrt(quat.dot(quat))  # = np.linalg.norm(quat), bit for bit
         if abs(quat_norm - 1.0) > QUAT_NORM_TOLERANCE:
             raise ValueError(f"q_pin quaternion must be unit, norm is {quat_norm:.6f}")
         return q_pin
+
+
+def check_stance_mask(stance_mask: object) -> np.ndarray:
+    """``stance_mask`` as a (4,) bool array; ``ValueError`` if it is not (4,)."""
+    mask = np.asarray(stance_mask)
+    if mask.shape != (N_FEET,):
+        raise ValueError(f"stance_mask must have shape (4,), got {mask.shape}")
+    return mask.astype(bool)

@@ -7,6 +7,7 @@ Time is carried as integer nanoseconds of sim time (``stamp_ns``) so that stamps
 
 from __future__ import annotations
 
+import array
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -25,6 +26,8 @@ NS_PER_S = 1_000_000_000
 # stamp would wrap silently in DDS serialisation.
 MAX_STAMP_NS = 2**31 * NS_PER_S - 1
 _REAL_KINDS = "biuf"  # numpy dtype kinds of real numbers: bool, int, unsigned int, float
+_FLOAT64 = np.dtype(np.float64)  # native byte order: a big-endian '>f8' does not compare equal
+_SUM_CHECK_MAX = 64  # values: up to this many, a Python sum checks finiteness fastest
 _PREVIEW_CHARS = 80  # characters of an offending value quoted in an error message
 
 
@@ -77,8 +80,14 @@ def _check_stamp(stamp_ns: object) -> int:
 
 def time_msg(stamp_ns: int) -> Time:
     """``builtin_interfaces/Time`` of a nanosecond stamp (int or numpy integer, >= 0, int32 s)."""
-    stamp_ns = _check_stamp(stamp_ns)
-    return Time(sec=stamp_ns // NS_PER_S, nanosec=stamp_ns % NS_PER_S)
+    sec, nanosec = divmod(_check_stamp(stamp_ns), NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def _set_stamp(stamp: Time, stamp_ns: int) -> None:
+    """Write a nanosecond stamp (checked as by :func:`time_msg`) into the ``Time`` of a new
+    message: cheaper than building another ``Time`` to replace it."""
+    stamp.sec, stamp.nanosec = divmod(_check_stamp(stamp_ns), NS_PER_S)
 
 
 def stamp_ns_of(stamp: Time) -> int:
@@ -87,7 +96,9 @@ def stamp_ns_of(stamp: Time) -> int:
 
 
 def clock_to_msg(stamp_ns: int) -> Clock:
-    return Clock(clock=time_msg(stamp_ns))
+    msg = Clock()
+    _set_stamp(msg.clock, stamp_ns)
+    return msg
 
 
 # --------------------------------------------------------------------------- checks
@@ -112,6 +123,8 @@ def _float_array(values: object, field: str) -> np.ndarray:
 
 def as_scalar(value: object, field: str) -> float:
     """``value`` (a real number or 0-d array) as a finite float; ``ValueError`` naming ``field``."""
+    if type(value) is float and math.isfinite(value):  # the common case: nothing to convert
+        return value
     if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
         value = value.item()
     if isinstance(value, (bool, np.bool_)) or not isinstance(
@@ -149,12 +162,36 @@ def _check_text(value: object, field: str) -> str:
     return value
 
 
+def _as_float64(values: object, field: str) -> np.ndarray:
+    """:func:`_float_array`, skipping its conversions in the common cases, where it returns the
+    same: a native float64 ndarray (what the cores produce) unchanged, and a view of an
+    ``array('d')`` (a received message's float sequence)."""
+    if type(values) is np.ndarray and values.dtype == _FLOAT64:
+        return values
+    if type(values) is array.array and values.typecode == "d":
+        return np.frombuffer(values)
+    return _float_array(values, field)
+
+
+def _all_finite(arr: np.ndarray) -> bool:
+    """Whether every value of the float64 array ``arr`` is finite.
+
+    A float sum is finite only if every term is (NaN and inf propagate), and on a few values
+    Python's ``sum`` costs a quarter of ``np.isfinite(arr).all()`` (and, unlike numpy
+    arithmetic, never warns on overflow). Huge finite values can overflow it, so a non-finite
+    sum is checked exactly.
+    """
+    if arr.size <= _SUM_CHECK_MAX and math.isfinite(sum(arr.ravel().tolist())):
+        return True
+    return bool(np.isfinite(arr).all())
+
+
 def as_vector(values: object, length: int, field: str) -> np.ndarray:
     """``values`` as a finite float64 vector of ``length``; ``ValueError`` naming ``field``."""
-    arr = _float_array(values, field)
+    arr = _as_float64(values, field)
     if arr.shape != (length,):
         raise ValueError(f"{field}: expected {length} values, got shape {arr.shape}")
-    if not np.isfinite(arr).all():  # the ndarray method: ~3x cheaper than np.all on 12 values
+    if not _all_finite(arr):
         bad = int(np.flatnonzero(~np.isfinite(arr))[0])
         raise ValueError(f"{field}: value {bad} is not finite ({arr[bad]})")
     return arr
@@ -162,33 +199,49 @@ def as_vector(values: object, length: int, field: str) -> np.ndarray:
 
 def as_array(values: object, shape: tuple[int, ...], field: str) -> np.ndarray:
     """``values`` as a finite float64 array of ``shape``; ``ValueError`` naming ``field``."""
-    arr = _float_array(values, field)
+    arr = _as_float64(values, field)
     if arr.shape != shape:
         raise ValueError(f"{field}: expected shape {shape}, got {arr.shape}")
-    if not np.isfinite(arr).all():
+    if not _all_finite(arr):
         raise ValueError(f"{field}: contains a non-finite value")
     return arr
 
 
+def _doubles(arr: np.ndarray) -> array.array:
+    """A float64 array (row-major) as the ``array('d')`` a message's float sequence holds.
+
+    The generated setters store an ``array('d')`` as is; a list they convert, and check element
+    by element when ``ROS_PYTHON_CHECK_FIELDS`` is set.
+    """
+    return array.array("d", arr.tobytes())
+
+
 def _unit_quaternion(values: object, field: str) -> np.ndarray:
     quat = as_vector(values, 4, field)
-    norm = float(np.linalg.norm(quat))
+    norm = math.sqrt(quat.dot(quat))  # what np.linalg.norm computes, without its overhead
     if not 0.9 < norm < 1.1:
         raise ValueError(f"{field}: not a unit quaternion (norm {norm:.3f})")
     return quat / norm
 
 
-def _reorder(names: Sequence[str], expected: Sequence[str], field: str) -> np.ndarray:
-    """Index array mapping ``expected`` order into a message whose ``name`` is ``names``."""
+def _reorder(names: Sequence[str], expected: Sequence[str], field: str) -> np.ndarray | None:
+    """Index array mapping ``expected`` order into a message whose ``name`` is ``names``, or
+    ``None`` if ``names`` already is ``expected`` (the common case); see :func:`_in_order`."""
     if len(names) != len(expected):
         raise ValueError(f"{field}: expected {len(expected)} names, got {len(names)}")
     if tuple(names) == tuple(expected):
-        return np.arange(len(expected))
+        return None
     lookup = {n: i for i, n in enumerate(names)}
     missing = [n for n in expected if n not in lookup]
     if missing or len(lookup) != len(names):
         raise ValueError(f"{field}: names must be {list(expected)} (missing {missing})")
     return np.array([lookup[n] for n in expected])
+
+
+def _in_order(arr: np.ndarray, order: np.ndarray | None) -> np.ndarray:
+    """``arr`` reindexed by ``order`` (from :func:`_reorder`), always as a new array: ``arr`` may
+    be a view of a message's buffer, and the caller owns the result."""
+    return arr.copy() if order is None else arr[order]
 
 
 # --------------------------------------------------------------------------- joint states
@@ -206,21 +259,21 @@ def joint_state_to_msg(
 ) -> JointState:
     """A ``joint_states`` message: 12 names in joint order, q [rad], q̇ [rad/s], τ [Nm]."""
     msg = JointState()
-    msg.header.stamp = time_msg(stamp_ns)
+    _set_stamp(msg.header.stamp, stamp_ns)
     msg.name = list(JOINT_NAMES)
-    msg.position = as_vector(position, N_JOINTS, "position").tolist()
-    msg.velocity = as_vector(velocity, N_JOINTS, "velocity").tolist()
-    msg.effort = as_vector(effort, N_JOINTS, "effort").tolist()
+    msg.position = _doubles(as_vector(position, N_JOINTS, "position"))
+    msg.velocity = _doubles(as_vector(velocity, N_JOINTS, "velocity"))
+    msg.effort = _doubles(as_vector(effort, N_JOINTS, "effort"))
     return msg
 
 
 def joint_state_from_msg(msg: JointState) -> JointArrays:
     """Arrays of a ``joint_states`` message, reordered into joint order by name."""
-    order = _reorder(list(msg.name), JOINT_NAMES, "joint_states.name")
-    pos = as_vector(msg.position, N_JOINTS, "joint_states.position")[order]
-    vel = as_vector(msg.velocity, N_JOINTS, "joint_states.velocity")[order]
+    order = _reorder(tuple(msg.name), JOINT_NAMES, "joint_states.name")
+    pos = _in_order(as_vector(msg.position, N_JOINTS, "joint_states.position"), order)
+    vel = _in_order(as_vector(msg.velocity, N_JOINTS, "joint_states.velocity"), order)
     eff = (
-        as_vector(msg.effort, N_JOINTS, "joint_states.effort")[order]
+        _in_order(as_vector(msg.effort, N_JOINTS, "joint_states.effort"), order)
         if len(msg.effort)
         else np.zeros(N_JOINTS)
     )
@@ -230,9 +283,9 @@ def joint_state_from_msg(msg: JointState) -> JointArrays:
 def joint_command_to_msg(stamp_ns: int, effort: object) -> JointState:
     """A ``joint_commands`` message: 12 names in joint order, torques [Nm] in ``effort``."""
     msg = JointState()
-    msg.header.stamp = time_msg(stamp_ns)
+    _set_stamp(msg.header.stamp, stamp_ns)
     msg.name = list(JOINT_NAMES)
-    msg.effort = as_vector(effort, N_JOINTS, "effort").tolist()
+    msg.effort = _doubles(as_vector(effort, N_JOINTS, "effort"))
     return msg
 
 
@@ -244,8 +297,8 @@ def joint_command_from_msg(
     Rejects wrong names or lengths, non-finite values and, with ``torque_limit``, values beyond
     it (a command that large is a bug upstream, not something to clamp silently).
     """
-    order = _reorder(list(msg.name), JOINT_NAMES, "joint_commands.name")
-    eff = as_vector(msg.effort, N_JOINTS, "joint_commands.effort")[order]
+    order = _reorder(tuple(msg.name), JOINT_NAMES, "joint_commands.name")
+    eff = _in_order(as_vector(msg.effort, N_JOINTS, "joint_commands.effort"), order)
     if torque_limit is not None and np.any(np.abs(eff) > torque_limit * (1 + 1e-9)):
         worst = int(np.argmax(np.abs(eff)))
         raise ValueError(
@@ -255,6 +308,9 @@ def joint_command_from_msg(
     return stamp_ns_of(msg.header.stamp), eff
 
 
+_JOINT_INDEX = {name: i for i, name in enumerate(JOINT_NAMES)}
+
+
 def partial_torques_to_msg(stamp_ns: int, effort: object, joint_mask: object) -> JointState:
     """Torques of a subset of joints (``joint_mask`` (12,) bool): only those names are sent."""
     eff = as_vector(effort, N_JOINTS, "effort")
@@ -262,9 +318,9 @@ def partial_torques_to_msg(stamp_ns: int, effort: object, joint_mask: object) ->
     if mask.shape != (N_JOINTS,):
         raise ValueError(f"joint_mask: expected 12 flags, got shape {mask.shape}")
     msg = JointState()
-    msg.header.stamp = time_msg(stamp_ns)
-    msg.name = [n for n, m in zip(JOINT_NAMES, mask, strict=True) if m]
-    msg.effort = eff[mask].tolist()
+    _set_stamp(msg.header.stamp, stamp_ns)
+    msg.name = [n for n, m in zip(JOINT_NAMES, mask.tolist(), strict=True) if m]
+    msg.effort = _doubles(eff[mask])
     return msg
 
 
@@ -272,17 +328,21 @@ def partial_torques_from_msg(msg: JointState) -> tuple[int, np.ndarray, np.ndarr
     """(stamp_ns, torques (12,) Nm with 0 where absent, mask (12,) bool of present joints)."""
     if len(msg.effort) != len(msg.name):
         raise ValueError(f"torques.effort: {len(msg.effort)} values for {len(msg.name)} names")
+    values = as_vector(msg.effort, len(msg.name), "torques.effort")
+    index: list[int] = []  # joint index of each name, in message order
+    for name in msg.name:
+        # isinstance first: an unhashable name is an unknown joint, not a TypeError.
+        i = _JOINT_INDEX.get(name) if isinstance(name, str) else None
+        if i is None:
+            raise ValueError(f"torques.name: unknown joint {name!r}")
+        if i in index:
+            raise ValueError(f"torques.name: joint {name!r} appears twice")
+        index.append(i)
+    joints = np.array(index, dtype=int)  # an index array: faster to index with than a list
     eff = np.zeros(N_JOINTS)
     mask = np.zeros(N_JOINTS, dtype=bool)
-    values = as_vector(msg.effort, len(msg.name), "torques.effort")
-    for name, value in zip(msg.name, values, strict=True):
-        if name not in JOINT_NAMES:
-            raise ValueError(f"torques.name: unknown joint {name!r}")
-        i = JOINT_NAMES.index(name)
-        if mask[i]:
-            raise ValueError(f"torques.name: joint {name!r} appears twice")
-        eff[i] = value
-        mask[i] = True
+    eff[joints] = values
+    mask[joints] = True
     return stamp_ns_of(msg.header.stamp), eff, mask
 
 
@@ -308,15 +368,12 @@ def imu_to_msg(
     gyro = as_vector(angular_velocity, 3, "angular_velocity")
     acc = as_vector(linear_acceleration, 3, "linear_acceleration")
     msg = Imu()
-    msg.header.stamp = time_msg(stamp_ns)
+    _set_stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id = _check_text(frame_id, "frame_id")
-    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = map(float, quat)
-    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, gyro)
-    (
-        msg.linear_acceleration.x,
-        msg.linear_acceleration.y,
-        msg.linear_acceleration.z,
-    ) = map(float, acc)
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    o.x, o.y, o.z, o.w = quat.tolist()
+    w.x, w.y, w.z = gyro.tolist()
+    a.x, a.y, a.z = acc.tolist()
     return msg
 
 
@@ -362,23 +419,21 @@ def odometry_to_msg(
     lin = as_vector(linear_velocity_body, 3, "linear_velocity_body")
     ang = as_vector(angular_velocity_body, 3, "angular_velocity_body")
     msg = Odometry()
-    msg.header.stamp = time_msg(stamp_ns)
+    _set_stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id = _check_text(frame_id, "frame_id")
     msg.child_frame_id = _check_text(child_frame_id, "child_frame_id")
     p, o = msg.pose.pose.position, msg.pose.pose.orientation
-    p.x, p.y, p.z = map(float, pos)
-    o.x, o.y, o.z, o.w = map(float, quat)
+    p.x, p.y, p.z = pos.tolist()
+    o.x, o.y, o.z, o.w = quat.tolist()
     t = msg.twist.twist
-    t.linear.x, t.linear.y, t.linear.z = map(float, lin)
-    t.angular.x, t.angular.y, t.angular.z = map(float, ang)
+    t.linear.x, t.linear.y, t.linear.z = lin.tolist()
+    t.angular.x, t.angular.y, t.angular.z = ang.tolist()
+    # A new message's covariances are zero float64 arrays (36,), row-major 6x6: every 7th
+    # element is the diagonal.
     if pose_covariance_diag is not None:
-        cov = np.zeros((6, 6))
-        np.fill_diagonal(cov, as_vector(pose_covariance_diag, 6, "pose_covariance_diag"))
-        msg.pose.covariance = cov.ravel().tolist()
+        msg.pose.covariance[::7] = as_vector(pose_covariance_diag, 6, "pose_covariance_diag")
     if twist_covariance_diag is not None:
-        cov = np.zeros((6, 6))
-        np.fill_diagonal(cov, as_vector(twist_covariance_diag, 6, "twist_covariance_diag"))
-        msg.twist.covariance = cov.ravel().tolist()
+        msg.twist.covariance[::7] = as_vector(twist_covariance_diag, 6, "twist_covariance_diag")
     return msg
 
 
@@ -399,15 +454,15 @@ def foot_contacts_to_msg(stamp_ns: int, normal_forces: object) -> JointState:
     """``sim/foot_contacts``: true normal force [N] per foot in ``effort``, names FL_FOOT..."""
     forces = as_vector(normal_forces, len(FOOT_NAMES), "normal_forces")
     msg = JointState()
-    msg.header.stamp = time_msg(stamp_ns)
+    _set_stamp(msg.header.stamp, stamp_ns)
     msg.name = list(FOOT_NAMES)
-    msg.effort = forces.tolist()
+    msg.effort = _doubles(forces)
     return msg
 
 
 def foot_contacts_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
-    order = _reorder(list(msg.name), FOOT_NAMES, "foot_contacts.name")
-    forces = as_vector(msg.effort, len(FOOT_NAMES), "foot_contacts.effort")[order]
+    order = _reorder(tuple(msg.name), FOOT_NAMES, "foot_contacts.name")
+    forces = _in_order(as_vector(msg.effort, len(FOOT_NAMES), "foot_contacts.effort"), order)
     return stamp_ns_of(msg.header.stamp), forces
 
 
@@ -484,9 +539,9 @@ def labelled_vector_to_msg(stamp_ns: int, labels: Sequence[str], values: object)
     names = _label_list(labels)
     vec = as_vector(values, len(names), "values")
     msg = JointState()
-    msg.header.stamp = time_msg(stamp_ns)
+    _set_stamp(msg.header.stamp, stamp_ns)
     msg.name = names
-    msg.position = vec.tolist()
+    msg.position = _doubles(vec)
     return msg
 
 
@@ -494,6 +549,6 @@ def labelled_vector_from_msg(
     msg: JointState, labels: Sequence[str], field: str
 ) -> tuple[int, np.ndarray]:
     """(stamp_ns, values (len(labels),)) in the order of ``labels``."""
-    order = _reorder(list(msg.name), labels, f"{field}.name")
-    values = as_vector(msg.position, len(labels), f"{field}.position")[order]
+    order = _reorder(tuple(msg.name), labels, f"{field}.name")
+    values = _in_order(as_vector(msg.position, len(labels), f"{field}.position"), order)
     return stamp_ns_of(msg.header.stamp), values

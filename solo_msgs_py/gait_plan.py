@@ -20,7 +20,6 @@ from solo_msgs_py.convert import (
     as_vector,
     labelled_vector_from_msg,
     labelled_vector_to_msg,
-    stamp_ns_of,
 )
 from solo_msgs_py.robot import LEGS
 
@@ -82,8 +81,8 @@ def gait_plan_to_msg(plan: GaitPlanData) -> JointState:
     schedule = as_flags(plan.contact_schedule, "contact_schedule")
     if schedule.ndim != 2 or schedule.shape[1] != N_LEGS or schedule.shape[0] < 1:
         raise ValueError(f"contact_schedule: expected shape (K, 4), got {schedule.shape}")
-    values = [as_scalar(getattr(plan, name), name) for name in _SCALARS]
-    values += as_vector(plan.command, 3, "command").tolist()
+    scalars = [as_scalar(getattr(plan, name), name) for name in _SCALARS]
+    command = as_vector(plan.command, 3, "command")
     per_leg_scalars = {
         "phase": as_vector(plan.phase, N_LEGS, "phase"),
         "in_stance": as_flags(plan.in_stance, "in_stance").astype(float),
@@ -96,11 +95,12 @@ def gait_plan_to_msg(plan: GaitPlanData) -> JointState:
     per_leg_vectors = {
         name: as_array(getattr(plan, name), (N_LEGS, 3), name) for name in _PER_LEG_VECTORS
     }
-    for i in range(N_LEGS):
-        values += [float(per_leg_scalars[s][i]) for s in _PER_LEG_SCALARS]
-        for v in _PER_LEG_VECTORS:
-            values += per_leg_vectors[v][i].tolist()
-    values += schedule.astype(float).ravel().tolist()
+    # One row per leg, in label order: the per-leg scalars, then x y z of each vector.
+    scalars_by_leg = np.array([per_leg_scalars[s] for s in _PER_LEG_SCALARS]).T  # (4, 5)
+    legs = np.concatenate(
+        [scalars_by_leg] + [per_leg_vectors[v] for v in _PER_LEG_VECTORS], axis=1
+    )  # (4, 17)
+    values = np.concatenate((scalars, command, legs.ravel(), schedule.ravel()))  # float64
     return labelled_vector_to_msg(plan.stamp_ns, _labels_tuple(schedule.shape[0]), values)
 
 
@@ -126,14 +126,14 @@ def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
         )
     horizon = n_schedule // N_LEGS
     labels = _labels_tuple(horizon)
-    _, values = labelled_vector_from_msg(msg, labels, "gait/plan")
+    stamp_ns, values = labelled_vector_from_msg(msg, labels, "gait/plan")
     head = values[:_N_HEAD]
     legs = values[_N_HEAD : _N_HEAD + N_LEGS * _N_PER_LEG].reshape(N_LEGS, _N_PER_LEG)
     n_scalars = len(_PER_LEG_SCALARS)
     vectors = legs[:, n_scalars:].reshape(N_LEGS, len(_PER_LEG_VECTORS), 3)
     schedule = values[_N_HEAD + N_LEGS * _N_PER_LEG :].reshape(horizon, N_LEGS)
     return GaitPlanData(
-        stamp_ns=stamp_ns_of(msg.header.stamp),
+        stamp_ns=stamp_ns,
         phase=legs[:, 0].copy(),
         in_stance=legs[:, 1] > 0.5,
         stance_progress=legs[:, 2].copy(),
@@ -175,11 +175,12 @@ class StanceForcesData:
 
 def stance_forces_to_msg(data: StanceForcesData) -> JointState:
     forces = as_array(data.forces, (N_LEGS, 3), "forces")
-    values = forces.ravel().tolist() + [
+    mpc = [  # mpc/status, mpc/solve_time_ms, mpc/used_fallback
         as_scalar(data.status, "status"),
         as_scalar(data.solve_time_ms, "solve_time_ms"),
         1.0 if data.used_fallback else 0.0,
     ]
+    values = np.concatenate((forces.ravel(), mpc))
     return labelled_vector_to_msg(data.stamp_ns, STANCE_FORCE_LABELS, values)
 
 

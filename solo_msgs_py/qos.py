@@ -25,6 +25,27 @@ CONTROL_QOS = QoSProfile(
 )
 """Sensors, estimate, plan, torques and commands between the graph's nodes."""
 
+LATEST_CONTROL_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""Control inputs in realtime mode: only the newest sample waits in a reader.
+
+In realtime the simulator does not wait, so a node that falls behind for a moment (a garbage
+collection, a DDS stall, a busy core) must not work through a backlog of old ticks and send
+commands later and later: with depth 1 a new sample replaces an unread one, and the node goes on
+from the newest state. Its pairing by stamp (``solo_msgs_py.sync``) keeps working, because the
+samples it did read stay in its own short history.
+"""
+
+
+def control_input_qos(latest_only: bool) -> QoSProfile:
+    """The subscription profile of a control node: every sample (lockstep) or the newest."""
+    return LATEST_CONTROL_QOS if latest_only else CONTROL_QOS
+
+
 MONITOR_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,

@@ -35,6 +35,7 @@ import yaml
 
 from solo_msgs_py import topics
 from solo_msgs_py.local_dds import configure_local_dds
+from solo_sim_bridge.resources import SETTLE_S, ResourceMonitor
 from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 
 RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
@@ -255,6 +256,22 @@ def format_summary(summary: dict[str, Any]) -> str:
                 f"  gait changes: {run['gait_changes_sent']} applied, "
                 f"{run['gait_changes_failed']} failed; pushes: {run['pushes_applied']}"
             )
+        realtime = run.get("realtime")
+        if realtime:
+            latency = realtime.get("command_latency_ms") or {}
+            lines.append(
+                f"  realtime: {realtime['deadline_misses']} deadline misses in "
+                f"{realtime['steps']} ticks; command latency median {latency.get('median')} ms, "
+                f"p99 {latency.get('p99')} ms; {realtime['skipped_ticks']} ticks skipped"
+            )
+    growth = [
+        (r["growth_after_settle_pct"], name)
+        for name, r in summary.get("resources", {}).items()
+        if r["growth_after_settle_pct"] is not None
+    ]
+    if growth:
+        worst, name = max(growth)
+        lines.append(f"  memory: largest RSS growth after 30 s {worst:+.1f} % ({name})")
     record = summary.get("record")
     lines.append(f"  recording: {record}" if record else "  recording: none (--record PATH)")
     sim_time = run.get("sim_time_s", 0.0) if run else 0.0
@@ -321,11 +338,21 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--summary-json", type=Path, help="also write the summary as JSON here")
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: one per run)")
     parser.add_argument("--log-dir", type=Path, help="where node logs go (default: a temp dir)")
+    parser.add_argument(
+        "--rss-settle",
+        type=float,
+        default=SETTLE_S,
+        help="s wall after which each process's memory should be flat: the summary's RSS "
+        "growth is measured from then (default: %(default)s)",
+    )
     return parser
 
 
 def run(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not 0 <= args.rss_settle < float("inf"):
+        parser.error(f"--rss-settle must be a finite number >= 0, got {args.rss_settle}")
     try:
         scenario = load_scenario(args.scenario)
         user_params = load_user_params(args.params)
@@ -356,7 +383,8 @@ def run(argv: list[str] | None = None) -> int:
     if args.record:
         args.record.parent.mkdir(parents=True, exist_ok=True)
     runner = _run_single if args.single_process else _run_multi
-    status, node_info, counts = runner(args, scenario, params, params_file, log_dir)
+    resources = ResourceMonitor(settle_s=args.rss_settle)
+    status, node_info, counts = runner(args, scenario, params, params_file, log_dir, resources)
     bridge = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     if status == "completed" and not bridge:
         status = "error: the sim bridge ended without a summary"
@@ -374,6 +402,7 @@ def run(argv: list[str] | None = None) -> int:
         "bridge": bridge,
         "topic_counts": counts,
         "nodes": node_info,
+        "resources": resources.summary(),
     }
     print(format_summary(summary))
     if args.summary_json:
@@ -432,6 +461,7 @@ def _run_single(
     params: dict[str, dict[str, Any]],
     params_file: Path,
     log_dir: Path,
+    resources: ResourceMonitor,
 ) -> tuple[str, dict, dict]:
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -444,7 +474,7 @@ def _run_single(
     bridge = None
     status = "completed"
     try:
-        recorder = _make_recorder(args)
+        recorder = _make_recorder(args, raw=True)  # every writer is in this process
         nodes.append(recorder)
         for spec in graph_nodes(args.graph):
             nodes.append(spec.factory(parameter_overrides=_overrides(params[spec.name])))
@@ -453,8 +483,10 @@ def _run_single(
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
+        me = {"graph (single process)": os.getpid()}
         while rclpy.ok() and not bridge.done:
             executor.spin_once(timeout_sec=POLL_S)
+            resources.poll(me)
         if not bridge.done:
             status = "interrupted"
         _spin_for(executor, DRAIN_S)
@@ -480,6 +512,7 @@ def _run_multi(
     params: dict[str, dict[str, Any]],
     params_file: Path,
     log_dir: Path,
+    resources: ResourceMonitor,
 ) -> tuple[str, dict, dict]:
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -511,6 +544,10 @@ def _run_multi(
             executor.spin_once(timeout_sec=POLL_S)
             if bridge.poll() is not None:
                 break
+            resources.poll(
+                {"launcher": os.getpid(), BRIDGE.name: bridge.process.pid}
+                | {child.spec.name: child.process.pid for child in supervisor.children}
+            )
             failure = supervisor.check()
             if failure:
                 status = f"error: {failure}"

@@ -10,8 +10,11 @@ Two modes:
 - **lockstep**: after publishing the sensors of tick k, the sim waits for the ``joint_commands``
   stamped with tick k's time (bounded by ``lockstep_timeout``), then steps. A slow machine changes
   only the wall time, never the result: two runs of one scenario give identical recordings.
-- **realtime**: a wall-clock timer steps the sim every control period with the latest valid
-  command, like hardware would.
+- **realtime**: a wall-clock timer steps the sim every control period with the newest valid
+  command, like hardware would (a late timer catches up; more than ``MAX_CATCH_UP_TICKS``
+  behind, the ticks are given up and counted). The summary's ``realtime`` section counts
+  deadline misses (ticks stepped before the command of the state just published came in) and
+  the command latency per 30 s window (:mod:`solo_sim_bridge.realtime_stats`).
 
 The bridge also plays the scenario (it is the clock master, so it is the one place where events
 happen at exact sim times): ``cmd_vel`` set points are published and gait changes are sent to the
@@ -54,6 +57,7 @@ from solo_msgs_py.robot import TORQUE_LIMIT_NM
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_sim_bridge.config import SENSOR_NOISE, BridgeConfig
 from solo_sim_bridge.mjcf import SimConfig
+from solo_sim_bridge.realtime_stats import RealtimeStats
 from solo_sim_bridge.scenario import Scenario, load_scenario
 from solo_sim_bridge.sim import SimReading, SoloSim
 
@@ -66,6 +70,7 @@ SUPERVISION_PERIOD_S = 0.01  # s wall: how often timeouts are checked
 PARAMETER_CALL_TIMEOUT_S = 2.0  # s wall: longest wait for the gait node to accept a change
 LOSS_SEED_OFFSET = 7919  # the loss generator's seed is seed + this (independent of sensor noise)
 LOG_THROTTLE_S = 1.0  # s: repeated rejections are logged at most this often
+MAX_CATCH_UP_TICKS = 25  # realtime: a bridge further behind than this (50 ms) drops ticks
 
 
 def _parameter_msg(name: str, value: object) -> ParameterMsg:
@@ -171,7 +176,11 @@ class SimBridgeNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._supervisor = self.create_timer(SUPERVISION_PERIOD_S, self._supervise, clock=steady)
         self._realtime_timer = None
+        self.realtime_stats: RealtimeStats | None = None
+        self._newest_command_ns = -1  # realtime: stamp of the newest command accepted
+        self._realtime_origin = 0.0  # realtime: wall time [s] at which sim time was 0
         if cfg.mode == "realtime":
+            self.realtime_stats = RealtimeStats(cfg.control_period)
             self._realtime_timer = self.create_timer(
                 cfg.control_period, self._realtime_tick, clock=steady, autostart=False
             )
@@ -205,6 +214,8 @@ class SimBridgeNode(Node):
         reading: SimReading = self.sim.read()
         self._last_reading = reading
         stamp = self.stamp_ns
+        if self.realtime_stats is not None:
+            self.realtime_stats.on_publish(self.tick, time.monotonic())
         self._pub_clock.publish(convert.clock_to_msg(stamp))
         loss = self.config.message_loss
         self._drop_sensors = (
@@ -268,6 +279,11 @@ class SimBridgeNode(Node):
             if stamp > self.stamp_ns:
                 self._reject(f"stamp {stamp} ns is ahead of the sim time {self.stamp_ns} ns")
                 return
+            if stamp <= self._newest_command_ns:
+                self.stats["commands_stale"] += 1  # overtaken by a newer one: keep the newer
+                return
+            self._newest_command_ns = stamp
+            self.realtime_stats.on_command(stamp // self._period_ns, time.monotonic())
             self._accept(torques)
             return
         if stamp < self.stamp_ns:
@@ -303,6 +319,7 @@ class SimBridgeNode(Node):
         self._wall_start = time.monotonic()
         self.get_logger().info("first command received: simulation running")
         if self._realtime_timer is not None:
+            self._realtime_origin = self._wall_start - self.tick * self.config.control_period
             self._realtime_timer.reset()
 
     def _between_ticks(self) -> None:
@@ -420,9 +437,29 @@ class SimBridgeNode(Node):
                 return
 
     def _realtime_tick(self) -> None:
-        if self.phase == "running":
+        """Step as many ticks as the wall clock says are due (a late timer catches up)."""
+        if self.phase != "running":
+            return
+        period = self.config.control_period
+        now = time.monotonic()
+        due = int((now - self._realtime_origin) / period) - self.tick
+        if due > MAX_CATCH_UP_TICKS:
+            # Too far behind to catch up: give those ticks up, so sim time follows the wall
+            # clock again instead of running fast for a while. Counted in the summary.
+            skipped = due - 1
+            self.realtime_stats.skipped_ticks += skipped
+            self._realtime_origin += skipped * period
+            due = 1
+        for _ in range(due):
+            lag = now - (self._realtime_origin + (self.tick + 1) * period)
+            newest = (
+                self._newest_command_ns // self._period_ns if self._newest_command_ns >= 0 else None
+            )
+            self.realtime_stats.on_step(self.tick, newest, lag)
             self._send_gait_changes()
             self._step_and_publish()
+            if self.phase != "running":
+                return
 
     # ------------------------------------------------------------------ supervision
     def _graph_ready(self) -> bool:
@@ -503,6 +540,7 @@ class SimBridgeNode(Node):
             "rejection_reasons": self.rejection_reasons,
             "config": asdict(self.config),
             **self.stats,
+            "realtime": self.realtime_stats.summary() if self.realtime_stats else None,
         }
 
     def _finish(self) -> None:

@@ -1,16 +1,20 @@
 """The recorder node: every topic of the graph into one MCAP file (see :mod:`.bag`).
 
-Messages are written as CDR, serialised again from the received message (decoded values are
-what is recorded; rclpy leaves CDR padding bytes undefined anyway). Raw subscriptions
-(``raw=True``, no deserialisation) would be cheaper, but with rclpy 7.1.6 / Fast DDS 2.14 from
-PyPI they now and then received nothing at all from one writer for a whole run (seen in about
-half of the multi-process stand runs: no ``joint_commands`` in the recording while the bridge
-got every one); typed subscriptions never showed it. Without a path the node only counts
-messages (the launcher's summary uses the counts either way).
+By default messages are written as CDR, serialised again from the received message (decoded
+values are what is recorded; rclpy leaves CDR padding bytes undefined anyway). Raw
+subscriptions (``raw=True``: the CDR bytes as they came, no deserialisation) cost far less — in
+the single-process graph they cut 0.4 ms of a 2 ms tick — but with rclpy 7.1.6 / Fast DDS 2.14
+from PyPI they now and then received nothing at all from one writer *in another process* for a
+whole run (seen in about half of the multi-process stand runs: no ``joint_commands`` in the
+recording while the bridge got every one); typed subscriptions never showed it. So raw is used
+only where every writer lives in the recorder's own process (``solo-launch --single-process``),
+and the launch tests check every topic's count in both layouts. Without a path the node only
+counts messages (the launcher's summary uses the counts either way).
 """
 
 from __future__ import annotations
 
+import functools
 import time
 
 import rclpy
@@ -45,11 +49,14 @@ class RecorderNode(Node):
         *,
         qos: QoSProfile = RECORDER_QOS,
         node_name: str = topics.RECORDER_NODE,
+        raw: bool = False,
         **node_kwargs,
     ) -> None:
         super().__init__(node_name, **node_kwargs)
         self.declare_parameter("path", path)
         path = self.get_parameter("path").value
+        self.declare_parameter("raw", raw)
+        raw = bool(self.get_parameter("raw").value)
         self.writer = BagWriter(path) if path else None
         self.counts: dict[str, int] = {}
         self.latest_stamp_ns: int | None = None  # sim time of the last /clock seen
@@ -59,17 +66,21 @@ class RecorderNode(Node):
             self.counts[name] = 0
             if self.writer is not None:
                 self.writer.add_topic(name, spec.type_name)
+            if raw:
+                callback = functools.partial(self._on_message, name)
+            else:
+                callback = functools.partial(self._on_typed_message, name)
             self.create_subscription(
-                message_class(spec.type_name),
-                spec.name,
-                lambda msg, topic=name: self._on_message(topic, serialize_message(msg)),
-                qos,
+                message_class(spec.type_name), spec.name, callback, qos, raw=raw
             )
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(FLUSH_TIMER_S, self._flush, clock=steady)
         self.get_logger().info(
             f"recording {len(topic_specs)} topics to {path}" if path else "counting messages"
         )
+
+    def _on_typed_message(self, topic: str, msg: object) -> None:
+        self._on_message(topic, serialize_message(msg))
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.counts[topic] += 1

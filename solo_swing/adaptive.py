@@ -49,6 +49,7 @@ Torques are not clipped here (the facade clips them).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -241,12 +242,17 @@ class AdaptiveComputedTorque:
         else:
             self.adapted_indices = dyn.AXIS_INERTIA_INDICES.copy()
         gamma = self.config.gamma if self.config.law == LAW_SLOTINE_LI else self.config.gamma_ct
-        self._gain = gamma * parameter_scales()[self.adapted_indices] ** 2
+        # -Gamma^-1 of the adapted parameters (negated once here, not every tick).
+        self._minus_gain = -(gamma * parameter_scales()[self.adapted_indices] ** 2)
         self._min_mass_eig = MIN_MASS_EIGENVALUE_FRACTION * float(np.min(self.dynamics.armature))
-        self._kp = np.asarray(self.config.kp, dtype=float)
-        self._kd = np.asarray(self.config.kd, dtype=float)
-        self._lambda = np.asarray(self.config.lambda_, dtype=float)
-        self._kd_sl = np.asarray(self.config.kd_slotine, dtype=float)
+        # Per-joint gains as plain floats: the per-tick 3-vector arithmetic runs on Python
+        # floats (a numpy call on a 3-vector costs more than the arithmetic); the results are
+        # the same IEEE operations as the array expressions in the comments.
+        self._kp = _floats(self.config.kp)
+        self._kd = _floats(self.config.kd)
+        self._lambda = _floats(self.config.lambda_)
+        self._kd_sl = _floats(self.config.kd_slotine)
+        self._armature = _floats(self.dynamics.armature)
         self._bt_p = self.config.lyapunov_matrix()[3:, :]  # B^T P, (3, 6)
         # All parameters adapted: plain vector updates instead of fancy indexing.
         self._adapt_all = self.config.adapted == ADAPT_FULL
@@ -264,8 +270,8 @@ class AdaptiveComputedTorque:
         else:
             theta = check_vector("params", params, dyn.N_PARAMS)
             self._theta = np.clip(theta, self._lower, self._upper)
-        self._dq_prev: np.ndarray | None = None
-        self._ddq_filtered = np.zeros(3)
+        self._dq_prev: list[float] | None = None
+        self._ddq_filtered = [0.0, 0.0, 0.0]
 
     def torque(
         self,
@@ -278,7 +284,7 @@ class AdaptiveComputedTorque:
     ) -> np.ndarray:
         """(3,) Nm control torque with the current estimates (no adaptation, no state change)."""
         joints = _check_joints(q, dq, q_des, dq_des, ddq_des)
-        return self._evaluate(*joints, dyn._gravity_arg(gravity_base))[0]
+        return np.array(self._evaluate(*joints, _gravity_list(gravity_base))[0])
 
     def adapt(
         self,
@@ -318,57 +324,79 @@ class AdaptiveComputedTorque:
         if not (np.isfinite(step_dt) and step_dt > 0.0):
             raise ValueError(f"dt: must be finite and > 0, got {dt}")
         joints = _check_joints(q, dq, q_des, dq_des, ddq_des)
-        gravity = dyn._gravity_arg(gravity_base)
-        ddq_arr = None if ddq is None else check_vector("ddq", ddq, 3)
-        return self._step_unchecked(*joints, step_dt, adapt, ddq_arr, gravity, torque_limit)
+        gravity = _gravity_list(gravity_base)
+        ddq_list = None if ddq is None else check_vector("ddq", ddq, 3).tolist()
+        return self._step_unchecked(*joints, step_dt, adapt, ddq_list, gravity, torque_limit)
 
     # ------------------------------------------------------------------ internals
     def _step_unchecked(
         self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        q_des: np.ndarray,
-        dq_des: np.ndarray,
-        ddq_des: np.ndarray,
+        q: Sequence[float],
+        dq: Sequence[float],
+        q_des: Sequence[float],
+        dq_des: Sequence[float],
+        ddq_des: Sequence[float],
         dt: float,
         adapt: bool,
-        ddq: np.ndarray | None,
-        gravity_base: np.ndarray | None,
+        ddq: Sequence[float] | None,
+        gravity_base: Sequence[float] | None,
         torque_limit: float | None,
     ) -> AdaptiveStep:
-        """:meth:`step` on validated float arrays (the hot path of the swing controller)."""
-        tau, y, link_screws, e, de = self._evaluate(q, dq, q_des, dq_des, ddq_des, gravity_base)
-        ddq_meas = self._acceleration(dq, dt, ddq)
+        """:meth:`step` on validated inputs (3-vectors as lists of floats, or arrays)."""
+        tau, status = self._advance(
+            q, dq, q_des, dq_des, ddq_des, dt, adapt, ddq, gravity_base, torque_limit
+        )
+        return AdaptiveStep(np.array(tau), self.params, status)
+
+    def _advance(
+        self,
+        q: Sequence[float],
+        dq: Sequence[float],
+        q_des: Sequence[float],
+        dq_des: Sequence[float],
+        ddq_des: Sequence[float],
+        dt: float,
+        adapt: bool,
+        ddq: Sequence[float] | None,
+        gravity_base: Sequence[float] | None,
+        torque_limit: float | None,
+    ) -> tuple[list[float], str]:
+        """(torque (3,) floats, status) of :meth:`_step_unchecked`; the hot path of the swing
+        controller, which passes lists of floats."""
+        tau, y, link_screws, error = self._evaluate(q, dq, q_des, dq_des, ddq_des, gravity_base)
+        slotine_li = self.config.law == LAW_SLOTINE_LI
+        # Only the computed-torque law uses the measured acceleration (filter state included).
+        ddq_meas = None if slotine_li else self._acceleration(dq, dt, ddq)
         if not adapt:
-            return AdaptiveStep(tau, self.params, STATUS_FROZEN)
-        if torque_limit is not None and float(np.max(np.abs(tau))) > torque_limit:
-            return AdaptiveStep(tau, self.params, STATUS_SATURATED)
+            return tau, STATUS_FROZEN
+        if torque_limit is not None and max(map(abs, tau)) > torque_limit:
+            return tau, STATUS_SATURATED
         idx = self.adapted_indices
-        if self.config.law == LAW_SLOTINE_LI:
-            s = de + self._lambda * e
-            if math.sqrt(float(s @ s)) < self.config.dead_zone:
-                return AdaptiveStep(tau, self.params, STATUS_DEAD_ZONE)
-            drive = (y.T if self._adapt_all else y[:, idx].T) @ s
+        err = np.array(error)  # s (Slotine-Li) or x = [e; de] (computed torque)
+        if math.sqrt(float(err @ err)) < self.config.dead_zone:
+            return tau, STATUS_DEAD_ZONE
+        if slotine_li:
+            drive = (y.T if self._adapt_all else y[:, idx].T) @ err
         else:
-            x = np.concatenate([e, de])
-            if math.sqrt(float(x @ x)) < self.config.dead_zone:
-                return AdaptiveStep(tau, self.params, STATUS_DEAD_ZONE)
             y_meas, _ = self.dynamics._regressor_fast(q, dq, dq, ddq_meas, gravity_base)
             mass_hat = self.dynamics._mass_fast(link_screws, self._theta)
             if _min_eigenvalue_below(mass_hat, self._min_mass_eig):
-                return AdaptiveStep(tau, self.params, STATUS_REJECTED)  # Phi undefined
+                return tau, STATUS_REJECTED  # Phi undefined
             phi = np.linalg.solve(mass_hat, y_meas if self._adapt_all else y_meas[:, idx])
-            drive = phi.T @ (self._bt_p @ x)
+            drive = phi.T @ (self._bt_p @ err)
         if self._adapt_all:
-            rate = -self._gain * drive
+            rate = self._minus_gain * drive
             if self.config.sigma != 0.0:
                 rate = rate - self.config.sigma * (self._theta - self._theta0)
             theta = self._theta + dt * rate
         else:
-            rate = -self._gain * drive - self.config.sigma * (self._theta[idx] - self._theta0[idx])
+            rate = self._minus_gain * drive - self.config.sigma * (
+                self._theta[idx] - self._theta0[idx]
+            )
             theta = self._theta.copy()
             theta[idx] += dt * rate
-        theta = np.clip(theta, self._lower, self._upper)
+        # Same values as np.clip(theta, lower, upper), without np.clip's Python wrapper.
+        theta = np.minimum(np.maximum(theta, self._lower), self._upper)
         status = STATUS_ADAPTED
         if self.config.physical_consistency:
             for k in range(dyn.N_LINKS):
@@ -378,59 +406,100 @@ class AdaptiveComputedTorque:
                     status = STATUS_REJECTED
         mass_new = self.dynamics._mass_fast(link_screws, theta)
         if _min_eigenvalue_below(mass_new, self._min_mass_eig):
-            return AdaptiveStep(tau, self.params, STATUS_REJECTED)
+            return tau, STATUS_REJECTED
         self._theta = theta
-        return AdaptiveStep(tau, self.params, status)
+        return tau, status
 
-    def _acceleration(self, dq: np.ndarray, dt: float, ddq: np.ndarray | None) -> np.ndarray:
+    def _acceleration(
+        self, dq: Sequence[float], dt: float, ddq: Sequence[float] | None
+    ) -> Sequence[float]:
         """Measured (validated ``ddq``) or filtered finite-difference joint acceleration."""
         if ddq is not None:
             return ddq
         if self._dq_prev is not None:
-            raw = (dq - self._dq_prev) / dt
+            # filtered += alpha * ((dq - dq_prev) / dt - filtered)
             alpha = dt / (self.config.acceleration_filter_tau + dt)
-            self._ddq_filtered = self._ddq_filtered + alpha * (raw - self._ddq_filtered)
-        self._dq_prev = dq.copy()
+            f, prev = self._ddq_filtered, self._dq_prev
+            self._ddq_filtered = [
+                f[0] + alpha * ((dq[0] - prev[0]) / dt - f[0]),
+                f[1] + alpha * ((dq[1] - prev[1]) / dt - f[1]),
+                f[2] + alpha * ((dq[2] - prev[2]) / dt - f[2]),
+            ]
+        self._dq_prev = list(dq)
         return self._ddq_filtered
 
     def _evaluate(
         self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        q_des: np.ndarray,
-        dq_des: np.ndarray,
-        ddq_des: np.ndarray,
-        gravity_base: np.ndarray | None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(tau (3,), Y (3, 30), link screws, e, de) on validated arrays; Y is the regressor
-        at the Slotine-Li references (dq and U for the computed-torque law)."""
-        e, de = q - q_des, dq - dq_des
-        arm = self.dynamics.armature
+        q: Sequence[float],
+        dq: Sequence[float],
+        q_des: Sequence[float],
+        dq_des: Sequence[float],
+        ddq_des: Sequence[float],
+        gravity_base: Sequence[float] | None,
+    ) -> tuple[list[float], np.ndarray, np.ndarray, list[float]]:
+        """(tau (3,) floats, Y (3, 30), link screws, error) on validated inputs; Y is the
+        regressor at the Slotine-Li references (dq and U for the computed-torque law), error
+        the one the law adapts on: s (3,) for Slotine-Li, x = [e; de] (6,) otherwise."""
+        # Written out per joint: a list comprehension or a numpy call costs more than the
+        # arithmetic of a 3-vector. Same IEEE operations as the array expressions in comments.
+        e = [q[0] - q_des[0], q[1] - q_des[1], q[2] - q_des[2]]  # q - q_des
+        de = [dq[0] - dq_des[0], dq[1] - dq_des[1], dq[2] - dq_des[2]]  # dq - dq_des
+        arm0, arm1, arm2 = self._armature
         if self.config.law == LAW_SLOTINE_LI:
-            dq_r = dq_des - self._lambda * e
-            ddq_r = ddq_des - self._lambda * de
-            s = de + self._lambda * e
+            lam0, lam1, lam2 = self._lambda
+            # dq_r = dq_des - Lambda e, ddq_r = ddq_des - Lambda de, s = de + Lambda e
+            dq_r = [dq_des[0] - lam0 * e[0], dq_des[1] - lam1 * e[1], dq_des[2] - lam2 * e[2]]
+            ddq_r = [
+                ddq_des[0] - lam0 * de[0],
+                ddq_des[1] - lam1 * de[1],
+                ddq_des[2] - lam2 * de[2],
+            ]
+            s = [de[0] + lam0 * e[0], de[1] + lam1 * e[1], de[2] + lam2 * e[2]]
             y, link_screws = self.dynamics._regressor_fast(q, dq, dq_r, ddq_r, gravity_base)
-            tau = y @ self._theta + arm * ddq_r - self._kd_sl * s
-        else:
-            ddq_r = ddq_des - self._kp * e - self._kd * de  # U of eq. 29
-            # M_hat U + C_hat dq + G_hat = Y(q, dq, dq, U) theta_hat + armature U.
-            y, link_screws = self.dynamics._regressor_fast(q, dq, dq, ddq_r, gravity_base)
-            tau = y @ self._theta + arm * ddq_r
-        return tau, y, link_screws, e, de
+            # tau = Y theta + armature * ddq_r - K_D s
+            yt0, yt1, yt2 = (y @ self._theta).tolist()
+            kd0, kd1, kd2 = self._kd_sl
+            tau = [
+                yt0 + arm0 * ddq_r[0] - kd0 * s[0],
+                yt1 + arm1 * ddq_r[1] - kd1 * s[1],
+                yt2 + arm2 * ddq_r[2] - kd2 * s[2],
+            ]
+            return tau, y, link_screws, s
+        # U of eq. 29: ddq_des - Kp e - Kd de
+        (kp0, kp1, kp2), (kd0, kd1, kd2) = self._kp, self._kd
+        ddq_r = [
+            ddq_des[0] - kp0 * e[0] - kd0 * de[0],
+            ddq_des[1] - kp1 * e[1] - kd1 * de[1],
+            ddq_des[2] - kp2 * e[2] - kd2 * de[2],
+        ]
+        # M_hat U + C_hat dq + G_hat = Y(q, dq, dq, U) theta_hat + armature U.
+        y, link_screws = self.dynamics._regressor_fast(q, dq, dq, ddq_r, gravity_base)
+        yt0, yt1, yt2 = (y @ self._theta).tolist()
+        tau = [yt0 + arm0 * ddq_r[0], yt1 + arm1 * ddq_r[1], yt2 + arm2 * ddq_r[2]]
+        return tau, y, link_screws, e + de
+
+
+def _floats(values: Sequence[float]) -> tuple[float, ...]:
+    return tuple(float(v) for v in values)
 
 
 def _check_joints(
     q: object, dq: object, q_des: object, dq_des: object, ddq_des: object
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The five (3,) joint arguments of :meth:`AdaptiveComputedTorque.step` as finite floats."""
+) -> tuple[list[float], list[float], list[float], list[float], list[float]]:
+    """The five (3,) joint arguments of :meth:`AdaptiveComputedTorque.step` as lists of
+    finite floats (what the internals compute on)."""
     return (
-        check_vector("q", q, 3),
-        check_vector("dq", dq, 3),
-        check_vector("q_des", q_des, 3),
-        check_vector("dq_des", dq_des, 3),
-        check_vector("ddq_des", ddq_des, 3),
+        check_vector("q", q, 3).tolist(),
+        check_vector("dq", dq, 3).tolist(),
+        check_vector("q_des", q_des, 3).tolist(),
+        check_vector("dq_des", dq_des, 3).tolist(),
+        check_vector("ddq_des", ddq_des, 3).tolist(),
     )
+
+
+def _gravity_list(gravity_base: object) -> list[float] | None:
+    gravity = dyn._gravity_arg(gravity_base)
+    return None if gravity is None else gravity.tolist()
 
 
 def _min_eigenvalue_below(mass: np.ndarray, bound: float) -> bool:

@@ -153,7 +153,7 @@ class SwingController:
         self._legs = [
             ad.AdaptiveComputedTorque(i, self.config.adaptive, init[i]) for i in range(len(LEGS))
         ]
-        self._was_swing = np.zeros(len(LEGS), dtype=bool)
+        self._was_swing = [False] * len(LEGS)  # per leg: in swing on the previous tick
 
     @property
     def params(self) -> np.ndarray:
@@ -164,7 +164,7 @@ class SwingController:
         """Estimates back to their initial values; filters cleared."""
         for leg in self._legs:
             leg.reset()
-        self._was_swing[:] = False
+        self._was_swing = [False] * len(LEGS)
 
     def step(
         self,
@@ -198,52 +198,53 @@ class SwingController:
         # Inputs are validated once here; the per-leg work below uses unchecked helpers on
         # plain floats (this call is the hot path of the whole lockstep graph).
         rot_t = tuple(rot.ravel().tolist())
-        if mask.any() and not wbik._is_rotation(rot_t):
+        swing = mask.tolist()
+        if any(swing) and not wbik._is_rotation(rot_t):
             raise ValueError("base_R: not a rotation matrix")
-        gravity_base = rot.T @ _GRAVITY_WORLD
+        gravity_base = (rot.T @ _GRAVITY_WORLD).tolist()
         step_dt = float(dt)
         base_t = tuple(base_pos.tolist())
         v_t, w_t = tuple(v_b.tolist()), tuple(w_b.tolist())
-        q_list = q.tolist()
+        q_list, dq_list = q.tolist(), dq.tolist()
         p_rows, v_rows, a_rows = p_ref.tolist(), v_ref.tolist(), a_ref.tolist()
         zeros = (0.0, 0.0, 0.0)
 
-        torques = np.zeros(N_JOINTS)
-        q_des = q.copy()
-        dq_des = np.zeros(N_JOINTS)
+        # Outputs as lists of floats, one array each at the end.
+        torques = [0.0] * N_JOINTS
+        q_des = list(q_list)
+        dq_des = [0.0] * N_JOINTS
         leg_status: list[str] = []
         limit = self.config.torque_limit
         adapt = self.config.adapt_in_swing
         for i in range(len(LEGS)):
-            if not mask[i]:
+            if not swing[i]:
                 leg_status.append(LEG_STANCE)
                 continue
             sl = slice(3 * i, 3 * i + 3)
             if not self._was_swing[i]:
                 # New swing: restart the acceleration filter, keep the estimates.
                 self._legs[i].reset(self._legs[i].params)
-            ref = wbik._leg_references_unchecked(
+            ref_q, ref_dq, ref_ddq, status = wbik._leg_references_unchecked(
                 i, rot_t, base_t, v_t, w_t, zeros, zeros,
-                tuple(p_rows[i]), tuple(v_rows[i]), tuple(a_rows[i]),
-                tuple(q_list[3 * i : 3 * i + 3]), self.config.ik,
+                p_rows[i], v_rows[i], a_rows[i], q_list[sl], self.config.ik,
             )  # fmt: skip
-            out = self._legs[i]._step_unchecked(
-                q[sl], dq[sl], ref.q, ref.dq, ref.ddq, step_dt, adapt, None, gravity_base, limit
-            )
-            torques[sl] = out.torque
-            q_des[sl] = ref.q
-            dq_des[sl] = ref.dq
-            status = ref.status
-            if max(abs(t) for t in out.torque.tolist()) > limit:
+            tau, _ = self._legs[i]._advance(
+                q_list[sl], dq_list[sl], ref_q, ref_dq, ref_ddq, step_dt, adapt, None,
+                gravity_base, limit,
+            )  # fmt: skip
+            if max(map(abs, tau)) > limit:
                 status += "+saturated"
+                tau = [min(max(t, -limit), limit) for t in tau]  # = np.clip
+            torques[sl] = tau
+            q_des[sl] = ref_q
+            dq_des[sl] = ref_dq
             leg_status.append(status)
-        np.clip(torques, -limit, limit, out=torques)
-        self._was_swing = mask.copy()
+        self._was_swing = swing
         bad = [f"{LEGS[i]}:{s}" for i, s in enumerate(leg_status) if s not in (LEG_STANCE, "ok")]
         return SwingCommand(
-            torques=torques,
-            q_des=q_des,
-            dq_des=dq_des,
+            torques=np.array(torques),
+            q_des=np.array(q_des),
+            dq_des=np.array(dq_des),
             status=",".join(bad) if bad else STATUS_OK,
             leg_status=tuple(leg_status),
         )

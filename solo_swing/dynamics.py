@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -88,6 +89,7 @@ DIAGONAL_INERTIA_INDICES = np.array([i + 10 * k for k in range(N_LINKS) for i in
 PRODUCT_INERTIA_INDICES = np.array([i + 10 * k for k in range(N_LINKS) for i in (5, 7, 8)])
 
 GRAVITY_BASE_DEFAULT = np.array([0.0, 0.0, -GRAVITY])  # m/s^2, gravity in a level base_link
+_GRAVITY_BASE_DEFAULT_T = tuple(GRAVITY_BASE_DEFAULT.tolist())
 _LINK_OF_PARAM = np.repeat(np.arange(N_LINKS), PARAMS_PER_LINK)  # (30,)
 _JOINT = np.arange(N_JOINTS)
 # _IN_CHAIN[n, i]: joint i moves the link of parameter n (i <= k).
@@ -150,10 +152,29 @@ _UNIT_SPATIAL_ALL = np.tile(_UNIT_SPATIAL, (N_LINKS, 1, 1))  # (30, 6, 6)
 # Fast-path constants (see LegDynamics._regressor_fast).
 # I(theta_link) flattened: I = (theta_link @ _UNIT_FLAT).reshape(6, 6), (10, 36).
 _UNIT_FLAT = _UNIT_SPATIAL.reshape(PARAMS_PER_LINK, 36)
-# (b @ _UNIT_APPLY).reshape(10, 6)[n] = U_n b for a 6-vector b, (6, 60).
-_UNIT_APPLY = _UNIT_SPATIAL.transpose(2, 0, 1).reshape(6, PARAMS_PER_LINK * 6)
-# [a]x as a 6x6 matrix = (a @ _CROSS_TENSOR).reshape(6, 6), (6, 36).
-_CROSS_TENSOR = np.stack([_motion_cross_matrix(e).ravel() for e in np.eye(6)])
+
+
+def _regressor_tensor() -> np.ndarray:
+    """(42, 60) constant W of :meth:`LegDynamics._regressor_fast`: for 6-vectors c, v, nu,
+    ``([c, outer(v, nu).ravel()] @ W).reshape(10, 6)[n]`` is
+    ``U_n c - ([v]x^T U_n nu + [nu]x^T U_n v) / 2`` (the second part is bilinear in v, nu:
+    its coefficient of v_b nu_c is ``-([e_b]x^T U_n e_c + [e_c]x^T U_n e_b) / 2``)."""
+    eye = np.eye(6)
+    cross = [_motion_cross_matrix(e) for e in eye]
+    out = np.zeros((6 + 36, PARAMS_PER_LINK, 6))
+    for n, unit in enumerate(_UNIT_SPATIAL):
+        out[:6, n] = unit.T
+        for b in range(6):
+            for c in range(6):
+                out[6 + 6 * b + c, n] = -0.5 * (
+                    cross[b].T @ unit @ eye[c] + cross[c].T @ unit @ eye[b]
+                )
+    return out.reshape(6 + 36, PARAMS_PER_LINK * 6)
+
+
+_REGRESSOR_TENSOR = _regressor_tensor()
+_ZERO6 = (0.0,) * 6
+_E_Y = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)  # unit rotation about y, spatial motion vector
 
 
 def _base_to_link_motion(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
@@ -288,10 +309,10 @@ class LegDynamics:
     # ------------------------------------------------------------------ fast path
     def _link_terms(
         self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        dq_r: np.ndarray,
-        gravity_base: np.ndarray | None,
+        q: Sequence[float],
+        dq: Sequence[float],
+        dq_r: Sequence[float],
+        gravity_base: Sequence[float] | None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(link screws (3[k], 6, 3[i]), bias a_g - D/2 (3[k], 6)) in link coordinates,
         closed form (see :meth:`_regressor_fast` for a_g and D).
@@ -304,7 +325,7 @@ class LegDynamics:
         gravity as an upward acceleration. Regression-tested against the Plucker
         transforms of :meth:`_screws_and_inertias`.
         """
-        q1, q2, q3 = q.tolist()
+        q1, q2, q3 = q
         c1, s1 = math.cos(q1), math.sin(q1)
         c2, s2 = math.cos(q2), math.sin(q2)
         c3, s3 = math.cos(q3), math.sin(q3)
@@ -312,25 +333,22 @@ class LegDynamics:
         a = self._hfe_offset_y
         ab = a + self._kfe_offset_y
         l2 = THIGH_LENGTH
-        zero = [0.0] * 6
-        e_y = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
         # Link 1: S_0 = (c2, 0, s2; u1). Link 2: S_0 = (w2; u2), S_1 = (e_y; p).
         u1x, u1z = -s2 * a, c2 * a
         w2x, w2z = c23, s23
         u2x, u2y, u2z = -s23 * ab, c2 * l2, c23 * ab
         px, pz = -c3 * l2, -s3 * l2
-        screws = np.array(
-            [
-                [[1.0, 0.0, 0.0, 0.0, 0.0, 0.0], zero, zero],
-                [[c2, 0.0, s2, u1x, 0.0, u1z], e_y, zero],
-                [[w2x, 0.0, w2z, u2x, u2y, u2z], [0.0, 1.0, 0.0, px, 0.0, pz], e_y],
-            ]
-        ).transpose(0, 2, 1)
+        # Rows S_0, S_1, S_2 of each link, from one flat list (cheaper than nested lists).
+        screws = np.array([
+            1.0, 0.0, 0.0, 0.0, 0.0, 0.0, *_ZERO6, *_ZERO6,
+            c2, 0.0, s2, u1x, 0.0, u1z, *_E_Y, *_ZERO6,
+            w2x, 0.0, w2z, u2x, u2y, u2z, 0.0, 1.0, 0.0, px, 0.0, pz, *_E_Y,
+        ]).reshape(N_LINKS, N_JOINTS, 6).transpose(0, 2, 1)  # fmt: skip
         # D_k = sum_{j<l<=k} k_lj S_l x S_j with k_lj = dq_l dq_r_j + dq_r_l dq_j:
         # D_1 = k10 e_y x S_0, D_2 = k10 S_1 x S_0 + e_y x (k20 S_0 + k21 S_1), where
         # (e_y; p) x (w; u) = (e_y x w; e_y x u + p x w) and e_y x (x, y, z) = (z, 0, -x).
-        d0, d1, d2 = dq.tolist()
-        r0, r1, r2 = dq_r.tolist()
+        d0, d1, d2 = dq
+        r0, r1, r2 = dq_r
         k10, k20, k21 = d1 * r0 + r1 * d0, d2 * r0 + r2 * d0, d2 * r1 + r2 * d1
         m_wx, m_wz = k20 * w2x, k20 * w2z  # angular part of k20 S_0 + k21 S_1: (m_wx, k21, m_wz)
         m_ux, m_uz = k20 * u2x + k21 * px, k20 * u2z + k21 * pz
@@ -343,34 +361,29 @@ class LegDynamics:
             k10 * p_x_w2_y,
             -k10 * u2x - m_ux,
         )
-        g0, g1, g2 = (GRAVITY_BASE_DEFAULT if gravity_base is None else gravity_base).tolist()
+        g0, g1, g2 = _GRAVITY_BASE_DEFAULT_T if gravity_base is None else gravity_base
         # -g in the shoulder frame (Rx(q1)^T), then Ry(q)^T for upper and lower leg.
         gx0, gx1, gx2 = -g0, -c1 * g1 - s1 * g2, s1 * g1 - c1 * g2
-        bias = np.array(
-            [
-                [0.0, 0.0, 0.0, gx0, gx1, gx2],
-                [
-                    -0.5 * d_1[0], 0.0, -0.5 * d_1[1],
-                    c2 * gx0 - s2 * gx2 - 0.5 * d_1[2], gx1, s2 * gx0 + c2 * gx2 - 0.5 * d_1[3],
-                ],
-                [
-                    -0.5 * d_2[0], 0.0, -0.5 * d_2[1],
-                    c23 * gx0 - s23 * gx2 - 0.5 * d_2[2], gx1 - 0.5 * d_2[3],
-                    s23 * gx0 + c23 * gx2 - 0.5 * d_2[4],
-                ],
-            ]
-        )  # fmt: skip
+        bias = np.array([
+            0.0, 0.0, 0.0, gx0, gx1, gx2,
+            -0.5 * d_1[0], 0.0, -0.5 * d_1[1],
+            c2 * gx0 - s2 * gx2 - 0.5 * d_1[2], gx1, s2 * gx0 + c2 * gx2 - 0.5 * d_1[3],
+            -0.5 * d_2[0], 0.0, -0.5 * d_2[1],
+            c23 * gx0 - s23 * gx2 - 0.5 * d_2[2], gx1 - 0.5 * d_2[3],
+            s23 * gx0 + c23 * gx2 - 0.5 * d_2[4],
+        ]).reshape(N_LINKS, 6)  # fmt: skip
         return screws, bias
 
     def _regressor_fast(
         self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        dq_r: np.ndarray,
-        ddq_r: np.ndarray,
-        gravity_base: np.ndarray | None,
+        q: Sequence[float],
+        dq: Sequence[float],
+        dq_r: Sequence[float],
+        ddq_r: Sequence[float],
+        gravity_base: Sequence[float] | None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(Y (3, 30), link screws (3[k], 6, 3[i])) without validation; Y as :meth:`regressor`.
+        The joint vectors are 3-sequences of floats (lists on the per-tick path, or arrays).
 
         The link screws (:meth:`_link_terms`) are the input of :meth:`_mass_fast`.
         Derivation (any coordinates; v_k, nu_k, alpha_k the sums over joints j <= k of
@@ -391,11 +404,11 @@ class LegDynamics:
         screws, bias = self._link_terms(q, dq, dq_r, gravity_base)
         # (3[k], 3, 6): v_k, nu_k, alpha_k in link-k coordinates.
         rates = np.array([dq, dq_r, ddq_r]) @ screws.transpose(0, 2, 1)
-        u_rates = (rates @ _UNIT_APPLY).reshape(N_LINKS, 3, PARAMS_PER_LINK, 6)
-        u_bias = (bias @ _UNIT_APPLY).reshape(N_LINKS, PARAMS_PER_LINK, 6)
-        crm = (rates[:, :2].reshape(2 * N_LINKS, 6) @ _CROSS_TENSOR).reshape(N_LINKS, 2, 6, 6)
-        # Row n of (U_n nu) @ [v]x is ([v]x^T U_n nu)^T.
-        w = u_rates[:, 2] + u_bias - 0.5 * (u_rates[:, 1] @ crm[:, 0] + u_rates[:, 0] @ crm[:, 1])
+        # w_k (10, 6) in one product with the constant tensor (see _regressor_tensor), for
+        # c_k = alpha_k - D_k / 2 + a_g: a handful of numpy calls instead of one per term.
+        v_nu = rates[:, 0, :, None] * rates[:, 1, None, :]  # (3[k], 6, 6) outer(v_k, nu_k)
+        features = np.concatenate([rates[:, 2] + bias, v_nu.reshape(N_LINKS, 36)], axis=1)
+        w = (features @ _REGRESSOR_TENSOR).reshape(N_LINKS, PARAMS_PER_LINK, 6)
         y = w @ screws  # (3[k], 10, 3[i]), zero for i > k (zero screw column)
         return y.transpose(2, 0, 1).reshape(N_JOINTS, N_PARAMS), screws
 

@@ -251,6 +251,19 @@ def _leg_geometry(
 
     Same expressions as :func:`foot_position`, :func:`foot_jacobian` and
     :func:`foot_jacobian_dot` with the rotation Rx(q1) applied by hand."""
+    p, jac, terms = _position_jacobian(leg, q1, q2, q3)
+    return p, jac, None if dq is None else _jacobian_dot_dq(terms, dq)
+
+
+_GeometryTerms = tuple[float, float, float, float, float, float, float, float, float, float]
+
+
+def _position_jacobian(
+    leg: int, q1: float, q2: float, q3: float
+) -> tuple[Vec3, Mat3, _GeometryTerms]:
+    """(p, J, terms) of :func:`_leg_geometry`; ``terms`` are the intermediate values that
+    :func:`_jacobian_dot_dq` needs at the same q (so a caller that learns dq only from J does
+    not evaluate the trigonometry twice)."""
     sx = 1.0 if LEGS[leg][0] == "F" else -1.0
     sy = 1.0 if LEGS[leg][1] == "L" else -1.0
     s1, c1 = math.sin(q1), math.cos(q1)
@@ -269,8 +282,12 @@ def _leg_geometry(
         -ru_z, s1 * ux, -s1 * d3z,
         ru_y, -c1 * ux, c1 * d3z,
     )  # fmt: skip
-    if dq is None:
-        return p, jac, None
+    return p, jac, (s1, c1, s23, c23, ux, uz, ru_y, ru_z, d3x, d3z)
+
+
+def _jacobian_dot_dq(terms: _GeometryTerms, dq: Vec3) -> Vec3:
+    """dJ/dt dq (3,) m/s^2 from the ``terms`` of :func:`_position_jacobian`, ``dq`` rad/s."""
+    s1, c1, s23, c23, ux, uz, ru_y, ru_z, d3x, d3z = terms
     dq1, dq2, dq3 = dq
     # du = du2 dq2 + du3 dq3 (y component 0); d_du2 = (du_z, 0, -du_x);
     # d_du3 = (l3 s23 w23, 0, l3 c23 w23).
@@ -286,12 +303,11 @@ def _leg_geometry(
     col2 = (du_z, dq1 * c1 * ux + s1 * du_x, dq1 * s1 * ux - c1 * du_x)
     # col3 = dq1 (ex x Rx du3) + Rx d_du3; ex x (Rx du3) = (0, -c1 d3z, -s1 d3z).
     col3 = (dd3x, -dq1 * c1 * d3z - s1 * dd3z, -dq1 * s1 * d3z + c1 * dd3z)
-    jdot_dq = (
+    return (
         col1[0] * dq1 + col2[0] * dq2 + col3[0] * dq3,
         col1[1] * dq1 + col2[1] * dq2 + col3[1] * dq3,
         col1[2] * dq1 + col2[2] * dq2 + col3[2] * dq3,
     )
-    return p, jac, jdot_dq
 
 
 def _wrap_scalar(angle: float) -> float:

@@ -15,7 +15,6 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 
 from solo_msgs_py import convert, topics
@@ -23,6 +22,7 @@ from solo_msgs_py.gait_plan import gait_plan_from_msg
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import CONTROL_QOS
 from solo_msgs_py.robot import JOINTS_PER_LEG
+from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
 from solo_swing.controller import SwingController, SwingControllerConfig
@@ -88,7 +88,7 @@ class SwingNode(Node):
         mask = np.repeat(swing, JOINTS_PER_LEG)
         torques = np.zeros(mask.size)
         if swing.any():
-            R = Rotation.from_quat(estimate.orientation_xyzw).as_matrix()
+            R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
             try:
                 command = self.controller.step(
                     dt,

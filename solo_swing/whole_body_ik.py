@@ -142,12 +142,13 @@ def leg_references(
     ddx_f = kin.check_vector("foot_acc_world", foot_acc_world, 3)
     q_cur = kin.check_vector("q_leg_current", q_leg_current, 3)
 
-    return _leg_references_unchecked(
+    q, dq, ddq, status = _leg_references_unchecked(
         kin.leg_index(leg), tuple(rot.ravel().tolist()), tuple(p_b.tolist()),
         tuple(v_b.tolist()), tuple(w_b.tolist()), tuple(a_b.tolist()),
         tuple(alpha_b.tolist()), tuple(x_f.tolist()), tuple(dx_f.tolist()),
         tuple(ddx_f.tolist()), tuple(q_cur.tolist()), cfg,
     )  # fmt: skip
+    return LegReference(q=np.array(q), dq=np.array(dq), ddq=np.array(ddq), status=status)
 
 
 # ---------------------------------------------------------------------- unchecked fast path
@@ -227,9 +228,10 @@ def _leg_references_unchecked(
     ddx_f: Vec3,
     q_cur: Vec3,
     cfg: WholeBodyIkConfig,
-) -> LegReference:
-    """:func:`leg_references` without validation; ``leg`` index 0..3, ``rot`` row-major
-    base_link -> world, the rest as there (3-tuples)."""
+) -> tuple[Vec3, Vec3, Vec3, str]:
+    """(q, dq, ddq, status) of :func:`leg_references` without validation, as 3-tuples;
+    ``leg`` index 0..3, ``rot`` row-major base_link -> world, the rest as there (3-tuples or
+    3-lists of floats)."""
     target_base = _mat_t_vec(rot, (x_f[0] - p_b[0], x_f[1] - p_b[1], x_f[2] - p_b[2]))
     clamped = False
     damped = False
@@ -241,7 +243,7 @@ def _leg_references_unchecked(
         step, damped = _damped_solve3(jac_cur, err, cfg)
         q = (q_cur[0] + step[0], q_cur[1] + step[1], q_cur[2] + step[2])
 
-    p_foot, jac, _ = kin._leg_geometry(leg, *q)
+    p_foot, jac, geometry = kin._position_jacobian(leg, *q)
     rt = _mat_vec(rot, p_foot)  # world-aligned vector base origin -> foot
     w_rt = _cross(w_b, rt)
     rhs_v = _mat_t_vec(
@@ -258,7 +260,7 @@ def _leg_references_unchecked(
         ddx_f[1] - a_b[1] - al_rt[1] - w_w_rt[1] - 2.0 * w_r_jdq[1],
         ddx_f[2] - a_b[2] - al_rt[2] - w_w_rt[2] - 2.0 * w_r_jdq[2],
     )
-    _, _, jdot_dq = kin._leg_geometry(leg, *q, dq=dq)
+    jdot_dq = kin._jacobian_dot_dq(geometry, dq)
     acc_base = _mat_t_vec(rot, acc_world)
     rhs_a = (acc_base[0] - jdot_dq[0], acc_base[1] - jdot_dq[1], acc_base[2] - jdot_dq[2])
     ddq, damped_a = _damped_solve3(jac, rhs_a, cfg)
@@ -269,4 +271,4 @@ def _leg_references_unchecked(
         status = STATUS_DAMPED
     else:
         status = STATUS_OK
-    return LegReference(q=np.array(q), dq=np.array(dq), ddq=np.array(ddq), status=status)
+    return q, dq, ddq, status
