@@ -37,7 +37,7 @@ from solo_estimator.estimator import (
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_msg
 from solo_msgs_py.local_dds import configure_local_dds
-from solo_msgs_py.qos import CONTROL_QOS
+from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
 
@@ -56,6 +56,7 @@ class EstimatorNode(Node):
         **node_kwargs,
     ) -> None:
         super().__init__(topics.ESTIMATOR_NODE, **node_kwargs)
+        input_qos = declare_input_qos(self, control_qos)
         self.declare_parameter("control_period", 0.002)
         self.declare_parameter("reset", False)
         self.declare_parameter("ground_truth_passthrough", False)
@@ -77,14 +78,14 @@ class EstimatorNode(Node):
                 "state estimate (cheat mode, for controller tests only)"
             )
             self.create_subscription(
-                Odometry, topics.GROUND_TRUTH.name, self._on_ground_truth, control_qos
+                Odometry, topics.GROUND_TRUTH.name, self._on_ground_truth, input_qos
             )
         else:
             self.create_subscription(
-                JointState, topics.JOINT_STATES.name, self._on_joints, control_qos
+                JointState, topics.JOINT_STATES.name, self._on_joints, input_qos
             )
-            self.create_subscription(Imu, topics.IMU.name, self._on_imu, control_qos)
-            self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, control_qos)
+            self.create_subscription(Imu, topics.IMU.name, self._on_imu, input_qos)
+            self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos)
         self.create_service(Trigger, "~/reset", self._on_reset_service)
         self.add_on_set_parameters_callback(self._on_parameters)
 
@@ -165,8 +166,23 @@ class EstimatorNode(Node):
             else:
                 estimate = self.estimator.step(t, *args, imu.linear_acceleration, trust)
         except SensorRejected as exc:
-            self.rejected += 1
-            return self._warn(f"sensor sample at t = {t:.3f} s rejected: {exc}")
+            last = self.estimator.last_estimate
+            if exc.field == "t" and last is not None and t > last.t:
+                # A gap (this node or its inputs stalled): integrating over it would be wrong
+                # and every later sample would be rejected too, so start again from the
+                # sensors, keeping the last known position in odom.
+                try:
+                    estimate = self.estimator.reset(t, *args, base_xy=last.position[:2])
+                except ValueError as reset_exc:
+                    self.rejected += 1
+                    return self._warn(f"re-initialisation at t = {t:.3f} s failed: {reset_exc}")
+                self.get_logger().warning(
+                    f"no sensor sample for {t - last.t:.3f} s: estimator re-initialised at "
+                    f"t = {t:.3f} s"
+                )
+            else:
+                self.rejected += 1
+                return self._warn(f"sensor sample at t = {t:.3f} s rejected: {exc}")
         except ValueError as exc:
             self.rejected += 1
             return self._warn(f"sensor sample at t = {t:.3f} s rejected: {exc}")

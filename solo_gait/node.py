@@ -47,7 +47,7 @@ from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_msg
 from solo_msgs_py.local_dds import configure_local_dds
-from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS
+from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
 
@@ -86,6 +86,7 @@ class GaitNode(Node):
         **node_kwargs,
     ) -> None:
         super().__init__(topics.GAIT_NODE, **node_kwargs)
+        input_qos = declare_input_qos(self, control_qos)
         base = config or GaitConfig(gait="stand")
         # The template decides the defaults of the others (its nominal duty factor), so it is
         # read first.
@@ -132,10 +133,8 @@ class GaitNode(Node):
         self._last_output: JointState | None = None
         self._sync = StampSync(("joints", "estimate"))
         self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, control_qos)
-        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
-        self.create_subscription(
-            Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, control_qos
-        )
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
+        self.create_subscription(Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos)
         self.create_subscription(Twist, topics.CMD_VEL.name, self._on_cmd_vel, command_qos)
 
     # ------------------------------------------------------------------ parameters

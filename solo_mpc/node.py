@@ -9,6 +9,15 @@ computed for:
   missing estimate, plan or swing command): the standing PD controller with gravity
   feed-forward, which is also the safe fallback.
 
+**Input loss.** When ``joint_states`` keep coming but the estimate, plan or swing torques have
+not completed a tick for ``input_timeout`` of sim time (20 ms: ten ticks; the estimator, gait
+or swing process died or stalls), every further tick gets the standing controller's command
+(all feet in stance, gravity feed-forward at the last estimated orientation) instead of
+nothing. The robot then puts its feet down and holds its posture, rather than going limp under
+the driver's watchdog damping, until the missing node is back. In a healthy lockstep run the
+sim never advances without this node's command, so the fallback never fires and runs stay
+deterministic.
+
 In ``stand`` mode only ``joint_states`` and ``imu`` are needed, so the robot stands with nothing
 but the sim bridge and this node running.
 """
@@ -37,7 +46,7 @@ from solo_msgs_py.gait_plan import (
 )
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
-from solo_msgs_py.qos import CONTROL_QOS
+from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
@@ -57,7 +66,15 @@ class StanceNode(Node):
         **node_kwargs,
     ) -> None:
         super().__init__(topics.STANCE_NODE, **node_kwargs)
+        input_qos = declare_input_qos(self, control_qos)
         self.declare_parameter("controller", "stand")
+        self.declare_parameter("input_timeout", 0.02)
+        input_timeout = self.get_parameter("input_timeout").value
+        if isinstance(input_timeout, bool) or not (
+            isinstance(input_timeout, (int, float)) and 0.0 < input_timeout < 10.0
+        ):
+            raise ValueError(f"input_timeout must be in (0, 10) s, got {input_timeout!r}")
+        self._input_timeout_ns = convert.seconds_to_ns(input_timeout)
         self.mode = self.get_parameter("controller").value
         if self.mode not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {self.mode!r}")
@@ -82,18 +99,20 @@ class StanceNode(Node):
             ("joints", "imu") if self.mode == "stand" else ("joints", "estimate", "plan", "swing")
         )
         self._sync = StampSync(required)
-        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
         if self.mode == "stand":
-            self.create_subscription(Imu, topics.IMU.name, self._on_imu, control_qos)
+            self.create_subscription(Imu, topics.IMU.name, self._on_imu, input_qos)
         else:
             self.create_subscription(
-                Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, control_qos
+                Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos
             )
-            self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, control_qos)
+            self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos)
             self.create_subscription(
-                JointState, topics.SWING_TORQUES.name, self._on_swing, control_qos
+                JointState, topics.SWING_TORQUES.name, self._on_swing, input_qos
             )
         self.mpc_failures = 0
+        self.input_loss_ticks = 0  # ticks answered by the standing fallback for lost inputs
+        self._last_orientation_xyzw: np.ndarray | None = None  # of the last estimate used
         self._last_command: JointState | None = None
 
     def _on_joints(self, msg: JointState) -> None:
@@ -103,6 +122,27 @@ class StanceNode(Node):
             self.get_logger().warning(f"joint_states rejected: {exc}")
             return
         self._offer("joints", joints.stamp_ns, joints)
+        if self.mode == "mpc" and self._inputs_lost(joints.stamp_ns):
+            self._hold_posture(joints)
+
+    def _inputs_lost(self, stamp_ns: int) -> bool:
+        """No complete tick for ``input_timeout`` of sim time up to ``stamp_ns``."""
+        last = self._sync.last_fired_ns
+        return last >= 0 and stamp_ns - last > self._input_timeout_ns
+
+    def _hold_posture(self, joints: convert.JointArrays) -> None:
+        self.input_loss_ticks += 1
+        missing = ", ".join(self._sync.missing(joints.stamp_ns))
+        silent_s = convert.seconds(joints.stamp_ns - self._sync.last_fired_ns)
+        self.get_logger().warning(
+            f"no {missing} for {silent_s:.3f} s at t = {convert.seconds(joints.stamp_ns):.3f} s: "
+            "standing controller holds",
+            throttle_duration_sec=1.0,
+        )
+        torques = self.standing.torques(
+            joints.position, joints.velocity, self._last_orientation_xyzw
+        )
+        self._publish(joints.stamp_ns, torques)
 
     def _on_imu(self, msg: Imu) -> None:
         try:
@@ -152,6 +192,7 @@ class StanceNode(Node):
         plan = inputs["plan"]
         swing_torques, swing_mask = inputs["swing"]
         t = convert.seconds(stamp_ns)
+        self._last_orientation_xyzw = estimate.orientation_xyzw
         R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
         started = time.perf_counter()
         try:

@@ -41,9 +41,17 @@ samples it did read stay in its own short history.
 """
 
 
-def control_input_qos(latest_only: bool) -> QoSProfile:
-    """The subscription profile of a control node: every sample (lockstep) or the newest."""
-    return LATEST_CONTROL_QOS if latest_only else CONTROL_QOS
+LATEST_INPUTS_PARAMETER = "latest_inputs_only"
+
+
+def declare_input_qos(node, control_qos: QoSProfile = CONTROL_QOS) -> QoSProfile:
+    """Declare ``node``'s ``latest_inputs_only`` parameter (false by default; ``solo-launch``
+    sets it in realtime mode) and return the profile for its control-input subscriptions:
+    ``control_qos`` (every sample) or :data:`LATEST_CONTROL_QOS` (the newest)."""
+    latest = node.declare_parameter(LATEST_INPUTS_PARAMETER, False).value
+    if not isinstance(latest, bool):
+        raise ValueError(f"{LATEST_INPUTS_PARAMETER} must be true or false, got {latest!r}")
+    return LATEST_CONTROL_QOS if latest else control_qos
 
 
 MONITOR_QOS = QoSProfile(

@@ -50,6 +50,10 @@ class StampSync:
             return result
         return None
 
+    def missing(self, stamp_ns: int) -> list[str]:
+        """The required inputs that have no sample for ``stamp_ns`` (yet)."""
+        return [k for k in self.required if stamp_ns not in self._samples[k]]
+
     def is_repeat(self, key: str, stamp_ns: int) -> bool:
         """True for a second copy of the first required input of the tick that fired last.
 

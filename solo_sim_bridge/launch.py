@@ -35,6 +35,7 @@ import yaml
 
 from solo_msgs_py import topics
 from solo_msgs_py.local_dds import configure_local_dds
+from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_sim_bridge.resources import SETTLE_S, ResourceMonitor
 from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 
@@ -131,6 +132,10 @@ def node_parameters(
         "summary_path": str(summary_path),
         "expected_nodes": ",".join(expected),
     }
+    if mode == "realtime":
+        # Nobody waits for anybody: a node that fell behind goes on from the newest sample.
+        for values in params.values():
+            values[LATEST_INPUTS_PARAMETER] = True
     for node, values in user_params.items():
         if node not in params:
             raise ValueError(f"--params: no node named {node!r} in the graph ({', '.join(params)})")

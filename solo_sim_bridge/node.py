@@ -52,7 +52,7 @@ from sensor_msgs.msg import JointState
 from solo_msgs_py import convert, topics
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
-from solo_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, CONTROL_QOS
+from solo_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import TORQUE_LIMIT_NM
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_sim_bridge.config import SENSOR_NOISE, BridgeConfig
@@ -99,6 +99,7 @@ class SimBridgeNode(Node):
         **node_kwargs,
     ) -> None:
         super().__init__(topics.SIM_BRIDGE_NODE, **node_kwargs)
+        input_qos = declare_input_qos(self, control_qos)
         self.config = declare_config(self, BridgeConfig, defaults=config)
         cfg = self.config
         self.scenario: Scenario | None = (
@@ -125,7 +126,7 @@ class SimBridgeNode(Node):
         )
         self._pub_cmd_vel = self.create_publisher(convert.Twist, topics.CMD_VEL.name, command_qos)
         self.create_subscription(
-            JointState, topics.JOINT_COMMANDS.name, self._on_command, control_qos
+            JointState, topics.JOINT_COMMANDS.name, self._on_command, input_qos
         )
         self._gait_client = self.create_client(SetParameters, f"{topics.GAIT_NODE}/set_parameters")
 

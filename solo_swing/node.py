@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import gait_plan_from_msg
 from solo_msgs_py.local_dds import configure_local_dds
-from solo_msgs_py.qos import CONTROL_QOS
+from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
@@ -41,6 +41,7 @@ class SwingNode(Node):
         **node_kwargs,
     ) -> None:
         super().__init__(topics.SWING_NODE, **node_kwargs)
+        input_qos = declare_input_qos(self, control_qos)
         self.declare_parameter("adapt", True)
         base = config or SwingControllerConfig()
         if not self.get_parameter("adapt").value:
@@ -52,11 +53,9 @@ class SwingNode(Node):
         self._last_t: float | None = None
         self._last_output: JointState | None = None
         self._pub = self.create_publisher(JointState, topics.SWING_TORQUES.name, control_qos)
-        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, control_qos)
-        self.create_subscription(
-            Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, control_qos
-        )
-        self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, control_qos)
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
+        self.create_subscription(Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos)
+        self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos)
 
     def _on_joints(self, msg: JointState) -> None:
         self._decode("joints", convert.joint_state_from_msg, msg)

@@ -60,6 +60,7 @@ SCENARIOS = {
     [
         ("stand", "solo_mpc.node", "stance_controller"),
         ("trot", "solo_estimator.node", "state_estimator"),
+        ("trot", "solo_swing.node", "swing_controller"),
     ],
 )
 def test_killed_node_is_restarted_and_the_robot_recovers(tmp_path, gait, module, node):
