@@ -1,11 +1,14 @@
 """Real-time factor of the whole walking graph while trotting, lockstep:
-``python -m solo_sim_bridge.bench_graph [--sim-seconds 4] [--repetitions 2] [--json]``.
+``python -m solo_sim_bridge.bench_graph [--sim-seconds 4] [--repetitions 2]
+[--control-period 0.002] [--json]``.
 
 Runs ``solo-launch --graph walk`` on a trot at 0.3 m/s, once per layout and repetition:
 ``--single-process`` (every node in one EventsExecutor) and one process per node. It prints the
 real-time factor (sim time / wall time, from the bridge's summary) and the wall time of each
 control tick (median, p99, from the recorder's receive times of ``/clock``). Targets: >= 1.0
-single process, >= 0.5 multi process. The last stdout line is one JSON object.
+single process, >= 0.5 multi process (at the default 2 ms control period). The last stdout
+line is one JSON object. ``python -m solo_sim_bridge.bench_floor`` measures what rclpy alone
+costs per tick with the same topics.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ LAYOUTS = ("single_process", "multi_process")
 TARGET_RTF = {"single_process": 1.0, "multi_process": 0.5}  # issue targets, lockstep trot
 WALL_BUDGET_PER_SIM_S = 30.0  # s wall allowed per s of sim before a run counts as hung
 WALL_BUDGET_BASE_S = 60.0  # s wall for start-up and shutdown
+DEFAULT_CONTROL_PERIOD = 0.002  # s, the bridge's default
 
 
 def _scenario(directory: Path, sim_seconds: float) -> Path:
@@ -39,7 +43,9 @@ def _scenario(directory: Path, sim_seconds: float) -> Path:
     return path
 
 
-def run(layout: str, sim_seconds: float, workdir: Path, domain_id: int) -> dict:
+def run(
+    layout: str, sim_seconds: float, workdir: Path, domain_id: int, control_period: float
+) -> dict:
     """One ``solo-launch`` run; returns rtf, ticks and the per-tick wall times [ms]."""
     bag, summary = workdir / f"{layout}.mcap", workdir / f"{layout}.json"
     cmd = [
@@ -50,6 +56,12 @@ def run(layout: str, sim_seconds: float, workdir: Path, domain_id: int) -> dict:
     ]  # fmt: skip
     if layout == "single_process":
         cmd.append("--single-process")
+    if control_period != DEFAULT_CONTROL_PERIOD:
+        params = workdir / "params.yaml"
+        params.write_text(
+            f"sim_bridge: {{ros__parameters: {{control_period: {control_period}}}}}\n"
+        )
+        cmd += ["--params", str(params)]
     proc = subprocess.run(
         cmd,
         capture_output=True,
@@ -67,8 +79,14 @@ def run(layout: str, sim_seconds: float, workdir: Path, domain_id: int) -> dict:
     }
 
 
-def benchmark(sim_seconds: float, repetitions: int) -> dict:
-    report: dict = {"sim_seconds": sim_seconds, "repetitions": repetitions}
+def benchmark(
+    sim_seconds: float, repetitions: int, control_period: float = DEFAULT_CONTROL_PERIOD
+) -> dict:
+    report: dict = {
+        "sim_seconds": sim_seconds,
+        "repetitions": repetitions,
+        "control_period_s": control_period,
+    }
     with tempfile.TemporaryDirectory(prefix="solo-bench-graph-") as tmp:
         runs: dict[str, list[dict]] = {layout: [] for layout in LAYOUTS}
         for k in range(repetitions):
@@ -76,7 +94,13 @@ def benchmark(sim_seconds: float, repetitions: int) -> dict:
                 workdir = Path(tmp) / f"{layout}-{k}"
                 workdir.mkdir()
                 runs[layout].append(
-                    run(layout, sim_seconds, workdir, pick_domain_id(os.getpid() + k))
+                    run(
+                        layout,
+                        sim_seconds,
+                        workdir,
+                        pick_domain_id(os.getpid() + k),
+                        control_period,
+                    )
                 )
         for layout, results in runs.items():
             ticks = np.concatenate([r["tick_ms"] for r in results])
@@ -100,11 +124,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--sim-seconds", type=float, default=4.0, help="sim time per run [s]")
     parser.add_argument("--repetitions", type=int, default=2, help="runs per layout")
+    parser.add_argument(
+        "--control-period",
+        type=float,
+        default=DEFAULT_CONTROL_PERIOD,
+        help="s per control tick (default %(default)s; the targets are for 2 ms)",
+    )
     parser.add_argument("--json", action="store_true", help="print only the JSON line")
     args = parser.parse_args(argv)
     if args.sim_seconds <= 0 or args.repetitions < 1:
         parser.error("--sim-seconds must be > 0 and --repetitions >= 1")
-    report = benchmark(args.sim_seconds, args.repetitions)
+    if not 0.001 <= args.control_period <= 0.02:
+        parser.error("--control-period must be in [0.001, 0.02] s (a multiple of 1 ms)")
+    report = benchmark(args.sim_seconds, args.repetitions, args.control_period)
     if not args.json:
         for layout in LAYOUTS:
             r = report[layout]

@@ -140,6 +140,11 @@ def node_parameters(
         if node not in params:
             raise ValueError(f"--params: no node named {node!r} in the graph ({', '.join(params)})")
         params[node].update(values)
+    period = params[topics.SIM_BRIDGE_NODE].get("control_period")
+    estimator = params.get(topics.ESTIMATOR_NODE)
+    if period is not None and estimator is not None:
+        # The estimator pairs each tick with the plan of the tick before: same period.
+        estimator.setdefault("control_period", period)
     return params
 
 

@@ -1,0 +1,48 @@
+"""A realtime run reports its deadline misses, command latency and each process's memory."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+
+def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_id):
+    scenario = tmp_path / "stand.yaml"
+    scenario.write_text("duration: 4.0\ngait: stand\n")
+    summary = tmp_path / "summary.json"
+    proc = subprocess.run(
+        [
+            sys.executable, "-m", "solo_sim_bridge.launch", "--scenario", str(scenario),
+            "--graph", "stand", "--mode", "realtime", "--summary-json", str(summary),
+            "--domain-id", str(free_domain_id), "--log-dir", str(tmp_path / "logs"),
+            "--rss-settle", "1",
+        ],
+        capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    result = json.loads(summary.read_text())
+    realtime = result["bridge"]["realtime"]
+    assert realtime["steps"] >= 1900  # 4 s at 500 Hz, the start-up tick aside
+    assert 0 <= realtime["deadline_misses"] <= realtime["steps"]
+    assert sum(realtime["command_age_ticks"].values()) == realtime["steps"]
+    latency = realtime["command_latency_ms"]
+    assert 0.0 < latency["median"] <= latency["p99"] <= latency["max"] + 0.05
+    assert "deadline misses" in proc.stdout and "memory:" in proc.stdout
+    resources = result["resources"]
+    assert {"launcher", "sim_bridge", "stance_controller"} <= set(resources)
+    for figures in resources.values():
+        assert figures["rss_mb_end"] > 10.0
+    assert resources["sim_bridge"]["growth_after_settle_pct"] is not None
+
+
+def test_rclpy_floor_benchmark_runs():
+    proc = subprocess.run(
+        [sys.executable, "-m", "solo_sim_bridge.bench_floor", "--ticks", "30",
+         "--repetitions", "1", "--json"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    for variant in ("typed", "raw", "none"):
+        assert report[f"recorder_{variant}"]["tick_ms_median"] > 0.0
