@@ -70,6 +70,8 @@ SUPERVISION_PERIOD_S = 0.01  # s wall: how often timeouts are checked
 PARAMETER_CALL_TIMEOUT_S = 2.0  # s wall: longest wait for the gait node to accept a change
 LOSS_SEED_OFFSET = 7919  # the loss generator's seed is seed + this (independent of sensor noise)
 LOG_THROTTLE_S = 1.0  # s: repeated rejections are logged at most this often
+BEHIND_WINDOW_S = 1.0  # s wall: realtime deadline misses are judged per window this long
+BEHIND_WARN_FRACTION = 0.5  # more misses than this in a window -> a warning
 MAX_CATCH_UP_TICKS = 25  # realtime: a bridge further behind than this (50 ms) drops ticks
 
 
@@ -180,6 +182,7 @@ class SimBridgeNode(Node):
         self.realtime_stats: RealtimeStats | None = None
         self._newest_command_ns = -1  # realtime: stamp of the newest command accepted
         self._realtime_origin = 0.0  # realtime: wall time [s] at which sim time was 0
+        self._behind_window = (time.monotonic(), 0, 0)  # (wall s, steps, misses) at its start
         if cfg.mode == "realtime":
             self.realtime_stats = RealtimeStats(cfg.control_period)
             self._realtime_timer = self.create_timer(
@@ -499,6 +502,8 @@ class SimBridgeNode(Node):
                 # Realtime does not wait for a command: the watchdog protects the start.
                 self._begin_running()
             return
+        if self.phase == "running" and self.realtime_stats is not None:
+            self._warn_if_behind(now)
         if self.phase != "running" or self.config.mode != "lockstep":
             return
         if self._pending_parameter_call is not None:
@@ -521,6 +526,23 @@ class SimBridgeNode(Node):
                 f"no joint_commands for t = {self.sim_time:.3f} s within {limit} s; stepping on",
             )
             self._step_and_publish()
+
+    def _warn_if_behind(self, now: float) -> None:
+        """Realtime: warn (at most once per window) when most ticks of the last window stepped
+        on an old command: the controllers cannot keep up."""
+        stats = self.realtime_stats
+        since, steps, misses = self._behind_window
+        if now - since < BEHIND_WINDOW_S:
+            return
+        new_steps, new_misses = stats.steps - steps, stats.deadline_misses - misses
+        self._behind_window = (now, stats.steps, stats.deadline_misses)
+        enough = new_steps >= 0.5 * BEHIND_WINDOW_S / self.config.control_period
+        if enough and new_misses / new_steps > BEHIND_WARN_FRACTION:
+            self.get_logger().warning(
+                f"realtime: {new_misses} of the last {new_steps} ticks stepped before their "
+                "command came in: the controllers cannot keep up with the wall clock on this "
+                "machine (--mode lockstep runs them at their own pace)"
+            )
 
     # ------------------------------------------------------------------ end
     def summary(self) -> dict:
