@@ -27,6 +27,7 @@ class BridgeConfig:
     seed: int = 0  # noise seed
     friction: float = 1.0  # floor friction coefficient
     message_loss: float = 0.0  # test option: fraction of sensor and of command messages dropped
+    command_delay_ticks: int = 0  # test option: apply each command this many ticks late
     fall_height: float = 0.05  # m: a base below this counts as a fall (damped sitting: ~0.067)
     fall_tilt: float = 1.0  # rad: a base tilted more than this counts as a fall
 
@@ -66,6 +67,9 @@ class BridgeConfig:
                 f"control_period ({self.control_period}) must be a whole multiple of "
                 f"physics_dt ({self.physics_dt})"
             )
+        delay = self.command_delay_ticks
+        if isinstance(delay, bool) or not isinstance(delay, int) or not 0 <= delay <= 50:
+            raise ValueError(f"command_delay_ticks must be an integer in [0, 50], got {delay!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"seed must be >= 0 and an integer, got {self.seed!r}")
         for name in ("scenario_path", "summary_path", "expected_nodes"):

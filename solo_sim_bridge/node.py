@@ -22,6 +22,10 @@ gait node's parameter service *between* two ticks — after tick k's command arr
 k+1's sensors go out — so every node sees them at the same tick in every run. Pushes are applied
 to the base from their start time for their duration.
 
+Delayed transport (a test option, ``command_delay_ticks``): each accepted command reaches the
+motors that many ticks late, deterministically, to measure how much latency the controllers
+tolerate without the noise of a realtime run.
+
 Lossy transport (a test option, ``message_loss``): that fraction of ticks publishes no
 ``joint_states``/``imu`` (the controllers never see the tick), and independently that fraction of
 received ``joint_commands`` is thrown away (the motors hold the last command). The draws come
@@ -35,6 +39,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections import deque
 from dataclasses import asdict
 from pathlib import Path
 
@@ -137,6 +142,7 @@ class SimBridgeNode(Node):
         self.phase = "startup"  # startup -> running -> done
         self.done = False
         self._torques = np.zeros(12)  # last valid command, Nm
+        self._delayed: deque[np.ndarray] = deque(maxlen=cfg.command_delay_ticks + 1)
         self._last_valid_tick: int | None = None
         self._watchdog_active = False
         self._awaiting_since = time.monotonic()
@@ -310,6 +316,11 @@ class SimBridgeNode(Node):
 
     def _accept(self, torques: np.ndarray) -> None:
         self._missed_tick = False
+        if self.config.command_delay_ticks:
+            # Test option: the motors get the command of ``command_delay_ticks`` ticks ago (the
+            # oldest kept until that many came in), as a slow transport would deliver it.
+            self._delayed.append(torques)
+            torques = self._delayed[0]
         self._torques = torques
         self._last_valid_tick = self.tick
         self.stats["commands_accepted"] += 1

@@ -91,3 +91,9 @@ def test_frozen() -> None:
     cfg = BridgeConfig()
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.mode = "realtime"  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("delay", [-1, 51, 1.5, True, "2"])
+def test_command_delay_ticks_must_be_a_small_integer(delay: object) -> None:
+    with pytest.raises(ValueError, match="command_delay_ticks"):
+        BridgeConfig(command_delay_ticks=delay)
