@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pytest
 from geometry_msgs.msg import Twist
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from nav_msgs.msg import Odometry
@@ -610,6 +610,8 @@ def test_gait_plan_from_msg(case):
     quat=st.lists(any_float | st.floats(-1, 1), min_size=4, max_size=4),
     vectors=st.lists(any_float | finite, min_size=12, max_size=12),
 )
+# Found by hypothesis: an inf where only the IMU reads it (the odometry does not use 3..5).
+@example(quat=[0.0, 0.0, 0.5, 0.75], vectors=[0.0] * 5 + [math.inf] + [0.0] * 6)
 def test_imu_and_odometry_from_msg(quat, vectors):
     imu = Imu()
     o = imu.orientation
@@ -627,9 +629,11 @@ def test_imu_and_odometry_from_msg(quat, vectors):
     quat_ok = 0.9 < norm < 1.1
     imu_out = _expect_named_error(lambda: convert.imu_from_msg(imu), "imu.")
     odom_out = _expect_named_error(lambda: convert.odometry_from_msg(odom), "odometry.")
-    finite_vectors = [all(map(math.isfinite, vectors[s])) for s in (slice(0, 6), slice(0, 12))]
-    assert (imu_out is not None) == (quat_ok and finite_vectors[0])
-    assert (odom_out is not None) == (quat_ok and finite_vectors[1])
+    imu_finite = all(map(math.isfinite, vectors[0:6]))
+    # The odometry reads vectors 6..11 and, for its angular velocity, 0..2 (not 3..5).
+    odom_finite = all(map(math.isfinite, vectors[0:3] + vectors[6:12]))
+    assert (imu_out is not None) == (quat_ok and imu_finite)
+    assert (odom_out is not None) == (quat_ok and odom_finite)
     if imu_out is not None:
         np.testing.assert_allclose(imu_out.orientation_xyzw, np.array(quat) / norm, rtol=1e-12)
         np.testing.assert_array_equal(imu_out.angular_velocity, vectors[:3])
