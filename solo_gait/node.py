@@ -40,7 +40,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
-from solo_gait._node_math import foot_positions_base, rotation_and_yaw
 from solo_gait.footstep import FootstepConfig
 from solo_gait.planner import GaitPlanner
 from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
@@ -48,8 +47,10 @@ from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_msg
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
+from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
+from solo_swing.kinematics import all_foot_positions
 
 GAIT_PARAMETERS = (
     "gait",
@@ -281,11 +282,10 @@ class GaitNode(Node):
         self, stamp_ns: int, joints: convert.JointArrays, estimate: convert.OdometryArrays
     ) -> None:
         t = convert.seconds(stamp_ns)
-        # scipy's Rotation and solo_swing's all_foot_positions, computed without their
-        # per-call overhead (same values, see _node_math).
-        R, yaw = rotation_and_yaw(estimate.orientation_xyzw)
+        R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
+        yaw = quat_xyzw_yaw(estimate.orientation_xyzw)
         v_world = R @ estimate.linear_velocity_body
-        feet_world = estimate.position + foot_positions_base(joints.position) @ R.T
+        feet_world = estimate.position + all_foot_positions(joints.position) @ R.T
         command = self._ramp_command(t)
         if self._recover(t, float(estimate.position[2])):
             command = np.zeros(3)

@@ -65,8 +65,7 @@ def _graph(context, recorder: str, ticks: int):
                 )
 
         def on_input(self, topic, msg):
-            self.latest[topic] = msg.header.stamp.nanosec
-            stamp = msg.header.stamp.nanosec
+            stamp = self.latest[topic] = msg.header.stamp.nanosec
             if all(self.latest.get(t) == stamp for t in self.inputs):
                 for pub, out in self.outputs:
                     out.header.stamp = msg.header.stamp

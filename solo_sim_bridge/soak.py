@@ -78,16 +78,17 @@ def judge(summary: dict, settle_s: float, max_rss_growth: float, max_latency_gro
 
     latency = realtime.get("command_latency_ms") or {}
     windows = latency.get("median_per_window") or []
-    first = int(settle_s // WINDOW_S)  # the first window that starts after settling
-    if len(windows) > first + 1:
+    # Compare the last window with the first that starts after settling (or with the first
+    # window at all in a run too short for that).
+    first = int(settle_s // WINDOW_S) if len(windows) > int(settle_s // WINDOW_S) + 1 else 0
+    if windows:
         base, last = windows[first], windows[-1]
-        ok = last <= max_latency_growth * base + LATENCY_NOISE_MS
-        verdicts["latency_flat"] = (ok, f"window medians {windows} ms (first {base}, last {last})")
-    else:
         verdicts["latency_flat"] = (
-            bool(windows) and windows[-1] <= max_latency_growth * windows[0] + LATENCY_NOISE_MS,
-            f"window medians {windows} ms (run shorter than two windows after settling)",
+            last <= max_latency_growth * base + LATENCY_NOISE_MS,
+            f"window medians {windows} ms (first {base}, last {last})",
         )
+    else:
+        verdicts["latency_flat"] = (False, "no command latency measured")
     misses, steps = realtime.get("deadline_misses"), realtime.get("steps")
     verdicts["deadlines_counted"] = (
         steps is not None and steps > 0,

@@ -326,28 +326,10 @@ class AdaptiveComputedTorque:
         joints = _check_joints(q, dq, q_des, dq_des, ddq_des)
         gravity = _gravity_list(gravity_base)
         ddq_list = None if ddq is None else check_vector("ddq", ddq, 3).tolist()
-        return self._step_unchecked(*joints, step_dt, adapt, ddq_list, gravity, torque_limit)
-
-    # ------------------------------------------------------------------ internals
-    def _step_unchecked(
-        self,
-        q: Sequence[float],
-        dq: Sequence[float],
-        q_des: Sequence[float],
-        dq_des: Sequence[float],
-        ddq_des: Sequence[float],
-        dt: float,
-        adapt: bool,
-        ddq: Sequence[float] | None,
-        gravity_base: Sequence[float] | None,
-        torque_limit: float | None,
-    ) -> AdaptiveStep:
-        """:meth:`step` on validated inputs (3-vectors as lists of floats, or arrays)."""
-        tau, status = self._advance(
-            q, dq, q_des, dq_des, ddq_des, dt, adapt, ddq, gravity_base, torque_limit
-        )
+        tau, status = self._advance(*joints, step_dt, adapt, ddq_list, gravity, torque_limit)
         return AdaptiveStep(np.array(tau), self.params, status)
 
+    # ------------------------------------------------------------------ internals
     def _advance(
         self,
         q: Sequence[float],
@@ -361,8 +343,8 @@ class AdaptiveComputedTorque:
         gravity_base: Sequence[float] | None,
         torque_limit: float | None,
     ) -> tuple[list[float], str]:
-        """(torque (3,) floats, status) of :meth:`_step_unchecked`; the hot path of the swing
-        controller, which passes lists of floats."""
+        """(torque (3,) floats, status) of :meth:`step` on validated inputs (3-vectors as lists
+        of floats, or arrays); the hot path of the swing controller, which passes lists."""
         tau, y, link_screws, error = self._evaluate(q, dq, q_des, dq_des, ddq_des, gravity_base)
         slotine_li = self.config.law == LAW_SLOTINE_LI
         # Only the computed-torque law uses the measured acceleration (filter state included).

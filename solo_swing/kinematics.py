@@ -349,10 +349,36 @@ def _inverse_kinematics_unchecked(leg: int, p: Vec3, knee: str) -> tuple[Vec3, b
     return (q1, q2, q3), clamped
 
 
+N_LEGS = len(LEGS)
+_HIPS = np.array([hip_position(i) for i in range(N_LEGS)])  # (4, 3) m, HAA origins, base_link
+_LATERAL = tuple(leg_signs(i)[1] * LATERAL_OFFSET for i in range(N_LEGS))  # m, sy d per leg
+
+
 def all_foot_positions(q12: np.ndarray) -> np.ndarray:
-    """(4, 3) foot ball centres in base_link, metres, for the 12 joint angles (rad)."""
-    q = check_vector("q12", q12, 12)
-    return np.stack([foot_position(i, q[3 * i : 3 * i + 3]) for i in range(4)])
+    """(4, 3) foot ball centres in base_link, metres, for the 12 joint angles (rad).
+
+    The values of :func:`foot_position` per leg, ``hip + Rx(q1) u``, evaluated for the four
+    legs at once: ``u`` in Python floats with the same operations as :func:`_sagittal`, and the
+    four ``Rx(q1) u`` as one stacked (4, 3, 3) @ (4, 3, 1) product (numpy evaluates it as the
+    four separate products). It runs every control tick in the gait and swing nodes, where four
+    calls' small arrays cost more than the arithmetic.
+    """
+    q = check_vector("q12", q12, 12).tolist()
+    rotations: list[float] = []  # row-major Rx(q1) per leg
+    sagittal: list[float] = []  # u per leg
+    for leg in range(N_LEGS):
+        q1, q2, q3 = q[3 * leg : 3 * leg + 3]
+        c1, s1 = math.cos(q1), math.sin(q1)
+        rotations += (1.0, 0.0, 0.0, 0.0, c1, -s1, 0.0, s1, c1)
+        s2, c2 = math.sin(q2), math.cos(q2)
+        s23, c23 = math.sin(q2 + q3), math.cos(q2 + q3)
+        sagittal += (
+            -THIGH_LENGTH * s2 - SHANK_LENGTH * s23,
+            _LATERAL[leg],
+            -THIGH_LENGTH * c2 - SHANK_LENGTH * c23,
+        )
+    rotated = np.array(rotations).reshape(N_LEGS, 3, 3) @ np.array(sagittal).reshape(N_LEGS, 3, 1)
+    return _HIPS + rotated[:, :, 0]
 
 
 def all_foot_jacobians(q12: np.ndarray) -> np.ndarray:

@@ -119,3 +119,19 @@ def test_clamped_reach_points_towards_target():
 def test_bad_input_raises(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_all_foot_positions_equal_the_per_leg_positions_bit_for_bit():
+    rng = np.random.default_rng(12)
+    for q in [STANDING_JOINT_POSITIONS, *STANDING_JOINT_POSITIONS + rng.uniform(-1, 1, (500, 12))]:
+        per_leg = np.stack([kin.foot_position(i, q[3 * i : 3 * i + 3]) for i in range(4)])
+        np.testing.assert_array_equal(kin.all_foot_positions(q), per_leg)
+
+
+@pytest.mark.parametrize("q", [np.zeros(11), np.full(12, np.nan)])
+def test_all_foot_positions_reject_bad_joints_like_check_vector(q):
+    with pytest.raises(ValueError, match="q12") as expected:
+        kin.check_vector("q12", q, 12)
+    with pytest.raises(ValueError, match="q12") as got:
+        kin.all_foot_positions(q)
+    assert str(got.value) == str(expected.value)
