@@ -10,6 +10,13 @@ recording while the bridge got every one); typed subscriptions never showed it. 
 only where every writer lives in the recorder's own process (``solo-launch --single-process``),
 and the launch tests check every topic's count in both layouts. Without a path the node only
 counts messages (the launcher's summary uses the counts either way).
+
+Self-healing subscriptions: with Fast DDS 2.14 from PyPI a reader now and then never matches
+one writer (seen for typed subscriptions too: a whole run without ``joint_commands``, or a
+restarted recorder that heard nothing from the sim bridge). Every topic but ``cmd_vel`` is
+published every tick, so a topic that stays silent for ``STALL_CHECK_S`` while others flow and
+the graph still lists a publisher for it is re-subscribed (a new reader matches afresh), with
+a warning; ``resubscriptions`` counts them.
 """
 
 from __future__ import annotations
@@ -37,6 +44,8 @@ from solo_sim_bridge.bag import (
 )
 
 FLUSH_TIMER_S = DEFAULT_FLUSH_INTERVAL_S  # s wall: flush even when no message arrives
+STALL_CHECK_S = 1.0  # s wall: a per-tick topic silent this long (others flowing) is re-subscribed
+EVENT_TOPICS = (topics.CMD_VEL.name,)  # published only now and then: silence is normal
 
 
 class RecorderNode(Node):
@@ -59,6 +68,9 @@ class RecorderNode(Node):
         raw = bool(self.get_parameter("raw").value)
         self.writer = BagWriter(path) if path else None
         self.counts: dict[str, int] = {}
+        self.resubscriptions = 0
+        self._readers: dict[str, tuple] = {}  # topic -> (subscription, how to make it)
+        self._counts_at_check: dict[str, int] = {}
         self.latest_stamp_ns: int | None = None  # sim time of the last /clock seen
         self._clock_topic = absolute_topic(self.resolve_topic_name(topics.CLOCK.name))
         for spec in topic_specs:
@@ -70,11 +82,16 @@ class RecorderNode(Node):
                 callback = functools.partial(self._on_message, name)
             else:
                 callback = functools.partial(self._on_typed_message, name)
-            self.create_subscription(
-                message_class(spec.type_name), spec.name, callback, qos, raw=raw
-            )
+            make = (message_class(spec.type_name), spec.name, callback, qos)
+            self._readers[name] = (self.create_subscription(*make, raw=raw), make, raw)
+        self._watched = [
+            name
+            for name in self._readers
+            if name not in {absolute_topic(self.resolve_topic_name(t)) for t in EVENT_TOPICS}
+        ]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(FLUSH_TIMER_S, self._flush, clock=steady)
+        self.create_timer(STALL_CHECK_S, self._resubscribe_stalled, clock=steady)
         self.get_logger().info(
             f"recording {len(topic_specs)} topics to {path}" if path else "counting messages"
         )
@@ -88,6 +105,30 @@ class RecorderNode(Node):
             self.latest_stamp_ns = stamp_ns_from_cdr(data)
         if self.writer is not None and not self.writer.closed:
             self.writer.write(topic, data, receive_time_ns=time.time_ns())
+
+    def stalled_topics(self, publishers: dict[str, int]) -> list[str]:
+        """Per-tick topics without a message since the last check while others got some and
+        ``publishers[topic]`` (the graph's publisher count) is not zero."""
+        before = self._counts_at_check
+        self._counts_at_check = dict(self.counts)
+        if not before or not any(self.counts[t] > before[t] for t in self.counts):
+            return []  # nothing flows (start-up, a paused or finished run): no judgement
+        return [
+            t for t in self._watched if self.counts[t] == before[t] and publishers.get(t, 0) > 0
+        ]
+
+    def _resubscribe_stalled(self) -> None:
+        publishers = {t: self.count_publishers(t) for t in self._watched}
+        for topic in self.stalled_topics(publishers):
+            subscription, make, raw = self._readers[topic]
+            self.destroy_subscription(subscription)
+            self._readers[topic] = (self.create_subscription(*make, raw=raw), make, raw)
+            self.resubscriptions += 1
+            self.get_logger().warning(
+                f"{topic}: no message for {STALL_CHECK_S} s although "
+                f"{publishers[topic]} publisher(s) exist: subscribed again",
+                throttle_duration_sec=5.0,
+            )
 
     def _flush(self) -> None:
         if self.writer is not None and not self.writer.closed:
