@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ctypes
+import functools
 import json
 import os
 import signal
@@ -43,6 +44,14 @@ RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
 RESPAWN_BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # s wall before restart n (launch_ros-like respawn)
 STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a child
 DRAIN_S = 1.0  # s wall: keep recording after the bridge finished, so the last ticks land
+DRAIN_MAX_S = 10.0  # s wall: longest wait for the observers' counts to settle after the run
+DRAIN_QUIET_S = 0.5  # s wall without a new message that counts as settled
+# Niceness of the observers (recorder, the launcher's monitor) in lockstep with one process per
+# node: they only listen, so they take the CPU the control chain leaves idle instead of
+# competing with it on two cores. Measured (bench_graph, trot, 2 ms): real-time factor
+# 0.30-0.35 at niceness 0, 0.48-0.50 at 19. In realtime they keep 0: there the controllers use
+# every cycle and a starved recorder would lose messages.
+LOCKSTEP_OBSERVER_NICENESS = 19
 POLL_S = 0.05  # s: executor spin granularity of the launcher
 EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -176,6 +185,14 @@ def _die_with_parent() -> None:
         libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
 
 
+def _start_child(niceness: int) -> None:
+    """In the new process, before exec: die with the launcher; lower the priority if asked
+    (``os.nice`` only ever raises niceness, which needs no privilege)."""
+    _die_with_parent()
+    if niceness:
+        os.nice(niceness)
+
+
 class Child:
     """A node process; its output goes to a log file, warnings and errors also to stderr."""
 
@@ -186,6 +203,7 @@ class Child:
         log_dir: Path,
         incarnation: int = 0,
         extra_ros_args: tuple[str, ...] = (),
+        niceness: int = 0,
     ) -> None:
         self.spec = spec
         suffix = f".{incarnation}" if incarnation else ""
@@ -197,7 +215,7 @@ class Child:
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
-            preexec_fn=_die_with_parent,
+            preexec_fn=functools.partial(_start_child, niceness),
             text=True,
             bufsize=1,
         )
@@ -348,6 +366,16 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--summary-json", type=Path, help="also write the summary as JSON here")
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: one per run)")
     parser.add_argument("--log-dir", type=Path, help="where node logs go (default: a temp dir)")
+    parser.add_argument(
+        "--observer-nice",
+        type=int,
+        choices=range(0, 20),
+        metavar="N",
+        help="niceness 0..19 of the recorder and the launcher's counting monitor with one "
+        "process per node; they only listen, so a high value lets the control chain go first "
+        f"(default: {LOCKSTEP_OBSERVER_NICENESS} in lockstep, 0 in realtime, where a starved "
+        "recorder would lose messages)",
+    )
     parser.add_argument(
         "--rss-settle",
         type=float,
@@ -527,19 +555,20 @@ def _run_multi(
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from solo_msgs_py.spinning import make_executor
-
     rclpy.init()
     children: list[Child] = []
     faults: list[dict[str, Any]] = []
     recorder = None
     status = "completed"
     info: dict[str, dict[str, Any]] = {}
+    monitor = None
     try:
         # The launcher counts every topic for the summary; the file is the recorder process's.
-        recorder = _make_recorder(args, path="", node_name=MONITOR_NODE)
-        executor = make_executor()
-        executor.add_node(recorder)
+        niceness = observer_niceness(args)
+        monitor = MonitorThread(
+            functools.partial(_make_recorder, args, path="", node_name=MONITOR_NODE), niceness
+        )
+        recorder = monitor.node
         specs = graph_nodes(args.graph) + ((RECORDER,) if args.record else ())
 
         def extra_args(spec: NodeSpec, incarnation: int) -> tuple[str, ...]:
@@ -547,11 +576,18 @@ def _run_multi(
                 return ()
             return ("-p", f"path:={numbered_recording(args.record.resolve(), incarnation)}")
 
-        supervisor = Supervisor(specs, params_file, log_dir, recorder, extra_args)
+        supervisor = Supervisor(
+            specs,
+            params_file,
+            log_dir,
+            recorder,
+            extra_args,
+            niceness=lambda spec: niceness if spec is RECORDER else 0,
+        )
         bridge = Child(BRIDGE, params_file, log_dir)
         children = supervisor.children
         while rclpy.ok():
-            executor.spin_once(timeout_sec=POLL_S)
+            time.sleep(POLL_S)
             if bridge.poll() is not None:
                 break
             resources.poll(
@@ -568,10 +604,12 @@ def _run_multi(
         faults = supervisor.faults
         if status == "completed" and bridge.poll() not in (0, None):
             status = f"error: the sim bridge exited with {bridge.poll()}"
-        _spin_for(executor, DRAIN_S)
+        monitor.drain()
     except (KeyboardInterrupt, ExternalShutdownException):
         status = "interrupted"
     finally:
+        if monitor is not None:
+            monitor.stop()
         counts = dict(recorder.counts) if recorder is not None else {}
         for child in children:
             code = child.stop()
@@ -590,6 +628,75 @@ def _run_multi(
     return status, info, counts
 
 
+def observer_niceness(args: argparse.Namespace) -> int:
+    """Niceness of the observers: ``--observer-nice``, else by mode (see the constant)."""
+    if args.observer_nice is not None:
+        return int(args.observer_nice)
+    return LOCKSTEP_OBSERVER_NICENESS if args.mode == "lockstep" else 0
+
+
+class MonitorThread:
+    """Makes and spins the launcher's counting monitor in a thread of its own, at ``niceness``.
+
+    Linux keeps a nice value per thread and a new thread inherits its creator's, so the monitor
+    node is made in this thread after lowering it: the middleware threads its participant starts
+    are low priority too. The main thread, which starts (and restarts) the node processes, keeps
+    its priority, and so do they.
+    """
+
+    def __init__(self, make_node: Callable[[], Any], niceness: int, context: Any = None) -> None:
+        self._make_node, self._niceness, self._context = make_node, niceness, context
+        self._stop, self._ready = threading.Event(), threading.Event()
+        self._error: BaseException | None = None
+        self.node: Any = None
+        self._thread = threading.Thread(target=self._run, name="launch-monitor", daemon=True)
+        self._thread.start()
+        self._ready.wait()
+        if self._error is not None:
+            raise self._error
+
+    def _run(self) -> None:
+        import rclpy
+        from rclpy.executors import ExternalShutdownException
+
+        from solo_msgs_py.spinning import make_executor
+
+        try:
+            if self._niceness:
+                tid = threading.get_native_id()
+                current = os.getpriority(os.PRIO_PROCESS, tid)
+                os.setpriority(os.PRIO_PROCESS, tid, min(current + self._niceness, 19))
+            self.node = self._make_node()
+            executor = make_executor(self._context)
+            executor.add_node(self.node)
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the launcher's thread
+            self._error = exc
+            return
+        finally:
+            self._ready.set()
+        with contextlib.suppress(ExternalShutdownException):
+            while rclpy.ok(context=self._context) and not self._stop.is_set():
+                executor.spin_once(timeout_sec=POLL_S)
+
+    def drain(self) -> None:
+        """After the run: wait ``DRAIN_S``, then until no message came for ``DRAIN_QUIET_S``
+        (a low-priority observer may still be working through its queue), at most
+        ``DRAIN_MAX_S``."""
+        start = time.monotonic()
+        total, quiet_since = sum(self.node.counts.values()), start
+        while (now := time.monotonic()) - start < DRAIN_MAX_S and self._thread.is_alive():
+            time.sleep(POLL_S)
+            latest = sum(self.node.counts.values())
+            if latest != total:
+                total, quiet_since = latest, now
+            elif now - start >= DRAIN_S and now - quiet_since >= DRAIN_QUIET_S:
+                return
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+
+
 class Supervisor:
     """Watches the controller processes and restarts one that died (crash or kill).
 
@@ -606,16 +713,25 @@ class Supervisor:
         log_dir: Path,
         recorder: Any,
         extra_args: Callable[[NodeSpec, int], tuple[str, ...]] = lambda spec, n: (),
+        niceness: Callable[[NodeSpec], int] = lambda spec: 0,
     ) -> None:
         self._params_file, self._log_dir, self._recorder = params_file, log_dir, recorder
-        self._extra_args = extra_args
-        self.children: list[Child] = [
-            Child(spec, params_file, log_dir, 0, extra_args(spec, 0)) for spec in specs
-        ]
+        self._extra_args, self._niceness = extra_args, niceness
+        self.children: list[Child] = [self._start(spec, 0) for spec in specs]
         self.retired: list[Child] = []
         self.faults: list[dict[str, Any]] = []
         self._restarts: dict[str, int] = {spec.name: 0 for spec in specs}
         self._pending: dict[str, tuple[float, NodeSpec]] = {}  # name -> (restart at, spec)
+
+    def _start(self, spec: NodeSpec, incarnation: int) -> Child:
+        return Child(
+            spec,
+            self._params_file,
+            self._log_dir,
+            incarnation,
+            self._extra_args(spec, incarnation),
+            niceness=self._niceness(spec),
+        )
 
     def _sim_time(self) -> float | None:
         stamp = getattr(self._recorder, "latest_stamp_ns", None)
@@ -652,9 +768,7 @@ class Supervisor:
                 del self._pending[name]
                 self._restarts[name] += 1
                 n = self._restarts[name]
-                self.children.append(
-                    Child(spec, self._params_file, self._log_dir, n, self._extra_args(spec, n))
-                )
+                self.children.append(self._start(spec, n))
                 self.faults.append(
                     {"node": name, "restarted": True, "sim_time_s": self._sim_time()}
                 )

@@ -1,14 +1,25 @@
-"""The launcher's wiring of node parameters (pure: nothing is started)."""
+"""The launcher's wiring of node parameters and observer priority (nothing of the graph is
+started)."""
 
 from __future__ import annotations
 
+import functools
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from solo_msgs_py import topics
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
-from solo_sim_bridge.launch import node_parameters
+from solo_sim_bridge.launch import (
+    LOCKSTEP_OBSERVER_NICENESS,
+    _parser,
+    _start_child,
+    node_parameters,
+    observer_niceness,
+)
 
 SCENARIO, SUMMARY = Path("/tmp/s.yaml"), Path("/tmp/summary.json")
 
@@ -38,3 +49,35 @@ def test_the_bridge_control_period_reaches_the_estimator_unless_set_there():
 def test_an_unknown_node_in_params_is_an_error_naming_it():
     with pytest.raises(ValueError, match="no node named 'nobody'"):
         node_parameters("walk", SCENARIO, "lockstep", SUMMARY, {"nobody": {}}, "trot")
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        ([], LOCKSTEP_OBSERVER_NICENESS),
+        (["--mode", "realtime"], 0),
+        (["--observer-nice", "5"], 5),
+        (["--mode", "realtime", "--observer-nice", "3"], 3),
+    ],
+)
+def test_observers_are_niced_in_lockstep_only_unless_told(argv, expected):
+    args = _parser().parse_args(["--scenario", "s.yaml", *argv])
+    assert observer_niceness(args) == expected
+
+
+def test_observer_nice_outside_0_19_is_refused(capsys):
+    with pytest.raises(SystemExit):
+        _parser().parse_args(["--scenario", "s.yaml", "--observer-nice", "20"])
+    assert "--observer-nice" in capsys.readouterr().err
+
+
+def test_a_child_process_starts_niced_by_the_requested_increment():
+    base = os.nice(0)
+    out = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.nice(0))"],
+        preexec_fn=functools.partial(_start_child, 4),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert int(out) == min(base + 4, 19)
