@@ -4,6 +4,14 @@ Every control tick it advances the continuous gait generator, plans footholds an
 swing trajectories (:class:`solo_gait.planner.GaitPlanner`) and publishes one ``gait/plan``
 (see :mod:`solo_msgs_py.gait_plan`), stamped with the tick it was computed from.
 
+Tick k is planned from the joints of tick k and the state estimate of tick k-1
+(:class:`solo_msgs_py.sync.PreviousTickPairing`; the first tick, or one after the estimator
+skipped a tick, waits for the estimate of tick k itself). The estimator needs the plan of tick
+k-1 for tick k anyway, so with one process per node the gait node and the estimator now work
+on tick k at the same time, on the two cores, instead of one after the other: one hop less on
+the path from the sensors to the motors. The estimate's position is carried forward by its
+velocity over the 2 ms. Runs stay deterministic (a writer's samples arrive in order).
+
 Gait parameters are ROS parameters of this node, changed at run time through the standard
 parameter services: ``gait``, ``duty_factor``, ``crab_angle``, ``step_period``, ``swing_height``
 (and ``blend_time``). A rejected value keeps the old one and the reason is returned to the caller
@@ -49,7 +57,7 @@ from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_msgs_py.sync import StampSync
+from solo_msgs_py.sync import PreviousTickPairing
 from solo_swing.kinematics import all_foot_positions
 
 GAIT_PARAMETERS = (
@@ -132,7 +140,7 @@ class GaitNode(Node):
         self._command = np.zeros(3)  # rate-limited command in use
         self._last_t: float | None = None
         self._last_output: JointState | None = None
-        self._sync = StampSync(("joints", "estimate"))
+        self._pairing = PreviousTickPairing()
         self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, control_qos)
         self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
         self.create_subscription(Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos)
@@ -245,7 +253,11 @@ class GaitNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"joint_states rejected: {exc}", throttle_duration_sec=1.0)
             return
-        self._offer("joints", joints.stamp_ns, joints)
+        if self._pairing.is_repeat(joints.stamp_ns):
+            if self._last_output is not None:
+                self._pub.publish(self._last_output)
+            return
+        self._fire(self._pairing.add_primary(joints.stamp_ns, joints))
 
     def _on_estimate(self, msg: Odometry) -> None:
         try:
@@ -253,14 +265,12 @@ class GaitNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"state_estimate rejected: {exc}", throttle_duration_sec=1.0)
             return
-        self._offer("estimate", estimate.stamp_ns, estimate)
+        self._fire(self._pairing.add_secondary(estimate.stamp_ns, estimate))
 
-    def _offer(self, key: str, stamp_ns: int, value: object) -> None:
-        ready = self._sync.add(key, stamp_ns, value)
+    def _fire(self, ready: tuple | None) -> None:
         if ready is not None:
-            self._plan(stamp_ns, ready["joints"], ready["estimate"])
-        elif self._sync.is_repeat(key, stamp_ns) and self._last_output is not None:
-            self._pub.publish(self._last_output)
+            stamp_ns, joints, estimate, estimate_stamp_ns = ready
+            self._plan(stamp_ns, joints, estimate, estimate_stamp_ns)
 
     # ------------------------------------------------------------------ planning
     def _ramp_command(self, t: float) -> np.ndarray:
@@ -279,21 +289,30 @@ class GaitNode(Node):
         return self._command
 
     def _plan(
-        self, stamp_ns: int, joints: convert.JointArrays, estimate: convert.OdometryArrays
+        self,
+        stamp_ns: int,
+        joints: convert.JointArrays,
+        estimate: convert.OdometryArrays,
+        estimate_stamp_ns: int,
     ) -> None:
         t = convert.seconds(stamp_ns)
         R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
         yaw = quat_xyzw_yaw(estimate.orientation_xyzw)
         v_world = R @ estimate.linear_velocity_body
-        feet_world = estimate.position + all_foot_positions(joints.position) @ R.T
+        # The estimate is normally the previous tick's (see the module docstring): its position
+        # is carried forward to this tick with its velocity (0.6 mm at 0.3 m/s and 2 ms); the
+        # 2 ms of rotation (under 2 mrad) is left as it is.
+        lag = (stamp_ns - estimate_stamp_ns) * 1e-9
+        position = estimate.position + v_world * lag if lag else estimate.position
+        feet_world = position + all_foot_positions(joints.position) @ R.T
         command = self._ramp_command(t)
-        if self._recover(t, float(estimate.position[2])):
+        if self._recover(t, float(position[2])):
             command = np.zeros(3)
             self._command = command
         try:
             plan = self.planner.step(
                 t,
-                estimate.position,
+                position,
                 yaw,
                 v_world,
                 command,

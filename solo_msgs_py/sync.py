@@ -67,3 +67,69 @@ class StampSync:
         for samples in self._samples.values():
             samples.clear()
         self.last_fired_ns = -1
+
+
+class PreviousTickPairing:
+    """Pairs each tick's primary sample with the secondary sample of the tick BEFORE it.
+
+    The gait node plans tick k from the joints of tick k and the state estimate of tick k-1, so
+    it runs in parallel with the estimator (which is working on tick k) instead of after it:
+    one process-to-process hop less on every tick's path through the graph. For a secondary
+    sample to count as "the tick before", its stamp ``s`` must satisfy ``last <= s < k`` with
+    ``last`` the primary stamp that fired before (the newest such ``s`` wins). When there is
+    none (the first tick, or the estimator skipped a tick) the pairing waits and takes the
+    secondary of tick k itself as soon as it comes. A writer's samples arrive in order, so in
+    lockstep the choice never depends on arrival order between topics: runs are deterministic.
+
+    :meth:`add_primary` and :meth:`add_secondary` return ``(stamp_ns, primary, secondary,
+    secondary_stamp_ns)`` when a tick fires, else None. Pure Python (no rclpy).
+    """
+
+    def __init__(self, keep: int = DEFAULT_KEEP) -> None:
+        if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
+            raise ValueError(f"keep: must be an integer >= 1, got {keep!r}")
+        self._keep = keep
+        self._secondaries: dict[int, Any] = {}
+        self._pending: tuple[int, Any] | None = None  # the newest primary not fired yet
+        self.last_fired_ns = -1
+
+    def add_primary(self, stamp_ns: int, value: Any) -> tuple[int, Any, Any, int] | None:
+        if stamp_ns <= self.last_fired_ns:
+            return None
+        if self._pending is None or stamp_ns > self._pending[0]:
+            self._pending = (stamp_ns, value)
+        return self._try_fire()
+
+    def add_secondary(self, stamp_ns: int, value: Any) -> tuple[int, Any, Any, int] | None:
+        self._secondaries[stamp_ns] = value
+        while len(self._secondaries) > self._keep:
+            del self._secondaries[min(self._secondaries)]
+        return self._try_fire()
+
+    def is_repeat(self, stamp_ns: int) -> bool:
+        """True for a second copy of the primary of the tick that fired last (see
+        :meth:`StampSync.is_repeat`)."""
+        return stamp_ns == self.last_fired_ns
+
+    def _try_fire(self) -> tuple[int, Any, Any, int] | None:
+        if self._pending is None:
+            return None
+        stamp_ns, primary = self._pending
+        earlier = [s for s in self._secondaries if self.last_fired_ns <= s < stamp_ns]
+        if earlier:
+            chosen = max(earlier)
+        elif stamp_ns in self._secondaries:
+            chosen = stamp_ns
+        else:
+            return None
+        secondary = self._secondaries[chosen]
+        self._pending = None
+        self.last_fired_ns = stamp_ns
+        for old in [s for s in self._secondaries if s < chosen]:
+            del self._secondaries[old]
+        return stamp_ns, primary, secondary, chosen
+
+    def reset(self) -> None:
+        self._secondaries.clear()
+        self._pending = None
+        self.last_fired_ns = -1
