@@ -46,11 +46,10 @@ STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a chil
 DRAIN_S = 1.0  # s wall: keep recording after the bridge finished, so the last ticks land
 DRAIN_MAX_S = 10.0  # s wall: longest wait for the observers' counts to settle after the run
 DRAIN_QUIET_S = 0.5  # s wall without a new message that counts as settled
-# Niceness of the observers (recorder, the launcher's monitor) in lockstep with one process per
-# node: they only listen, so they take the CPU the control chain leaves idle instead of
-# competing with it on two cores. Measured (bench_graph, trot, 2 ms): real-time factor
-# 0.30-0.35 at niceness 0, 0.48-0.50 at 19. In realtime they keep 0: there the controllers use
-# every cycle and a starved recorder would lose messages.
+# Niceness of the launcher's counting monitor in lockstep with one process per node: it only
+# listens, so it takes the CPU the control chain leaves idle instead of competing with it on
+# two cores. In realtime it keeps 0. The recorder process is never lowered: at niceness 19 it
+# fell seconds behind the graph on two cores, and a SIGKILL then lost all of that backlog.
 LOCKSTEP_OBSERVER_NICENESS = 19
 POLL_S = 0.05  # s: executor spin granularity of the launcher
 EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
@@ -185,14 +184,6 @@ def _die_with_parent() -> None:
         libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
 
 
-def _start_child(niceness: int) -> None:
-    """In the new process, before exec: die with the launcher; lower the priority if asked
-    (``os.nice`` only ever raises niceness, which needs no privilege)."""
-    _die_with_parent()
-    if niceness:
-        os.nice(niceness)
-
-
 class Child:
     """A node process; its output goes to a log file, warnings and errors also to stderr."""
 
@@ -203,7 +194,6 @@ class Child:
         log_dir: Path,
         incarnation: int = 0,
         extra_ros_args: tuple[str, ...] = (),
-        niceness: int = 0,
     ) -> None:
         self.spec = spec
         suffix = f".{incarnation}" if incarnation else ""
@@ -215,7 +205,7 @@ class Child:
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
-            preexec_fn=functools.partial(_start_child, niceness),
+            preexec_fn=_die_with_parent,
             text=True,
             bufsize=1,
         )
@@ -371,10 +361,9 @@ def _parser() -> argparse.ArgumentParser:
         type=int,
         choices=range(0, 20),
         metavar="N",
-        help="niceness 0..19 of the recorder and the launcher's counting monitor with one "
-        "process per node; they only listen, so a high value lets the control chain go first "
-        f"(default: {LOCKSTEP_OBSERVER_NICENESS} in lockstep, 0 in realtime, where a starved "
-        "recorder would lose messages)",
+        help="niceness 0..19 of the launcher's counting monitor with one process per node; it "
+        "only listens, so a high value lets the control chain go first "
+        f"(default: {LOCKSTEP_OBSERVER_NICENESS} in lockstep, 0 in realtime)",
     )
     parser.add_argument(
         "--rss-settle",
@@ -562,11 +551,18 @@ def _run_multi(
     status = "completed"
     info: dict[str, dict[str, Any]] = {}
     monitor = None
+    for stale in log_dir.glob(f"{topics.RECORDER_NODE}.*.status.json"):
+        stale.unlink()  # a log directory used before: its counts are not this run's
     try:
         # The launcher counts every topic for the summary; the file is the recorder process's.
-        niceness = observer_niceness(args)
+        # With a recorder process its status files give the counts, so the monitor only reads
+        # the clock (sim time for the fault list): eleven deliveries per tick fewer.
+        watched = (topics.CLOCK,) if args.record else topics.ALL_TOPICS
         monitor = MonitorThread(
-            functools.partial(_make_recorder, args, path="", node_name=MONITOR_NODE), niceness
+            functools.partial(
+                _make_recorder, args, path="", node_name=MONITOR_NODE, topic_specs=watched
+            ),
+            observer_niceness(args),
         )
         recorder = monitor.node
         specs = graph_nodes(args.graph) + ((RECORDER,) if args.record else ())
@@ -574,16 +570,14 @@ def _run_multi(
         def extra_args(spec: NodeSpec, incarnation: int) -> tuple[str, ...]:
             if spec is not RECORDER:
                 return ()
-            return ("-p", f"path:={numbered_recording(args.record.resolve(), incarnation)}")
+            return (
+                "-p",
+                f"path:={numbered_recording(args.record.resolve(), incarnation)}",
+                "-p",
+                f"status_path:={recorder_status_path(log_dir, incarnation)}",
+            )
 
-        supervisor = Supervisor(
-            specs,
-            params_file,
-            log_dir,
-            recorder,
-            extra_args,
-            niceness=lambda spec: niceness if spec is RECORDER else 0,
-        )
+        supervisor = Supervisor(specs, params_file, log_dir, recorder, extra_args)
         bridge = Child(BRIDGE, params_file, log_dir)
         children = supervisor.children
         while rclpy.ok():
@@ -604,7 +598,7 @@ def _run_multi(
         faults = supervisor.faults
         if status == "completed" and bridge.poll() not in (0, None):
             status = f"error: the sim bridge exited with {bridge.poll()}"
-        monitor.drain()
+        monitor.drain(lambda: recorder_caught_up(log_dir, recorder.latest_stamp_ns))
     except (KeyboardInterrupt, ExternalShutdownException):
         status = "interrupted"
     finally:
@@ -625,7 +619,39 @@ def _run_multi(
             recorder.close()
             recorder.destroy_node()
         rclpy.try_shutdown()
+    if args.record:
+        counts = recorded_counts(log_dir) or counts
     return status, info, counts
+
+
+def recorder_status_path(log_dir: Path, incarnation: int) -> Path:
+    """The status file of the ``incarnation``-th recorder process of a run."""
+    return log_dir / f"{topics.RECORDER_NODE}.{incarnation}.status.json"
+
+
+def recorder_caught_up(log_dir: Path, latest_stamp_ns: int | None) -> bool:
+    """True when the newest recorder status has seen the clock up to ``latest_stamp_ns`` (or
+    there is no recorder status at all: nothing to wait for)."""
+    paths = sorted(log_dir.glob(f"{topics.RECORDER_NODE}.*.status.json"), key=os.path.getmtime)
+    if not paths or latest_stamp_ns is None:
+        return True
+    with contextlib.suppress(ValueError, OSError, KeyError):
+        stamp = json.loads(paths[-1].read_text())["latest_stamp_ns"]
+        return stamp is not None and stamp >= latest_stamp_ns
+    return False
+
+
+def recorded_counts(log_dir: Path) -> dict[str, int]:
+    """Messages per topic the recorder processes of a run wrote, summed over restarts (a killed
+    one's last status is at most one flush interval old); empty when there is none."""
+    total: dict[str, int] = {}
+    incarnation = 0
+    while (path := recorder_status_path(log_dir, incarnation)).exists():
+        with contextlib.suppress(ValueError, OSError):
+            for topic, n in json.loads(path.read_text())["counts"].items():
+                total[topic] = total.get(topic, 0) + int(n)
+        incarnation += 1
+    return total
 
 
 def observer_niceness(args: argparse.Namespace) -> int:
@@ -678,10 +704,10 @@ class MonitorThread:
             while rclpy.ok(context=self._context) and not self._stop.is_set():
                 executor.spin_once(timeout_sec=POLL_S)
 
-    def drain(self) -> None:
+    def drain(self, caught_up: Callable[[], bool] = lambda: True) -> None:
         """After the run: wait ``DRAIN_S``, then until no message came for ``DRAIN_QUIET_S``
-        (a low-priority observer may still be working through its queue), at most
-        ``DRAIN_MAX_S``."""
+        and ``caught_up()`` (a low-priority observer may still be working through its queue),
+        at most ``DRAIN_MAX_S``."""
         start = time.monotonic()
         total, quiet_since = sum(self.node.counts.values()), start
         while (now := time.monotonic()) - start < DRAIN_MAX_S and self._thread.is_alive():
@@ -689,7 +715,7 @@ class MonitorThread:
             latest = sum(self.node.counts.values())
             if latest != total:
                 total, quiet_since = latest, now
-            elif now - start >= DRAIN_S and now - quiet_since >= DRAIN_QUIET_S:
+            elif now - start >= DRAIN_S and now - quiet_since >= DRAIN_QUIET_S and caught_up():
                 return
 
     def stop(self) -> None:
@@ -713,10 +739,9 @@ class Supervisor:
         log_dir: Path,
         recorder: Any,
         extra_args: Callable[[NodeSpec, int], tuple[str, ...]] = lambda spec, n: (),
-        niceness: Callable[[NodeSpec], int] = lambda spec: 0,
     ) -> None:
         self._params_file, self._log_dir, self._recorder = params_file, log_dir, recorder
-        self._extra_args, self._niceness = extra_args, niceness
+        self._extra_args = extra_args
         self.children: list[Child] = [self._start(spec, 0) for spec in specs]
         self.retired: list[Child] = []
         self.faults: list[dict[str, Any]] = []
@@ -730,7 +755,6 @@ class Supervisor:
             self._log_dir,
             incarnation,
             self._extra_args(spec, incarnation),
-            niceness=self._niceness(spec),
         )
 
     def _sim_time(self) -> float | None:

@@ -17,12 +17,19 @@ restarted recorder that heard nothing from the sim bridge). Every topic but ``cm
 published every tick, so a topic that stays silent for ``STALL_CHECK_S`` while others flow and
 the graph still lists a publisher for it is re-subscribed (a new reader matches afresh), with
 a warning; ``resubscriptions`` counts them.
+
+Status file: with ``status_path`` set the node writes its counts and the latest ``clock`` stamp
+there as JSON (replaced atomically) with every flush and when it closes. ``solo-launch`` reads
+it instead of subscribing to every topic a second time when a separate recorder process runs.
 """
 
 from __future__ import annotations
 
 import functools
+import json
+import os
 import time
+from pathlib import Path
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -66,6 +73,8 @@ class RecorderNode(Node):
         path = self.get_parameter("path").value
         self.declare_parameter("raw", raw)
         raw = bool(self.get_parameter("raw").value)
+        self.declare_parameter("status_path", "")
+        self._status_path = self.get_parameter("status_path").value
         self.writer = BagWriter(path) if path else None
         self.counts: dict[str, int] = {}
         self.resubscriptions = 0
@@ -133,11 +142,23 @@ class RecorderNode(Node):
     def _flush(self) -> None:
         if self.writer is not None and not self.writer.closed:
             self.writer.flush()
+        self.write_status()
+
+    def write_status(self) -> None:
+        """Counts and latest clock stamp to ``status_path`` (if set), replaced atomically."""
+        if not self._status_path:
+            return
+        path = Path(self._status_path)
+        scratch = path.with_name(path.name + ".tmp")
+        status = {"counts": self.counts, "latest_stamp_ns": self.latest_stamp_ns}
+        scratch.write_text(json.dumps(status))
+        os.replace(scratch, path)
 
     def close(self) -> None:
-        """Finish the MCAP file (summary and footer). Safe to call twice."""
+        """Finish the MCAP file (summary and footer) and the status file. Safe to call twice."""
         if self.writer is not None:
             self.writer.close()
+        self.write_status()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -3,10 +3,6 @@ started)."""
 
 from __future__ import annotations
 
-import functools
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -16,7 +12,6 @@ from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_sim_bridge.launch import (
     LOCKSTEP_OBSERVER_NICENESS,
     _parser,
-    _start_child,
     node_parameters,
     observer_niceness,
 )
@@ -69,15 +64,3 @@ def test_observer_nice_outside_0_19_is_refused(capsys):
     with pytest.raises(SystemExit):
         _parser().parse_args(["--scenario", "s.yaml", "--observer-nice", "20"])
     assert "--observer-nice" in capsys.readouterr().err
-
-
-def test_a_child_process_starts_niced_by_the_requested_increment():
-    base = os.nice(0)
-    out = subprocess.run(
-        [sys.executable, "-c", "import os; print(os.nice(0))"],
-        preexec_fn=functools.partial(_start_child, 4),
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    assert int(out) == min(base + 4, 19)
