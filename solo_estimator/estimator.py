@@ -77,6 +77,16 @@ class StateEstimatorConfig:
     ``max_dt_s`` s (time step; dt must also be > 0), ``max_accel_m_s2`` m/s² (|specific
     force|), ``max_gyro_rad_s`` rad/s (|gyro|), ``max_joint_velocity_rad_s`` rad/s (each
     |q̇|), ``max_quat_norm_error`` (| |q| − 1 | of the IMU quaternion, dimensionless).
+    ``max_accel_m_s2`` is the ±16 g range of the VectorNav VN-100 IMU of Solo-12 (with a
+    margin): foot impacts reach 13 g in simulation, and a rejected sample stalls the graph.
+
+    ``lifted_foot_height`` m: a foot the schedule calls stance but whose kinematic height (in
+    the world frame, from the orientation and the encoders alone) is more than this above the
+    lowest foot is not on the flat floor, so its trust is set to 0. The plan says where the
+    feet should be, not where they are: when a controller is down (the driver's watchdog holds
+    the legs) or a foot lands late, trusting a lifted foot's "on the floor" measurement would
+    pull the base estimate down by the foot's height (seen: 5 cm in one tick, 0.2 m within
+    0.3 s after a stance-node kill while trotting).
     """
 
     base: BaseKalmanFilterConfig = field(default_factory=BaseKalmanFilterConfig)
@@ -85,10 +95,11 @@ class StateEstimatorConfig:
     use_joint_filter: bool = False
     rolling_feet: bool = True
     max_dt_s: float = 0.1
-    max_accel_m_s2: float = 100.0
+    max_accel_m_s2: float = 160.0
     max_gyro_rad_s: float = 50.0
     max_joint_velocity_rad_s: float = 2.0 * JOINT_VELOCITY_LIMIT
     max_quat_norm_error: float = 0.1
+    lifted_foot_height: float = 0.025
 
     def __post_init__(self) -> None:
         for name, kind in (
@@ -109,6 +120,7 @@ class StateEstimatorConfig:
                 "max_gyro_rad_s",
                 "max_joint_velocity_rad_s",
                 "max_quat_norm_error",
+                "lifted_foot_height",
             ),
             nonneg=(),
         )
@@ -245,6 +257,7 @@ class StateEstimator:
             q, dq = self._joints.step(dt, q, dq)
         orientation = self._orientation.update(dt, quat, gyro)
         feet = self._kinematics.feet(q, dq)
+        trust, trust_values = self._lifted_feet_untrusted(orientation.rotation, feet, trust)
         accel_world = orientation.rotation @ accel + GRAVITY_WORLD
         # Every input was validated above: use the base filter's unchecked entry points.
         self._base._predict(dt, accel_world)
@@ -262,6 +275,19 @@ class StateEstimator:
         )
         self._last = self._make_estimate(t, q, dq, orientation, status)
         return self._last
+
+    def _lifted_feet_untrusted(
+        self, rotation: np.ndarray, feet, trust: np.ndarray
+    ) -> tuple[np.ndarray, list[float]]:
+        """``trust`` with 0 for every foot more than ``lifted_foot_height`` above the lowest
+        (see the config), and the result as four floats."""
+        heights = (feet.positions @ rotation[2]).tolist()  # world-frame z of R r_i per foot
+        ceiling = min(heights) + self.config.lifted_foot_height
+        values = trust.tolist()
+        if all(h <= ceiling for h, c in zip(heights, values, strict=True) if c > 0.0):
+            return trust, values
+        values = [0.0 if h > ceiling else c for h, c in zip(heights, values, strict=True)]
+        return np.array(values), values
 
     def _check_plausible(
         self,

@@ -59,6 +59,7 @@ SCENARIOS = {
     ("gait", "module", "node"),
     [
         ("stand", "solo_mpc.node", "stance_controller"),
+        ("trot", "solo_mpc.node", "stance_controller"),
         ("trot", "solo_estimator.node", "state_estimator"),
         ("trot", "solo_swing.node", "swing_controller"),
     ],

@@ -117,11 +117,29 @@ def test_swing_foot_with_zero_trust_does_not_disturb_the_estimate():
 
 
 def test_swing_foot_with_full_trust_would_disturb_it():
-    """Counter-check that the previous test can fail: trusting the swinging foot hurts."""
+    """Counter-check that the previous test can fail: trusting the swinging foot hurts (with
+    the lifted-foot check off, which would otherwise catch it when it is high)."""
     stream = make_stream(1.0, swing_foot=1, swing_amplitude=0.04, seed=5)
     stream.trust = np.ones_like(stream.trust)
-    est = run(StateEstimator(), stream)
+    est = run(StateEstimator(StateEstimatorConfig(lifted_foot_height=10.0)), stream)
     assert np.abs(arrays(est, "linear_velocity_world")).max() > 0.05
+
+
+def test_a_lifted_foot_the_schedule_calls_stance_does_not_pull_the_base_down():
+    """A foot said to be in stance but kinematically more than ``lifted_foot_height`` above the
+    lowest one (a controller down, a late touchdown) gets no trust: its "on the floor" height
+    measurement would pull the base estimate down by the foot's height."""
+    height_error = {}
+    for lifted_foot_height in (10.0, 0.025):  # check off, default
+        stream = make_stream(1.0, swing_foot=1, swing_amplitude=0.04, seed=5)
+        stream.trust = np.ones_like(stream.trust)  # the schedule claims all four in stance
+        est = run(
+            StateEstimator(StateEstimatorConfig(lifted_foot_height=lifted_foot_height)), stream
+        )
+        z = arrays(est, "position")[:, 2]
+        height_error[lifted_foot_height] = np.abs(z - STANDING_BASE_HEIGHT).max()
+    assert height_error[10.0] > 0.015
+    assert height_error[0.025] < 0.4 * height_error[10.0]
 
 
 @pytest.mark.parametrize(("data_rolls", "model_rolls"), [(True, True), (False, False)])
@@ -193,7 +211,7 @@ def test_bad_input_raises_value_error_naming_the_field(primed, field, value):
 @pytest.mark.parametrize(
     ("field", "change", "reason"),
     [
-        ("accel_body", lambda a: a + [150.0, 0.0, 0.0], "m/s²"),
+        ("accel_body", lambda a: a + [250.0, 0.0, 0.0], "m/s²"),
         ("imu_quat_xyzw", lambda qt: 1.5 * qt, "norm"),
         ("gyro_body", lambda g: g + [0.0, 0.0, 80.0], "rad/s"),
         ("dq", lambda d: d + 500.0, "rad/s"),

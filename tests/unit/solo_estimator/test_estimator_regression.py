@@ -37,9 +37,13 @@ STORE_EVERY = 3  # samples between stored estimates (errors would persist in the
 REJECTED_SAMPLE = 700  # index of the sample given an implausible acceleration
 SEED = 7
 NOISE = {"q": 1e-4, "dq": 5e-3, "gyro": 2e-3, "accel": 5e-2}  # rad, rad/s, rad/s, m/s²
+# The lifted-foot check came after the reference: its synthetic joint motion lifts "stance"
+# feet by more than the check allows, so the check is off here (it has tests of its own).
+NO_LIFT_CHECK = 10.0  # m
 CONFIGS = {
-    "default": StateEstimatorConfig(),
+    "default": StateEstimatorConfig(lifted_foot_height=NO_LIFT_CHECK),
     "joint_filter": StateEstimatorConfig(
+        lifted_foot_height=NO_LIFT_CHECK,
         use_joint_filter=True,
         rolling_feet=False,
         orientation=OrientationFilterConfig(gyro_lowpass_cutoff_hz=20.0),
