@@ -51,6 +51,13 @@ DRAIN_QUIET_S = 0.5  # s wall without a new message that counts as settled
 # two cores. In realtime it keeps 0. The recorder process is never lowered: at niceness 19 it
 # fell seconds behind the graph on two cores, and a SIGKILL then lost all of that backlog.
 LOCKSTEP_OBSERVER_NICENESS = 19
+# A recorder process whose status shows the clock more than DEAF_SIM_LAG_S of sim time behind
+# the launcher's monitor, DEAF_GRACE_S after it started, is restarted into the next numbered
+# file. Fast DDS 2.14 now and then never matches a restarted recorder's participant with the
+# sim bridge's (the graph does not even list the publishers, so re-subscribing cannot help);
+# a new process gets a new participant.
+DEAF_SIM_LAG_S = 1.0
+DEAF_GRACE_S = 3.0
 POLL_S = 0.05  # s: executor spin granularity of the launcher
 EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -196,6 +203,9 @@ class Child:
         extra_ros_args: tuple[str, ...] = (),
     ) -> None:
         self.spec = spec
+        self.incarnation = incarnation
+        self.started_at = time.monotonic()
+        self.monitor_ns_at_start: int | None = None  # the launcher's clock then (see Supervisor)
         suffix = f".{incarnation}" if incarnation else ""
         self.log_path = log_dir / f"{spec.name}{suffix}.log"
         cmd = [sys.executable, "-m", spec.module, "--ros-args", "--params-file", str(params_file)]
@@ -588,6 +598,8 @@ def _run_multi(
                 {"launcher": os.getpid(), BRIDGE.name: bridge.process.pid}
                 | {child.spec.name: child.process.pid for child in supervisor.children}
             )
+            if args.record:
+                supervisor.stop_deaf_recorder(log_dir)
             failure = supervisor.check()
             if failure:
                 status = f"error: {failure}"
@@ -746,6 +758,7 @@ class Supervisor:
         self.retired: list[Child] = []
         self.faults: list[dict[str, Any]] = []
         self._restarts: dict[str, int] = {spec.name: 0 for spec in specs}
+        self._deaf: dict[int, str] = {}  # pid -> why it was stopped
         self._pending: dict[str, tuple[float, NodeSpec]] = {}  # name -> (restart at, spec)
 
     def _start(self, spec: NodeSpec, incarnation: int) -> Child:
@@ -756,6 +769,37 @@ class Supervisor:
             incarnation,
             self._extra_args(spec, incarnation),
         )
+
+    def stop_deaf_recorder(self, log_dir: Path) -> None:
+        """Stop (SIGINT: the file is closed properly) a recorder process that hears no clock
+        although the monitor does; :meth:`check` then restarts it like any dead node."""
+        monitor_ns = getattr(self._recorder, "latest_stamp_ns", None)
+        if monitor_ns is None:
+            return
+        for child in self.children:
+            if child.spec is not RECORDER or child.process.pid in self._deaf:
+                continue
+            if child.monitor_ns_at_start is None:
+                child.monitor_ns_at_start = monitor_ns
+            if child.poll() is not None or time.monotonic() - child.started_at < DEAF_GRACE_S:
+                continue
+            path = recorder_status_path(log_dir, child.incarnation)
+            try:
+                heard = json.loads(path.read_text())["latest_stamp_ns"]
+            except (OSError, ValueError, KeyError):
+                continue  # no status yet
+            reference = heard if heard is not None else child.monitor_ns_at_start
+            lag_s = (monitor_ns - reference) / 1e9
+            if lag_s <= DEAF_SIM_LAG_S:
+                continue
+            reason = (
+                f"heard no clock for {lag_s:.1f} s of sim time while the launcher did "
+                "(DDS never matched it with the sim bridge): restarted"
+            )
+            sys.stderr.write(f"solo-launch: recorder {reason}\n")
+            self._deaf[child.process.pid] = reason
+            with contextlib.suppress(ProcessLookupError):
+                child.process.send_signal(signal.SIGINT)
 
     def _sim_time(self) -> float | None:
         stamp = getattr(self._recorder, "latest_stamp_ns", None)
@@ -771,13 +815,15 @@ class Supervisor:
             name = child.spec.name
             self.children.remove(child)
             self.retired.append(child)
-            n = self._restarts[name]
+            n = self._restarts.setdefault(name, 0)
             fault = {
                 "node": name,
                 "exit_code": code,
                 "sim_time_s": self._sim_time(),
                 "restart": n + 1 if n < RESPAWN_LIMIT else None,
             }
+            if child.process.pid in self._deaf:
+                fault["reason"] = self._deaf.pop(child.process.pid)
             self.faults.append(fault)
             if n >= RESPAWN_LIMIT:
                 return f"node {name} died {n + 1} times (exit {code}); giving up"
@@ -791,7 +837,7 @@ class Supervisor:
             if now >= due:
                 del self._pending[name]
                 self._restarts[name] += 1
-                n = self._restarts[name]
+                n = self._restarts.setdefault(name, 0)
                 self.children.append(self._start(spec, n))
                 self.faults.append(
                     {"node": name, "restarted": True, "sim_time_s": self._sim_time()}

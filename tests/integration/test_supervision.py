@@ -121,7 +121,7 @@ def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path
     from mcap.reader import NonSeekingReader
 
     scenario = tmp_path / "stand.yaml"
-    scenario.write_text("duration: 8.0\ngait: stand\n")
+    scenario.write_text("duration: 14.0\ngait: stand\n")  # time for the restart to record
     logs, bag, summary = tmp_path / "logs", tmp_path / "run.mcap", tmp_path / "summary.json"
     launch = subprocess.Popen(
         [
@@ -166,11 +166,16 @@ def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path
             pass  # EndOfFile: the cut at the end of the killed file
     assert partial_clock >= 0.9 * clocks_before_kill, (partial_clock, clocks_before_kill)
 
-    continued = tmp_path / "run.1.mcap"
-    assert continued.exists()
-    with open(continued, "rb") as f:
-        reader = make_reader(f)
-        stats = reader.get_summary().statistics
-        assert stats.message_count > 0
-        first_ns = min(m.log_time for _, _, m in reader.iter_messages(topics=["/clock"]))
-    assert first_ns / 1e9 >= kill["sim_time_s"] - 1e-9
+    # The run goes on in run.1.mcap, or in a later file if the launcher had to restart a
+    # recorder that DDS never matched with the sim bridge (the fault list then says so).
+    continued = sorted(tmp_path.glob("run.*.mcap"))
+    assert continued and continued[0].name == "run.1.mcap"
+    clocks = []
+    for path in continued:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            assert reader.get_summary().statistics.message_count > 0
+            clocks += [m.log_time for _, _, m in reader.iter_messages(topics=["/clock"])]
+    deaf = [f for f in result["nodes"]["faults"] if "heard no clock" in f.get("reason", "")]
+    assert len(continued) <= 1 + len(deaf)
+    assert clocks and min(clocks) / 1e9 >= kill["sim_time_s"] - 1e-9
