@@ -5,8 +5,10 @@ robot, where a crashed controller does not take the driver down), or all in this
 ``--single-process`` (one ``EventsExecutor``; fastest). With one process per node the recorder
 is a supervised process of its own too: if it dies, the file written so far stays readable up to
 its last chunk and a restarted recorder continues the run in ``NAME.1.mcap``, ``NAME.2.mcap``...
-The launcher itself always runs a counting monitor for the summary. The sim bridge waits for
-the recorder before the first tick, so the recording starts at tick 0.
+The launcher itself always runs a monitor: it counts every topic for the summary when nothing
+records, and only reads the clock when a recorder process does (its status file gives the
+counts). The sim bridge waits for the recorder before the first tick, so the recording starts
+at tick 0.
 
 Nothing here decides *what* happens in the run: the scenario file does (played by the sim
 bridge at exact sim times), and every node keeps its own defaults unless ``--params`` says
@@ -557,16 +559,16 @@ def _run_multi(
     rclpy.init()
     children: list[Child] = []
     faults: list[dict[str, Any]] = []
-    recorder = None
+    monitor_node = None
     status = "completed"
     info: dict[str, dict[str, Any]] = {}
     monitor = None
     for stale in log_dir.glob(f"{topics.RECORDER_NODE}.*.status.json"):
         stale.unlink()  # a log directory used before: its counts are not this run's
     try:
-        # The launcher counts every topic for the summary; the file is the recorder process's.
-        # With a recorder process its status files give the counts, so the monitor only reads
-        # the clock (sim time for the fault list): eleven deliveries per tick fewer.
+        # The launcher's monitor gives the sim time for the fault list and, when nothing
+        # records, the summary's counts. With a recorder process that process's status files
+        # give the counts, so the monitor reads only the clock: eleven deliveries per tick fewer.
         watched = (topics.CLOCK,) if args.record else topics.ALL_TOPICS
         monitor = MonitorThread(
             functools.partial(
@@ -574,7 +576,7 @@ def _run_multi(
             ),
             observer_niceness(args),
         )
-        recorder = monitor.node
+        monitor_node = monitor.node
         specs = graph_nodes(args.graph) + ((RECORDER,) if args.record else ())
 
         def extra_args(spec: NodeSpec, incarnation: int) -> tuple[str, ...]:
@@ -587,7 +589,7 @@ def _run_multi(
                 f"status_path:={recorder_status_path(log_dir, incarnation)}",
             )
 
-        supervisor = Supervisor(specs, params_file, log_dir, recorder, extra_args)
+        supervisor = Supervisor(specs, params_file, log_dir, monitor_node, extra_args)
         bridge = Child(BRIDGE, params_file, log_dir)
         children = supervisor.children
         while rclpy.ok():
@@ -610,13 +612,13 @@ def _run_multi(
         faults = supervisor.faults
         if status == "completed" and bridge.poll() not in (0, None):
             status = f"error: the sim bridge exited with {bridge.poll()}"
-        monitor.drain(lambda: recorder_caught_up(log_dir, recorder.latest_stamp_ns))
+        monitor.drain(lambda: recorder_caught_up(log_dir, monitor_node.latest_stamp_ns))
     except (KeyboardInterrupt, ExternalShutdownException):
         status = "interrupted"
     finally:
         if monitor is not None:
             monitor.stop()
-        counts = dict(recorder.counts) if recorder is not None else {}
+        counts = dict(monitor_node.counts) if monitor_node is not None else {}
         for child in children:
             code = child.stop()
             info[child.spec.name] = {
@@ -627,9 +629,9 @@ def _run_multi(
             }
         if faults:
             info["faults"] = faults
-        if recorder is not None:
-            recorder.close()
-            recorder.destroy_node()
+        if monitor_node is not None:
+            monitor_node.close()
+            monitor_node.destroy_node()
         rclpy.try_shutdown()
     if args.record:
         counts = recorded_counts(log_dir) or counts
