@@ -14,6 +14,19 @@ from typing import Any
 DEFAULT_KEEP = 64  # samples per input: > the ~22 ms subscriber stalls at 500 Hz
 
 
+def _checked_keep(keep: object) -> int:
+    if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
+        raise ValueError(f"keep: must be an integer >= 1, got {keep!r}")
+    return keep
+
+
+def _drop_oldest(samples: dict[int, Any], keep: int) -> None:
+    """Trim ``samples`` (stamp -> value) to ``keep``, oldest stamp first, in whatever order
+    they came."""
+    while len(samples) > keep:
+        del samples[min(samples)]
+
+
 class StampSync:
     """Collects samples ``(key, stamp_ns, value)``; :meth:`add` returns the complete set.
 
@@ -25,9 +38,7 @@ class StampSync:
         self.required = tuple(required)
         if not self.required:
             raise ValueError("required: give at least one input key")
-        if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
-            raise ValueError(f"keep: must be an integer >= 1, got {keep!r}")
-        self._keep = keep
+        self._keep = _checked_keep(keep)
         self._samples: dict[str, dict[int, Any]] = {k: {} for k in self.required}
         self.last_fired_ns = -1
 
@@ -39,8 +50,7 @@ class StampSync:
             return None
         samples = self._samples[key]
         samples[stamp_ns] = value
-        while len(samples) > self._keep:
-            del samples[min(samples)]  # the oldest stamp, even when samples came out of order
+        _drop_oldest(samples, self._keep)
         if all(stamp_ns in self._samples[k] for k in self.required):
             result = {k: self._samples[k][stamp_ns] for k in self.required}
             self.last_fired_ns = stamp_ns
@@ -86,9 +96,7 @@ class PreviousTickPairing:
     """
 
     def __init__(self, keep: int = DEFAULT_KEEP) -> None:
-        if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
-            raise ValueError(f"keep: must be an integer >= 1, got {keep!r}")
-        self._keep = keep
+        self._keep = _checked_keep(keep)
         self._secondaries: dict[int, Any] = {}
         self._pending: tuple[int, Any] | None = None  # the newest primary not fired yet
         self.last_fired_ns = -1
@@ -102,8 +110,7 @@ class PreviousTickPairing:
 
     def add_secondary(self, stamp_ns: int, value: Any) -> tuple[int, Any, Any, int] | None:
         self._secondaries[stamp_ns] = value
-        while len(self._secondaries) > self._keep:
-            del self._secondaries[min(self._secondaries)]
+        _drop_oldest(self._secondaries, self._keep)
         return self._try_fire()
 
     def is_repeat(self, stamp_ns: int) -> bool:

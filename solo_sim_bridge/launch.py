@@ -60,6 +60,7 @@ LOCKSTEP_OBSERVER_NICENESS = 19
 # a new process gets a new participant.
 DEAF_SIM_LAG_S = 1.0
 DEAF_GRACE_S = 3.0
+DEAF_CHECK_PERIOD_S = 0.5  # s wall: a recorder rewrites its status once per flush (0.5 s)
 POLL_S = 0.05  # s: executor spin granularity of the launcher
 EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -563,7 +564,7 @@ def _run_multi(
     status = "completed"
     info: dict[str, dict[str, Any]] = {}
     monitor = None
-    for stale in log_dir.glob(f"{topics.RECORDER_NODE}.*.status.json"):
+    for stale in log_dir.glob(recorder_status_path(log_dir, "*").name):
         stale.unlink()  # a log directory used before: its counts are not this run's
     try:
         # The launcher's monitor gives the sim time for the fault list and, when nothing
@@ -638,33 +639,47 @@ def _run_multi(
     return status, info, counts
 
 
-def recorder_status_path(log_dir: Path, incarnation: int) -> Path:
+def recorder_status_path(log_dir: Path, incarnation: int | str) -> Path:
     """The status file of the ``incarnation``-th recorder process of a run."""
     return log_dir / f"{topics.RECORDER_NODE}.{incarnation}.status.json"
+
+
+def read_recorder_status(path: Path) -> dict[str, Any] | None:
+    """One recorder status (``counts``, ``latest_stamp_ns``); None if missing or unreadable."""
+    try:
+        status = json.loads(path.read_text())
+        return status if isinstance(status.get("counts"), dict) else None
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def recorder_statuses(log_dir: Path) -> list[dict[str, Any]]:
+    """The readable statuses of a run's recorder processes, in incarnation order."""
+    statuses, incarnation = [], 0
+    while (path := recorder_status_path(log_dir, incarnation)).exists():
+        if (status := read_recorder_status(path)) is not None:
+            statuses.append(status)
+        incarnation += 1
+    return statuses
 
 
 def recorder_caught_up(log_dir: Path, latest_stamp_ns: int | None) -> bool:
     """True when the newest recorder status has seen the clock up to ``latest_stamp_ns`` (or
     there is no recorder status at all: nothing to wait for)."""
-    paths = sorted(log_dir.glob(f"{topics.RECORDER_NODE}.*.status.json"), key=os.path.getmtime)
-    if not paths or latest_stamp_ns is None:
+    statuses = recorder_statuses(log_dir)
+    if not statuses or latest_stamp_ns is None:
         return True
-    with contextlib.suppress(ValueError, OSError, KeyError):
-        stamp = json.loads(paths[-1].read_text())["latest_stamp_ns"]
-        return stamp is not None and stamp >= latest_stamp_ns
-    return False
+    stamp = statuses[-1].get("latest_stamp_ns")
+    return stamp is not None and stamp >= latest_stamp_ns
 
 
 def recorded_counts(log_dir: Path) -> dict[str, int]:
     """Messages per topic the recorder processes of a run wrote, summed over restarts (a killed
     one's last status is at most one flush interval old); empty when there is none."""
     total: dict[str, int] = {}
-    incarnation = 0
-    while (path := recorder_status_path(log_dir, incarnation)).exists():
-        with contextlib.suppress(ValueError, OSError):
-            for topic, n in json.loads(path.read_text())["counts"].items():
-                total[topic] = total.get(topic, 0) + int(n)
-        incarnation += 1
+    for status in recorder_statuses(log_dir):
+        for topic, n in status["counts"].items():
+            total[topic] = total.get(topic, 0) + int(n)
     return total
 
 
@@ -761,6 +776,7 @@ class Supervisor:
         self.faults: list[dict[str, Any]] = []
         self._restarts: dict[str, int] = {spec.name: 0 for spec in specs}
         self._deaf: dict[int, str] = {}  # pid -> why it was stopped
+        self._next_deaf_check = 0.0  # s monotonic: status files change once per flush only
         self._pending: dict[str, tuple[float, NodeSpec]] = {}  # name -> (restart at, spec)
 
     def _start(self, spec: NodeSpec, incarnation: int) -> Child:
@@ -776,20 +792,21 @@ class Supervisor:
         """Stop (SIGINT: the file is closed properly) a recorder process that hears no clock
         although the monitor does; :meth:`check` then restarts it like any dead node."""
         monitor_ns = getattr(self._recorder, "latest_stamp_ns", None)
-        if monitor_ns is None:
+        now = time.monotonic()
+        if monitor_ns is None or now < self._next_deaf_check:
             return
+        self._next_deaf_check = now + DEAF_CHECK_PERIOD_S
         for child in self.children:
             if child.spec is not RECORDER or child.process.pid in self._deaf:
                 continue
             if child.monitor_ns_at_start is None:
                 child.monitor_ns_at_start = monitor_ns
-            if child.poll() is not None or time.monotonic() - child.started_at < DEAF_GRACE_S:
+            if child.poll() is not None or now - child.started_at < DEAF_GRACE_S:
                 continue
-            path = recorder_status_path(log_dir, child.incarnation)
-            try:
-                heard = json.loads(path.read_text())["latest_stamp_ns"]
-            except (OSError, ValueError, KeyError):
+            status = read_recorder_status(recorder_status_path(log_dir, child.incarnation))
+            if status is None:
                 continue  # no status yet
+            heard = status.get("latest_stamp_ns")
             reference = heard if heard is not None else child.monitor_ns_at_start
             lag_s = (monitor_ns - reference) / 1e9
             if lag_s <= DEAF_SIM_LAG_S:

@@ -10,6 +10,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from solo_sim_bridge import launch
 from solo_sim_bridge.launch import (
     DEAF_GRACE_S,
     RECORDER,
@@ -18,6 +19,12 @@ from solo_sim_bridge.launch import (
 )
 
 S = 1_000_000_000  # ns per s
+
+
+@pytest.fixture(autouse=True)
+def every_call_checks(monkeypatch):
+    """The launcher looks once per flush interval; these tests look on every call."""
+    monkeypatch.setattr(launch, "DEAF_CHECK_PERIOD_S", 0.0)
 
 
 @pytest.fixture
