@@ -6,10 +6,12 @@
 - log time = the sim time of the message's header stamp (or, for ``rosgraph_msgs/Clock``, its
   ``clock`` field); a message without a stamp gets the latest sim time seen.
 
-Crash safety: messages go into LZ4-compressed chunks of ``chunk_size`` bytes; every chunk is
-flushed to disk when written and the file is flushed at least every ``flush_interval_s``, so a
-writer killed with SIGKILL leaves a file readable up to its last chunk. :func:`recover` turns such
-a truncated file into a complete one (summary, indexes, footer).
+Crash safety: messages go into LZ4-compressed chunks of at most ``chunk_size`` bytes, and at least
+every ``flush_interval_s`` the chunk in progress is finished and the file flushed to the OS. A
+chunk still being filled lives only in the writer's memory, so finishing it by time, not only by
+size, is what bounds the loss: a writer killed with SIGKILL leaves a file readable up to its
+last finished chunk, about one flush interval (0.1 s wall) behind the messages it received.
+:func:`recover` turns such a truncated file into a complete one (summary, indexes, footer).
 """
 
 from __future__ import annotations
@@ -30,8 +32,8 @@ from solo_msgs_py.definitions import full_definition
 
 PROFILE = "ros2"
 LIBRARY = "solo12-locomotion"
-DEFAULT_CHUNK_SIZE = 256 * 1024  # bytes: ~0.25 s of a walking run, bounds what a kill can lose
-DEFAULT_FLUSH_INTERVAL_S = 0.5  # s wall time between forced file flushes
+DEFAULT_CHUNK_SIZE = 256 * 1024  # bytes: an upper bound; the flush interval finishes most chunks
+DEFAULT_FLUSH_INTERVAL_S = 0.1  # s wall between finishing the chunk in progress + file flushes
 STAMPED_TYPES = frozenset(
     {
         "sensor_msgs/msg/JointState",
@@ -139,14 +141,15 @@ class BagWriter:
             sequence=self._sequence[topic],
         )
         self.counts[topic] += 1
-        now = time.monotonic()
-        if now - self._last_flush > self._flush_interval:
-            self._file.flush()
-            self._last_flush = now
+        if time.monotonic() - self._last_flush > self._flush_interval:
+            self.flush()
         return log_ns
 
     def flush(self) -> None:
-        self._file.flush()
+        """Finish the chunk in progress (if any) and flush the file to the OS: whatever was
+        written so far survives a SIGKILL of this process (not a power cut: no fsync)."""
+        self._writer.flush()
+        self._last_flush = time.monotonic()
 
     def close(self) -> None:
         """Finish the file (summary, indexes, footer). Safe to call twice."""

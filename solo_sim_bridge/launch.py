@@ -60,7 +60,7 @@ LOCKSTEP_OBSERVER_NICENESS = 19
 # a new process gets a new participant.
 DEAF_SIM_LAG_S = 1.0
 DEAF_GRACE_S = 3.0
-DEAF_CHECK_PERIOD_S = 0.5  # s wall: a recorder rewrites its status once per flush (0.5 s)
+DEAF_CHECK_PERIOD_S = 0.5  # s wall: a recorder rewrites its status once per flush (0.1 s)
 POLL_S = 0.05  # s: executor spin granularity of the launcher
 EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
 

@@ -121,7 +121,7 @@ def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path
     from mcap.reader import NonSeekingReader
 
     scenario = tmp_path / "stand.yaml"
-    scenario.write_text("duration: 14.0\ngait: stand\n")  # time for the restart to record
+    scenario.write_text("duration: 16.0\ngait: stand\n")  # time for the restart to record
     logs, bag, summary = tmp_path / "logs", tmp_path / "run.mcap", tmp_path / "summary.json"
     launch = subprocess.Popen(
         [
@@ -139,7 +139,7 @@ def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path
             lambda: bridge_log.exists() and "simulation running" in bridge_log.read_text(),
             START_TIMEOUT_S,
         ), "the simulation never started"
-        time.sleep(3.0)
+        time.sleep(5.0)  # mid-run
         victims = _children_running(launch.pid, "solo_sim_bridge.recorder")
         assert len(victims) == 1
         os.kill(victims[0], signal.SIGKILL)
@@ -153,6 +153,8 @@ def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path
         f for f in result["nodes"]["faults"] if f["node"] == "recorder" and "exit_code" in f
     )
     assert kill["exit_code"] == -9
+    # The launcher notices the death up to one poll later, so this counts a few clocks that
+    # came after the kill: a bound on the loss from above.
     clocks_before_kill = int(kill["sim_time_s"] / 0.002) + 1
 
     partial_clock = 0

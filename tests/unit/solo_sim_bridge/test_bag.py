@@ -57,7 +57,7 @@ def _tick_messages(k: int) -> list[tuple[str, object]]:
 
 def _write(path: Path, n_ticks: int, chunk_size: int = 256 * 1024, close: bool = True):
     """Write ``n_ticks`` ticks; returns (writer, [(abs topic, expected log ns, bytes)])."""
-    writer = BagWriter(path, chunk_size=chunk_size)
+    writer = BagWriter(path, chunk_size=chunk_size, flush_interval_s=float("inf"))  # size decides
     for spec in BAG_TOPICS:
         writer.add_topic(spec.name, spec.type_name)
     written: list[tuple[str, int, bytes]] = []
@@ -164,11 +164,15 @@ def test_rosbags_reads_and_deserialises(tmp_path: Path) -> None:
     np.testing.assert_array_equal(z, 0.24)
 
 
-def _killed_copy(tmp_path: Path, n_ticks: int = 400) -> tuple[Path, list[tuple[str, int, bytes]]]:
-    """A recording whose writer 'died' (no close): the bytes on disk after a flush."""
+def _killed_copy(
+    tmp_path: Path, n_ticks: int = 400, flush: bool = False
+) -> tuple[Path, list[tuple[str, int, bytes]]]:
+    """A recording whose writer 'died' (no close): the bytes the OS had at that moment, with
+    the chunk in progress only in the writer's memory unless ``flush`` finished it."""
     live = tmp_path / "live.mcap"
     writer, written = _write(live, n_ticks, chunk_size=SMALL_CHUNK, close=False)
-    writer.flush()
+    if flush:
+        writer.flush()
     killed = tmp_path / "killed.mcap"
     killed.write_bytes(live.read_bytes())  # what a SIGKILL leaves: no summary, no footer
     writer.close()
@@ -188,6 +192,28 @@ def test_killed_writer_leaves_a_readable_prefix(tmp_path: Path) -> None:
     assert got == written[: len(got)]
     with pytest.raises(McapError):
         _raw_list(killed, tolerate=False)
+
+
+def test_a_flush_finishes_the_open_chunk_so_a_kill_loses_nothing_written_before(
+    tmp_path: Path,
+) -> None:
+    killed, written = _killed_copy(tmp_path, flush=True)
+    assert _raw_list(killed, tolerate=True) == written
+
+
+def test_writing_finishes_a_chunk_once_the_flush_interval_passed(tmp_path: Path) -> None:
+    """A big chunk still being filled is finished by time, so the loss is bounded in time."""
+    live = tmp_path / "live.mcap"
+    writer = BagWriter(live, chunk_size=1 << 30, flush_interval_s=0.0)  # size never decides
+    writer.add_topic(topics.CLOCK.name, topics.CLOCK.type_name)
+    clocks = [serialize_message(convert.clock_to_msg(START_NS + k * TICK_NS)) for k in range(20)]
+    for data in clocks:
+        writer.write(topics.CLOCK.name, data)
+    killed = tmp_path / "killed.mcap"
+    killed.write_bytes(live.read_bytes())
+    writer.close()
+    with open(killed, "rb") as f:
+        assert [m.data for m in iter_raw_messages(f, tolerate_truncation=True)] == clocks
 
 
 @pytest.mark.parametrize("fraction", [0.3, 0.55, 0.999])
