@@ -5,8 +5,10 @@ from __future__ import annotations
 import pytest
 
 from solo_msgs_py.local_dds import (
+    DEFAULT_PROFILE,
     DOMAIN_ID_RANGE,
     OPT_OUT_VARIABLE,
+    PROFILES_VARIABLE,
     configure_local_dds,
     network_opt_out,
     pick_domain_id,
@@ -22,7 +24,29 @@ def test_empty_env_gets_localhost_and_a_domain_id() -> None:
     assert chosen == {
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
         "ROS_DOMAIN_ID": env["ROS_DOMAIN_ID"],
+        PROFILES_VARIABLE: str(DEFAULT_PROFILE),
     }
+
+
+def test_the_default_profile_announces_often_and_a_users_profile_is_kept() -> None:
+    import xml.etree.ElementTree as ET
+
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.parse(DEFAULT_PROFILE).getroot()
+    participant = root.find("f:participant", ns)
+    assert participant is not None and participant.get("is_default_profile") == "true"
+    discovery = participant.find("f:rtps/f:builtin/f:discovery_config", ns)
+    announce = discovery.find("f:leaseAnnouncement", ns)
+    assert float(announce.find("f:sec", ns).text) + 1e-9 * float(
+        announce.find("f:nanosec", ns).text
+    ) == pytest.approx(0.5)
+    # nothing in it opens discovery beyond this machine
+    assert root.find(".//f:initialPeersList", ns) is None
+    assert root.find(".//f:userTransports", ns) is None
+    env = {PROFILES_VARIABLE: "/home/me/my_profile.xml"}
+    chosen = configure_local_dds(env)
+    assert env[PROFILES_VARIABLE] == "/home/me/my_profile.xml"
+    assert PROFILES_VARIABLE not in chosen
 
 
 def test_does_not_touch_os_environ_when_given_a_dict(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -1,0 +1,120 @@
+"""StampSync ``previous`` inputs: tick k takes the sample of tick k-1, else waits for tick k's."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from solo_msgs_py.sync import StampSync
+
+MS = 1_000_000
+T0, T1, T2, T3 = 0, 2 * MS, 4 * MS, 6 * MS
+
+
+def _gait_sync(**kw) -> StampSync:
+    return StampSync(("joints",), previous=("estimate",), **kw)
+
+
+def test_first_tick_waits_for_its_own_sample():
+    sync = _gait_sync()
+    assert sync.add("joints", T0, "joints0") is None
+    assert sync.missing(T0) == ["estimate"]
+    assert sync.add("estimate", T0, "estimate0") == {"joints": "joints0", "estimate": "estimate0"}
+
+
+def test_later_ticks_take_the_previous_ticks_sample_whatever_arrives_first():
+    sync = _gait_sync()
+    sync.add("joints", T0, "j0")
+    sync.add("estimate", T0, "e0")
+    # the previous tick's estimate is already there: fires on the joints at once
+    assert sync.add("joints", T1, "j1") == {"joints": "j1", "estimate": "e0"}
+    # joints first, then the previous tick's estimate: fires on it, not waiting for e2
+    assert sync.add("joints", T2, "j2") is None
+    assert sync.add("estimate", T1, "e1") == {"joints": "j2", "estimate": "e1"}
+    assert sync.add("estimate", T2, "e2") is None  # kept for tick 3
+    assert sync.add("joints", T3, "j3") == {"joints": "j3", "estimate": "e2"}
+
+
+def test_a_skipped_sample_falls_back_to_the_ticks_own():
+    sync = _gait_sync()
+    sync.add("joints", T0, "j0")
+    sync.add("estimate", T0, "e0")
+    assert sync.add("joints", T1, "j1") == {"joints": "j1", "estimate": "e0"}
+    assert sync.add("estimate", T1, "e1") is None
+    assert sync.add("joints", T2, "j2") == {"joints": "j2", "estimate": "e1"}
+    # the estimator skipped tick 2: tick 3 waits, then takes tick 3's own estimate
+    assert sync.add("joints", T3, "j3") is None
+    assert sync.add("estimate", T3, "e3") == {"joints": "j3", "estimate": "e3"}
+
+
+def test_samples_older_than_the_previous_tick_are_not_used():
+    sync = _gait_sync()
+    sync.add("joints", T1, "j1")
+    sync.add("estimate", T1, "e1")
+    sync.add("joints", T3, "j3")  # fires with e1 (stamp >= the last fired tick, T1)
+    assert sync.last_fired_ns == T3
+    assert sync.add("estimate", T2, "e2") is None  # older than the last fired tick: dropped
+    assert sync.add("joints", 8 * MS, "j4") is None  # e2 is not its previous tick's
+    assert sync.add("estimate", T3, "e3") == {"joints": "j4", "estimate": "e3"}
+    # a repeat copy of the last primary and any older primary are not fired again
+    assert sync.is_repeat("joints", 8 * MS)
+    assert sync.add("joints", 8 * MS, "again") is None
+    assert sync.add("joints", T2, "late") is None
+
+
+def test_mixed_same_tick_and_previous_tick_inputs_in_every_arrival_order():
+    """The stance node: joints and swing torques of tick k, estimate and plan of tick k-1."""
+    arrivals = [
+        ("joints", T1, "j1"),
+        ("swing", T1, "s1"),
+        ("estimate", T0, "e0"),
+        ("plan", T0, "p0"),
+    ]
+    want = {"joints": "j1", "swing": "s1", "estimate": "e0", "plan": "p0"}
+    for order in itertools.permutations(arrivals):
+        sync = StampSync(("joints", "swing"), previous=("estimate", "plan"))
+        sync.last_fired_ns = T0  # tick 0 has fired
+        results = [sync.add(*sample) for sample in order]
+        assert results[:-1] == [None] * 3, order
+        assert results[-1] == want, order
+
+
+def test_without_previous_inputs_it_is_the_plain_same_stamp_sync():
+    sync = StampSync(("joints", "imu"))
+    assert sync.add("imu", T0, "i0") is None
+    assert sync.add("joints", T0, "j0") == {"joints": "j0", "imu": "i0"}
+
+
+def test_reset_starts_over_and_arguments_are_validated():
+    sync = _gait_sync(keep=2)
+    for k in range(5):
+        sync.add("estimate", k * MS, k)
+    assert sync.add("joints", 10 * MS, "j") == {"joints": "j", "estimate": 4}
+    sync.reset()
+    assert sync.last_fired_ns == -1 and sync.add("joints", 0, "j") is None
+    with pytest.raises(ValueError, match="keep"):
+        _gait_sync(keep=0)
+    with pytest.raises(ValueError, match="overlaps"):
+        StampSync(("joints",), previous=("joints",))
+    with pytest.raises(KeyError, match="plan"):
+        _gait_sync().add("plan", T0, "p")
+
+
+def test_a_sample_from_before_an_outage_is_not_carried_across_it():
+    """The gait node was down after tick 1: tick 10 must not take its plan of tick 1."""
+    sync = StampSync(("joints",), previous=("estimate", "plan"))
+    sync.add("joints", 0, "j0")
+    sync.add("estimate", 0, "e0")
+    sync.add("plan", 0, "p0")
+    sync.add("estimate", 1 * MS, "e1")
+    sync.add("plan", 1 * MS, "p1")
+    assert sync.add("joints", 1 * MS, "j1") == {"joints": "j1", "estimate": "e0", "plan": "p0"}
+    assert sync.add("joints", 2 * MS, "j2") == {"joints": "j2", "estimate": "e1", "plan": "p1"}
+    sync.add("estimate", 2 * MS, "e2")
+    for k in range(3, 10):  # the estimator goes on, the gait node is down
+        assert sync.add("joints", k * MS, f"j{k}") is None
+        sync.add("estimate", k * MS, f"e{k}")
+    assert sync.add("joints", 10 * MS, "j10") is None  # p1 is older than the tick before (9)
+    assert sync.missing(10 * MS) == ["plan"]
+    assert sync.add("plan", 10 * MS, "p10") == {"joints": "j10", "estimate": "e9", "plan": "p10"}
