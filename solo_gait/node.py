@@ -4,13 +4,13 @@ Every control tick it advances the continuous gait generator, plans footholds an
 swing trajectories (:class:`solo_gait.planner.GaitPlanner`) and publishes one ``gait/plan``
 (see :mod:`solo_msgs_py.gait_plan`), stamped with the tick it was computed from.
 
-Tick k is planned from the joints of tick k and the state estimate of tick k-1
-(:class:`solo_msgs_py.sync.PreviousTickPairing`; the first tick, or one after the estimator
+Tick k is planned from the joints of tick k and the state estimate of tick k-1 (a ``previous``
+input of :class:`solo_msgs_py.sync.StampSync`; the first tick, or one after the estimator
 skipped a tick, waits for the estimate of tick k itself). The estimator needs the plan of tick
-k-1 for tick k anyway, so with one process per node the gait node and the estimator now work
-on tick k at the same time, on the two cores, instead of one after the other: one hop less on
-the path from the sensors to the motors. The estimate's position is carried forward by its
-velocity over the 2 ms. Runs stay deterministic (a writer's samples arrive in order).
+k-1 for tick k anyway, so with one process per node the gait node and the estimator work on
+tick k at the same time, on the two cores, instead of one after the other. The estimate is
+carried forward over the 2 ms (:func:`solo_msgs_py.extrapolate.estimate_at`). Runs stay
+deterministic (a writer's samples arrive in order).
 
 Gait parameters are ROS parameters of this node, changed at run time through the standard
 parameter services: ``gait``, ``duty_factor``, ``crab_angle``, ``step_period``, ``swing_height``
@@ -52,12 +52,13 @@ from solo_gait.footstep import FootstepConfig
 from solo_gait.planner import GaitPlanner
 from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
 from solo_msgs_py import convert, topics
+from solo_msgs_py.extrapolate import estimate_at
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_msg
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_msgs_py.sync import PreviousTickPairing
+from solo_msgs_py.sync import StampSync
 from solo_swing.kinematics import all_foot_positions
 
 GAIT_PARAMETERS = (
@@ -140,7 +141,7 @@ class GaitNode(Node):
         self._command = np.zeros(3)  # rate-limited command in use
         self._last_t: float | None = None
         self._last_output: JointState | None = None
-        self._pairing = PreviousTickPairing()
+        self._sync = StampSync(("joints",), previous=("estimate",))
         self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, control_qos)
         self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
         self.create_subscription(Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos)
@@ -253,11 +254,11 @@ class GaitNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"joint_states rejected: {exc}", throttle_duration_sec=1.0)
             return
-        if self._pairing.is_repeat(joints.stamp_ns):
+        if self._sync.is_repeat("joints", joints.stamp_ns):
             if self._last_output is not None:
                 self._pub.publish(self._last_output)
             return
-        self._fire(self._pairing.add_primary(joints.stamp_ns, joints))
+        self._fire(self._sync.add("joints", joints.stamp_ns, joints))
 
     def _on_estimate(self, msg: Odometry) -> None:
         try:
@@ -265,12 +266,12 @@ class GaitNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"state_estimate rejected: {exc}", throttle_duration_sec=1.0)
             return
-        self._fire(self._pairing.add_secondary(estimate.stamp_ns, estimate))
+        self._fire(self._sync.add("estimate", estimate.stamp_ns, estimate))
 
-    def _fire(self, ready: tuple | None) -> None:
+    def _fire(self, ready: dict | None) -> None:
         if ready is not None:
-            stamp_ns, joints, estimate, estimate_stamp_ns = ready
-            self._plan(stamp_ns, joints, estimate, estimate_stamp_ns)
+            joints = ready["joints"]
+            self._plan(joints.stamp_ns, joints, estimate_at(ready["estimate"], joints.stamp_ns))
 
     # ------------------------------------------------------------------ planning
     def _ramp_command(self, t: float) -> np.ndarray:
@@ -293,17 +294,12 @@ class GaitNode(Node):
         stamp_ns: int,
         joints: convert.JointArrays,
         estimate: convert.OdometryArrays,
-        estimate_stamp_ns: int,
     ) -> None:
         t = convert.seconds(stamp_ns)
         R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
         yaw = quat_xyzw_yaw(estimate.orientation_xyzw)
         v_world = R @ estimate.linear_velocity_body
-        # The estimate is normally the previous tick's (see the module docstring): its position
-        # is carried forward to this tick with its velocity (0.6 mm at 0.3 m/s and 2 ms); the
-        # 2 ms of rotation (under 2 mrad) is left as it is.
-        lag = (stamp_ns - estimate_stamp_ns) * 1e-9
-        position = estimate.position + v_world * lag if lag else estimate.position
+        position = estimate.position
         feet_world = position + all_foot_positions(joints.position) @ R.T
         command = self._ramp_command(t)
         if self._recover(t, float(position[2])):

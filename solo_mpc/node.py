@@ -9,6 +9,12 @@ computed for:
   missing estimate, plan or swing command): the standing PD controller with gravity
   feed-forward, which is also the safe fallback.
 
+The joints and swing torques are those of the tick; the state estimate and the gait plan are
+those of the tick before (``previous`` inputs of :class:`solo_msgs_py.sync.StampSync`, carried
+forward to the tick by :mod:`solo_msgs_py.extrapolate`), so this node and the swing node never
+wait for the estimator or the gait node, which work on the same tick in parallel. The MPC
+solves every 20 ms anyway, so its initial state being one 2 ms tick old changes little.
+
 **Input loss.** When ``joint_states`` keep coming but the estimate, plan or swing torques have
 not completed a tick for ``input_timeout`` of sim time (20 ms: ten ticks; the estimator, gait
 or swing process died or stalls), every further tick gets the standing controller's command
@@ -38,6 +44,7 @@ from solo_mpc.controller import StanceController, StanceControllerConfig
 from solo_mpc.convex_mpc import STAND_STATE_WEIGHTS, MpcConfig
 from solo_mpc.standing import StandingConfig, StandingController
 from solo_msgs_py import convert, topics
+from solo_msgs_py.extrapolate import estimate_at, plan_at
 from solo_msgs_py.gait_plan import (
     MPC_STATUS_CODES,
     StanceForcesData,
@@ -95,10 +102,13 @@ class StanceNode(Node):
             JointState, topics.JOINT_COMMANDS.name, control_qos
         )
         self._pub_forces = self.create_publisher(JointState, topics.STANCE_FORCES.name, control_qos)
-        required = (
-            ("joints", "imu") if self.mode == "stand" else ("joints", "estimate", "plan", "swing")
+        # In ``mpc`` mode the estimate and the plan are the previous tick's (see the module
+        # docstring): the node waits only for this tick's joints and swing torques.
+        self._sync = (
+            StampSync(("joints", "imu"))
+            if self.mode == "stand"
+            else StampSync(("joints", "swing"), previous=("estimate", "plan"))
         )
-        self._sync = StampSync(required)
         self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
         if self.mode == "stand":
             self.create_subscription(Imu, topics.IMU.name, self._on_imu, input_qos)
@@ -154,8 +164,8 @@ class StanceNode(Node):
 
     def _offer(self, key: str, stamp_ns: int, value: object) -> None:
         ready = self._sync.add(key, stamp_ns, value)
-        if ready is not None:
-            self._compute(stamp_ns, ready)
+        if ready is not None:  # the tick is the joints' (an estimate or plan may be older)
+            self._compute(ready["joints"].stamp_ns, ready)
         elif self._sync.is_repeat(key, stamp_ns) and self._last_command is not None:
             self._pub_command.publish(self._last_command)
 
@@ -188,8 +198,8 @@ class StanceNode(Node):
             torques = self.standing.torques(joints.position, joints.velocity, imu.orientation_xyzw)
             self._publish(stamp_ns, torques)
             return
-        estimate: convert.OdometryArrays = inputs["estimate"]
-        plan = inputs["plan"]
+        estimate = estimate_at(inputs["estimate"], stamp_ns)
+        plan = plan_at(inputs["plan"], stamp_ns)
         swing_torques, swing_mask = inputs["swing"]
         t = convert.seconds(stamp_ns)
         self._last_orientation_xyzw = estimate.orientation_xyzw

@@ -3,7 +3,8 @@
 In lockstep every tick's data arrive on several topics in an order DDS does not fix. A node that
 used "whatever arrived last" would compute different results in two identical runs. Instead a
 node keeps a few recent samples per input, keyed by stamp, and fires when all its required inputs
-for one stamp are present. Pure Python (no rclpy), so it is unit-tested directly.
+for one stamp are present (and, for inputs taken from the tick before, the sample of that tick).
+Pure Python (no rclpy), so it is unit-tested directly.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from collections.abc import Iterable
 from typing import Any
 
 DEFAULT_KEEP = 64  # samples per input: > the ~22 ms subscriber stalls at 500 Hz
+PRIMARY_MEMORY = 8  # stamps of the first required input remembered, to find "the tick before"
 
 
 def _checked_keep(keep: object) -> int:
@@ -32,37 +34,94 @@ class StampSync:
 
     ``required`` keys must all be present with the same stamp for a tick to fire; every tick fires
     at most once, and never for a stamp older than the last one fired (late data are dropped).
+
+    ``previous`` keys come from the tick BEFORE: for tick k a ``previous`` input is the newest
+    sample with a stamp ``s``, ``before <= s < k``, where ``before`` is the tick before k (the
+    newest stamp of the first required input seen below k, whether that tick fired or not); when
+    there is none (the first tick, or its writer skipped a tick or was down) the tick waits and
+    takes the sample of tick k itself as soon as it comes. So a sample from before an outage is
+    never carried across it. The swing and stance nodes take the state estimate and the
+    gait plan of tick k-1 this way, and the gait node the estimate: they then compute tick k in
+    parallel with the estimator and the gait node (which work on tick k), instead of one after
+    the other, which takes two process-to-process hops off every tick's path through the graph.
+    A writer's samples arrive in order, so in lockstep the choice never depends on the arrival
+    order between topics: runs stay deterministic.
     """
 
-    def __init__(self, required: Iterable[str], keep: int = DEFAULT_KEEP) -> None:
+    def __init__(
+        self, required: Iterable[str], keep: int = DEFAULT_KEEP, previous: Iterable[str] = ()
+    ) -> None:
         self.required = tuple(required)
+        self.previous = tuple(previous)
         if not self.required:
             raise ValueError("required: give at least one input key")
+        if set(self.required) & set(self.previous):
+            raise ValueError(f"previous: {self.previous} overlaps required {self.required}")
         self._keep = _checked_keep(keep)
-        self._samples: dict[str, dict[int, Any]] = {k: {} for k in self.required}
+        self._samples: dict[str, dict[int, Any]] = {k: {} for k in self.required + self.previous}
+        self._waiting: int | None = None  # newest tick complete but for a previous input
+        self._primary_seen: list[int] = []  # recent stamps of required[0], for "the tick before"
         self.last_fired_ns = -1
 
     def add(self, key: str, stamp_ns: int, value: Any) -> dict[str, Any] | None:
-        """Store a sample; if it completes the set for ``stamp_ns``, return ``{key: value}``."""
-        if key not in self._samples:
-            raise KeyError(f"{key!r} is not one of the required inputs {self.required}")
+        """Store a sample; if it completes a tick, return that tick's ``{key: value}``."""
+        samples = self._samples.get(key)
+        if samples is None:
+            inputs = self.required + self.previous
+            raise KeyError(f"{key!r} is not one of the required inputs {inputs}")
+        if key in self.previous:
+            if stamp_ns < self.last_fired_ns:
+                return None  # older than any tick still to come can use
+            samples[stamp_ns] = value
+            _drop_oldest(samples, self._keep)
+            return None if self._waiting is None else self._try_fire(self._waiting)
         if stamp_ns <= self.last_fired_ns:
             return None
-        samples = self._samples[key]
         samples[stamp_ns] = value
         _drop_oldest(samples, self._keep)
+        if self.previous and key == self.required[0]:
+            self._primary_seen.append(stamp_ns)
+            del self._primary_seen[:-PRIMARY_MEMORY]
         if all(stamp_ns in self._samples[k] for k in self.required):
-            result = {k: self._samples[k][stamp_ns] for k in self.required}
-            self.last_fired_ns = stamp_ns
-            for k in self.required:
-                for old in [s for s in self._samples[k] if s <= stamp_ns]:
-                    del self._samples[k][old]
-            return result
+            return self._try_fire(stamp_ns)
         return None
 
+    def _previous_for(self, key: str, stamp_ns: int) -> int | None:
+        """The stamp of ``key``'s sample for tick ``stamp_ns`` (see the class docstring)."""
+        samples = self._samples[key]
+        before = max((s for s in self._primary_seen if s < stamp_ns), default=self.last_fired_ns)
+        earlier = [s for s in samples if before <= s < stamp_ns]
+        if earlier:
+            return max(earlier)
+        return stamp_ns if stamp_ns in samples else None
+
+    def _try_fire(self, stamp_ns: int) -> dict[str, Any] | None:
+        if not all(stamp_ns in self._samples[k] for k in self.required):
+            self._waiting = None  # trimmed away meanwhile (``keep`` newer ticks came)
+            return None
+        chosen = {k: self._previous_for(k, stamp_ns) for k in self.previous}
+        if any(s is None for s in chosen.values()):
+            if self._waiting is None or stamp_ns > self._waiting:
+                self._waiting = stamp_ns
+            return None
+        result = {k: self._samples[k][stamp_ns] for k in self.required}
+        result.update((k, self._samples[k][s]) for k, s in chosen.items())
+        self.last_fired_ns = stamp_ns
+        if self._waiting is not None and self._waiting <= stamp_ns:
+            self._waiting = None
+        for k in self.required:
+            for old in [s for s in self._samples[k] if s <= stamp_ns]:
+                del self._samples[k][old]
+        for k in self.previous:  # a sample of this very tick stays: it may serve the next one
+            for old in [s for s in self._samples[k] if s < stamp_ns]:
+                del self._samples[k][old]
+        return result
+
     def missing(self, stamp_ns: int) -> list[str]:
-        """The required inputs that have no sample for ``stamp_ns`` (yet)."""
-        return [k for k in self.required if stamp_ns not in self._samples[k]]
+        """The inputs that have no sample for ``stamp_ns`` (yet)."""
+        return [k for k in self.required if stamp_ns not in self._samples[k]] + [
+            k for k in self.previous if self._previous_for(k, stamp_ns) is None
+        ]
 
     def is_repeat(self, key: str, stamp_ns: int) -> bool:
         """True for a second copy of the first required input of the tick that fired last.
@@ -76,67 +135,6 @@ class StampSync:
     def reset(self) -> None:
         for samples in self._samples.values():
             samples.clear()
-        self.last_fired_ns = -1
-
-
-class PreviousTickPairing:
-    """Pairs each tick's primary sample with the secondary sample of the tick BEFORE it.
-
-    The gait node plans tick k from the joints of tick k and the state estimate of tick k-1, so
-    it runs in parallel with the estimator (which is working on tick k) instead of after it:
-    one process-to-process hop less on every tick's path through the graph. For a secondary
-    sample to count as "the tick before", its stamp ``s`` must satisfy ``last <= s < k`` with
-    ``last`` the primary stamp that fired before (the newest such ``s`` wins). When there is
-    none (the first tick, or the estimator skipped a tick) the pairing waits and takes the
-    secondary of tick k itself as soon as it comes. A writer's samples arrive in order, so in
-    lockstep the choice never depends on arrival order between topics: runs are deterministic.
-
-    :meth:`add_primary` and :meth:`add_secondary` return ``(stamp_ns, primary, secondary,
-    secondary_stamp_ns)`` when a tick fires, else None. Pure Python (no rclpy).
-    """
-
-    def __init__(self, keep: int = DEFAULT_KEEP) -> None:
-        self._keep = _checked_keep(keep)
-        self._secondaries: dict[int, Any] = {}
-        self._pending: tuple[int, Any] | None = None  # the newest primary not fired yet
-        self.last_fired_ns = -1
-
-    def add_primary(self, stamp_ns: int, value: Any) -> tuple[int, Any, Any, int] | None:
-        if stamp_ns <= self.last_fired_ns:
-            return None
-        if self._pending is None or stamp_ns > self._pending[0]:
-            self._pending = (stamp_ns, value)
-        return self._try_fire()
-
-    def add_secondary(self, stamp_ns: int, value: Any) -> tuple[int, Any, Any, int] | None:
-        self._secondaries[stamp_ns] = value
-        _drop_oldest(self._secondaries, self._keep)
-        return self._try_fire()
-
-    def is_repeat(self, stamp_ns: int) -> bool:
-        """True for a second copy of the primary of the tick that fired last (see
-        :meth:`StampSync.is_repeat`)."""
-        return stamp_ns == self.last_fired_ns
-
-    def _try_fire(self) -> tuple[int, Any, Any, int] | None:
-        if self._pending is None:
-            return None
-        stamp_ns, primary = self._pending
-        earlier = [s for s in self._secondaries if self.last_fired_ns <= s < stamp_ns]
-        if earlier:
-            chosen = max(earlier)
-        elif stamp_ns in self._secondaries:
-            chosen = stamp_ns
-        else:
-            return None
-        secondary = self._secondaries[chosen]
-        self._pending = None
-        self.last_fired_ns = stamp_ns
-        for old in [s for s in self._secondaries if s < chosen]:
-            del self._secondaries[old]
-        return stamp_ns, primary, secondary, chosen
-
-    def reset(self) -> None:
-        self._secondaries.clear()
-        self._pending = None
+        self._waiting = None
+        self._primary_seen.clear()
         self.last_fired_ns = -1

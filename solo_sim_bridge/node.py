@@ -226,14 +226,20 @@ class SimBridgeNode(Node):
         stamp = self.stamp_ns
         if self.realtime_stats is not None:
             self.realtime_stats.on_publish(self.tick, time.monotonic())
-        self._pub_clock.publish(convert.clock_to_msg(stamp))
         loss = self.config.message_loss
         self._drop_sensors = (
             loss > 0.0 and self.phase == "running" and self._loss_rng.random() < loss
         )
+        # The controllers' inputs first: every node starts on the tick when its joint_states
+        # come, so the topics only the recorder and the launcher read go out after them.
         if self._drop_sensors:
             self.stats["sensor_ticks_dropped"] += 1
         else:
+            self._pub_joints.publish(
+                convert.joint_state_to_msg(
+                    stamp, reading.joint_positions, reading.joint_velocities, reading.joint_torques
+                )
+            )
             self._pub_imu.publish(
                 convert.imu_to_msg(
                     stamp,
@@ -242,6 +248,7 @@ class SimBridgeNode(Node):
                     reading.imu_linear_acceleration,
                 )
             )
+        self._pub_clock.publish(convert.clock_to_msg(stamp))
         self._pub_contacts.publish(convert.foot_contacts_to_msg(stamp, reading.foot_contact_forces))
         self._pub_truth.publish(
             convert.odometry_to_msg(
@@ -253,12 +260,6 @@ class SimBridgeNode(Node):
                 reading.base_angular_velocity_body,
             )
         )
-        if not self._drop_sensors:
-            self._pub_joints.publish(
-                convert.joint_state_to_msg(
-                    stamp, reading.joint_positions, reading.joint_velocities, reading.joint_torques
-                )
-            )
         self._track_fall(reading)
 
     def _track_fall(self, reading: SimReading) -> None:

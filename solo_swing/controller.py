@@ -160,6 +160,12 @@ class SwingController:
         """(4, 30) current inertial estimates per leg."""
         return np.stack([leg.params for leg in self._legs])
 
+    def restart_filters(self) -> None:
+        """After a gap in the ticks (inputs stopped for a while): every leg's acceleration
+        filter starts again on its next swing tick, as at a new swing; the inertia estimates
+        are kept."""
+        self._was_swing = [False] * len(LEGS)
+
     def reset(self) -> None:
         """Estimates back to their initial values; filters cleared."""
         for leg in self._legs:

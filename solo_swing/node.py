@@ -1,10 +1,14 @@
 """The swing node: legs in swing follow the planned foot trajectory under the adaptive
 computed-torque controller (:class:`solo_swing.controller.SwingController`).
 
-Inputs of tick t: ``joint_states``, ``state_estimate`` and ``gait/plan`` of that tick (paired by
-stamp). Output: ``swing/torques`` stamped t, with the torques of the joints of the legs in swing
-only (``name`` lists just those joints; an empty message when no leg swings, so the stance node
-knows this tick's swing part is done). The stance node merges it into ``joint_commands``.
+Inputs of tick t: ``joint_states`` of that tick, ``state_estimate`` and ``gait/plan`` of the tick
+before (``previous`` inputs of :class:`solo_msgs_py.sync.StampSync`; on the first tick, or after a
+skipped one, those of tick t itself), carried forward to t by :mod:`solo_msgs_py.extrapolate`. The
+node thus starts on tick t as soon as the joints come, in parallel with the estimator and the gait
+node, not after them. Output: ``swing/torques`` stamped t, with the torques of the joints of the
+legs in swing only (``name`` lists just those joints; an empty message when no leg swings, so the
+stance node knows this tick's swing part is done). The stance node merges it into
+``joint_commands``.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from solo_msgs_py import convert, topics
+from solo_msgs_py.extrapolate import estimate_at, plan_at
 from solo_msgs_py.gait_plan import gait_plan_from_msg
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
@@ -27,7 +32,22 @@ from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
 from solo_swing.controller import SwingController, SwingControllerConfig
 
-DEFAULT_DT = 0.002  # s, used for the first tick (no previous stamp yet)
+DEFAULT_DT = 0.002  # s, used for the first tick (no previous stamp yet) and after a gap
+MAX_ADAPT_DT = 0.01  # s: a longer gap between two ticks counts as one DEFAULT_DT
+
+
+def adaptation_step(last_t: float | None, t: float) -> tuple[float, bool]:
+    """(dt for the controller, whether a gap came before ``t``).
+
+    The adaptation law integrates over the time it ran: after a gap longer than
+    ``MAX_ADAPT_DT`` (this node's inputs stopped, e.g. while the estimator restarted) it takes one
+    nominal tick, not the gap, which would move the inertia estimates by hundreds of ticks' worth
+    at once (measured: swing torques near the 2.7 Nm limit right after an estimator restart).
+    """
+    if last_t is None or t <= last_t:
+        return DEFAULT_DT, False
+    gap = t - last_t
+    return (gap, False) if gap <= MAX_ADAPT_DT else (DEFAULT_DT, True)
 
 
 class SwingNode(Node):
@@ -49,7 +69,7 @@ class SwingNode(Node):
 
             base = replace(base, adapt_in_swing=False)
         self.controller = SwingController(base)
-        self._sync = StampSync(("joints", "estimate", "plan"))
+        self._sync = StampSync(("joints",), previous=("estimate", "plan"))
         self._last_t: float | None = None
         self._last_output: JointState | None = None
         self._pub = self.create_publisher(JointState, topics.SWING_TORQUES.name, control_qos)
@@ -73,15 +93,19 @@ class SwingNode(Node):
             self.get_logger().warning(f"{key} rejected: {exc}", throttle_duration_sec=1.0)
             return
         ready = self._sync.add(key, value.stamp_ns, value)
-        if ready is not None:
-            self._control(value.stamp_ns, ready)
+        if ready is not None:  # the tick is the joints' (an estimate or plan may be older)
+            self._control(ready["joints"].stamp_ns, ready)
         elif self._sync.is_repeat(key, value.stamp_ns) and self._last_output is not None:
             self._pub.publish(self._last_output)
 
     def _control(self, stamp_ns: int, inputs: dict) -> None:
-        joints, estimate, plan = inputs["joints"], inputs["estimate"], inputs["plan"]
+        joints = inputs["joints"]
+        estimate = estimate_at(inputs["estimate"], stamp_ns)
+        plan = plan_at(inputs["plan"], stamp_ns)
         t = convert.seconds(stamp_ns)
-        dt = DEFAULT_DT if self._last_t is None or t <= self._last_t else t - self._last_t
+        dt, after_gap = adaptation_step(self._last_t, t)
+        if after_gap:
+            self.controller.restart_filters()  # a velocity difference over the gap is no rate
         self._last_t = t
         swing = ~np.asarray(plan.in_stance, dtype=bool)
         mask = np.repeat(swing, JOINTS_PER_LEG)

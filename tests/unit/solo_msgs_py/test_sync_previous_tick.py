@@ -102,19 +102,19 @@ def test_reset_starts_over_and_arguments_are_validated():
 
 
 def test_a_sample_from_before_an_outage_is_not_carried_across_it():
-    """The gait node was down after tick 1: tick 10 must not take its plan of tick 1."""
+    """The estimator was down for ticks 2..9 (so the gait node, which needs it, stopped after
+    its plan of tick 2): tick 10 must not take that 8 ticks old plan."""
     sync = StampSync(("joints",), previous=("estimate", "plan"))
-    sync.add("joints", 0, "j0")
-    sync.add("estimate", 0, "e0")
-    sync.add("plan", 0, "p0")
+    for key, value in (("joints", "j0"), ("estimate", "e0"), ("plan", "p0")):
+        sync.add(key, 0, value)
+    assert sync.add("joints", 1 * MS, "j1") == {"joints": "j1", "estimate": "e0", "plan": "p0"}
     sync.add("estimate", 1 * MS, "e1")
     sync.add("plan", 1 * MS, "p1")
-    assert sync.add("joints", 1 * MS, "j1") == {"joints": "j1", "estimate": "e0", "plan": "p0"}
     assert sync.add("joints", 2 * MS, "j2") == {"joints": "j2", "estimate": "e1", "plan": "p1"}
-    sync.add("estimate", 2 * MS, "e2")
-    for k in range(3, 10):  # the estimator goes on, the gait node is down
+    sync.add("plan", 2 * MS, "p2")  # planned from e1; no estimate of tick 2 ever comes
+    for k in range(3, 10):
         assert sync.add("joints", k * MS, f"j{k}") is None
-        sync.add("estimate", k * MS, f"e{k}")
-    assert sync.add("joints", 10 * MS, "j10") is None  # p1 is older than the tick before (9)
-    assert sync.missing(10 * MS) == ["plan"]
-    assert sync.add("plan", 10 * MS, "p10") == {"joints": "j10", "estimate": "e9", "plan": "p10"}
+    assert sync.add("joints", 10 * MS, "j10") is None
+    assert sync.add("estimate", 10 * MS, "e10") is None  # the estimator is back
+    assert sync.missing(10 * MS) == ["plan"]  # p2 is older than the tick before (9)
+    assert sync.add("plan", 10 * MS, "p10") == {"joints": "j10", "estimate": "e10", "plan": "p10"}

@@ -1,0 +1,134 @@
+"""Carrying the previous tick's plan and estimate forward, checked against the planner itself:
+the plan of tick k-1 carried to tick k must match the plan the gait planner computes for tick k."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from solo_gait.footstep import DEFAULT_HIP_OFFSETS
+from solo_gait.planner import GaitPlanner
+from solo_msgs_py.convert import OdometryArrays
+from solo_msgs_py.extrapolate import estimate_at, plan_at
+from solo_msgs_py.gait_plan import GaitPlanData
+from solo_msgs_py.robot import FOOT_RADIUS
+from solo_msgs_py.rotations import quat_xyzw_to_matrix
+
+DT = 0.002  # s, one control tick
+DT_NS = 2_000_000
+HEIGHT = 0.24  # m
+
+
+def _data(plan, stamp_ns: int, duty_factor: float) -> GaitPlanData:
+    """GaitPlan -> the message's GaitPlanData, as the gait node builds it."""
+    state = plan.state
+    return GaitPlanData(
+        stamp_ns=stamp_ns,
+        phase=state.phase,
+        in_stance=state.in_stance,
+        stance_progress=state.stance_progress,
+        swing_progress=state.swing_progress,
+        time_to_switch=np.where(np.isfinite(state.time_to_switch), state.time_to_switch, -1.0),
+        contact_schedule=plan.contact_schedule,
+        horizon_dt=0.02,
+        foot_position_ref=plan.foot_position_ref,
+        foot_velocity_ref=plan.foot_velocity_ref,
+        foot_acceleration_ref=plan.foot_acceleration_ref,
+        foothold=plan.footholds,
+        command=np.zeros(3),
+        body_height=HEIGHT,
+        step_period=state.step_period,
+        duty_factor=duty_factor,
+        swing_height=0.06,
+    )
+
+
+def _trot(seconds: float, cmd=(0.3, 0.0, 0.0)) -> list[GaitPlanData]:
+    """An ideal robot: the base moves at the command, swing feet follow their references."""
+    planner = GaitPlanner()
+    feet = np.array([[x, y, FOOT_RADIUS] for x, y in DEFAULT_HIP_OFFSETS])
+    p, yaw, plans = np.array([0.0, 0.0, HEIGHT]), 0.0, []
+    for k in range(int(round(seconds / DT))):
+        v = np.array(
+            [math.cos(yaw) * cmd[0] - math.sin(yaw) * cmd[1],
+             math.sin(yaw) * cmd[0] + math.cos(yaw) * cmd[1], 0.0]
+        )  # fmt: skip
+        plan = planner.step(k * DT, p, yaw, v, np.array(cmd), feet)
+        feet = np.where(plan.state.in_stance[:, None], feet, plan.foot_position_ref)
+        plans.append(_data(plan, k * DT_NS, planner.config.duty_factor))
+        p, yaw = p + v * DT, yaw + cmd[2] * DT
+    return plans
+
+
+@pytest.fixture(scope="module")
+def trot() -> list[GaitPlanData]:
+    return _trot(1.5)
+
+
+def test_the_carried_plan_matches_the_planners_next_one(trot) -> None:
+    switch_ticks = 0
+    for before, now in zip(trot[250:-1], trot[251:], strict=True):  # past the gait's start
+        carried = plan_at(before, now.stamp_ns)
+        assert carried.stamp_ns == now.stamp_ns
+        np.testing.assert_array_equal(carried.in_stance, now.in_stance)
+        switch_ticks += bool((carried.in_stance != before.in_stance).any())
+        swinging = ~now.in_stance & ~before.in_stance
+        # second-order carry of a smooth curve over 2 ms: well under a millimetre
+        np.testing.assert_allclose(
+            carried.foot_position_ref[swinging], now.foot_position_ref[swinging], atol=2e-4
+        )
+        np.testing.assert_allclose(
+            carried.foot_velocity_ref[swinging], now.foot_velocity_ref[swinging], atol=0.05
+        )
+        np.testing.assert_allclose(carried.time_to_switch, now.time_to_switch, atol=1e-6)
+        np.testing.assert_allclose(carried.swing_progress, now.swing_progress, atol=1e-6)
+        np.testing.assert_allclose(carried.stance_progress, now.stance_progress, atol=1e-6)
+        np.testing.assert_allclose(carried.phase, now.phase, atol=1e-6)
+    assert switch_ticks >= 5  # lift-offs and touchdowns inside the gap (a pair every 0.15 s)
+
+
+def test_a_switching_leg_starts_its_new_phase_at_rest(trot) -> None:
+    for before, now in zip(trot[250:-1], trot[251:], strict=True):
+        carried = plan_at(before, now.stamp_ns)
+        lifts = before.in_stance & ~carried.in_stance
+        lands = ~before.in_stance & carried.in_stance
+        np.testing.assert_array_equal(carried.foot_velocity_ref[lifts | lands], 0.0)
+        np.testing.assert_array_equal(carried.foot_position_ref[lands], before.foothold[lands])
+        np.testing.assert_array_equal(
+            carried.foot_position_ref[lifts], before.foot_position_ref[lifts]
+        )
+
+
+def test_a_plan_of_this_tick_or_later_is_returned_as_it_is(trot) -> None:
+    plan = trot[300]
+    assert plan_at(plan, plan.stamp_ns) is plan
+    assert plan_at(plan, plan.stamp_ns - DT_NS) is plan
+
+
+def test_a_held_standing_leg_stays_in_stance() -> None:
+    standing = _trot(0.1, cmd=(0.0, 0.0, 0.0))[-1]
+    held = dataclasses.replace(standing, time_to_switch=np.full(4, -1.0))
+    carried = plan_at(held, held.stamp_ns + DT_NS)
+    np.testing.assert_array_equal(carried.in_stance, held.in_stance)
+    np.testing.assert_array_equal(carried.time_to_switch, -1.0)
+    np.testing.assert_array_equal(carried.foot_position_ref, held.foot_position_ref)
+
+
+def test_the_estimate_moves_with_its_velocity() -> None:
+    q = np.array([0.0, 0.0, math.sin(0.4), math.cos(0.4)])  # yawed 0.8 rad
+    estimate = OdometryArrays(
+        stamp_ns=10 * DT_NS,
+        position=np.array([1.0, 2.0, 0.24]),
+        orientation_xyzw=q,
+        linear_velocity_body=np.array([0.5, 0.1, 0.0]),
+        angular_velocity_body=np.array([0.0, 0.0, 1.0]),
+    )
+    carried = estimate_at(estimate, 12 * DT_NS)
+    expected = estimate.position + quat_xyzw_to_matrix(q) @ estimate.linear_velocity_body * 2 * DT
+    np.testing.assert_allclose(carried.position, expected, rtol=0, atol=1e-15)
+    assert carried.stamp_ns == 12 * DT_NS
+    np.testing.assert_array_equal(carried.orientation_xyzw, q)
+    assert estimate_at(estimate, estimate.stamp_ns) is estimate
