@@ -31,6 +31,7 @@ but the sim bridge and this node running.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import rclpy
@@ -47,6 +48,7 @@ from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at, plan_at
 from solo_msgs_py.gait_plan import (
     MPC_STATUS_CODES,
+    GaitPlanData,
     StanceForcesData,
     gait_plan_from_msg,
     stance_forces_to_msg,
@@ -60,6 +62,24 @@ from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync
 
 CONTROLLERS = ("stand", "mpc")
+PART_MEMORY = 64  # ticks of computed stance parts / received swing torques kept
+
+
+@dataclass(frozen=True)
+class _StancePart:
+    """The stance MPC's share of one tick, waiting for that tick's swing torques."""
+
+    joints: convert.JointArrays
+    estimate: convert.OdometryArrays
+    plan: GaitPlanData
+    stance_tau: np.ndarray  # (12,) Nm, valid on the stance legs' joints
+    update: object  # the StanceController update (forces, MPC status)
+    solve_time_ms: float
+
+
+def _drop_oldest(parts: dict) -> None:
+    while len(parts) > PART_MEMORY:
+        del parts[min(parts)]
 
 
 class StanceNode(Node):
@@ -103,12 +123,16 @@ class StanceNode(Node):
         )
         self._pub_forces = self.create_publisher(JointState, topics.STANCE_FORCES.name, control_qos)
         # In ``mpc`` mode the estimate and the plan are the previous tick's (see the module
-        # docstring): the node waits only for this tick's joints and swing torques.
+        # docstring): the stance part of tick k is computed as soon as its joints come, and
+        # merged with the swing node's torques of tick k when those come.
         self._sync = (
             StampSync(("joints", "imu"))
             if self.mode == "stand"
-            else StampSync(("joints", "swing"), previous=("estimate", "plan"))
+            else StampSync(("joints",), previous=("estimate", "plan"))
         )
+        self._stance_parts: dict[int, _StancePart] = {}  # stamp -> computed, waiting for swing
+        self._swing_parts: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # stamp -> (tau, mask)
+        self._last_published_ns = -1  # the newest tick whose command went out
         self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
         if self.mode == "stand":
             self.create_subscription(Imu, topics.IMU.name, self._on_imu, input_qos)
@@ -137,13 +161,16 @@ class StanceNode(Node):
 
     def _inputs_lost(self, stamp_ns: int) -> bool:
         """No complete tick for ``input_timeout`` of sim time up to ``stamp_ns``."""
-        last = self._sync.last_fired_ns
+        last = self._last_published_ns
         return last >= 0 and stamp_ns - last > self._input_timeout_ns
 
     def _hold_posture(self, joints: convert.JointArrays) -> None:
         self.input_loss_ticks += 1
-        missing = ", ".join(self._sync.missing(joints.stamp_ns))
-        silent_s = convert.seconds(joints.stamp_ns - self._sync.last_fired_ns)
+        missing = self._sync.missing(joints.stamp_ns)
+        if joints.stamp_ns not in self._swing_parts:
+            missing.insert(0, "swing")
+        missing = ", ".join(missing)
+        silent_s = convert.seconds(joints.stamp_ns - self._last_published_ns)
         self.get_logger().warning(
             f"no {missing} for {silent_s:.3f} s at t = {convert.seconds(joints.stamp_ns):.3f} s: "
             "standing controller holds",
@@ -181,7 +208,11 @@ class StanceNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"swing/torques rejected: {exc}", throttle_duration_sec=1.0)
             return
-        self._offer("swing", stamp, (torques, mask))
+        if stamp <= self._last_published_ns:
+            return  # that tick's command went out already (a repeat, or too late)
+        self._swing_parts[stamp] = (torques, mask)
+        _drop_oldest(self._swing_parts)
+        self._merge(stamp)
 
     def _decode(self, key: str, decoder, msg) -> None:
         try:
@@ -196,11 +227,10 @@ class StanceNode(Node):
         if self.mode == "stand":
             imu: convert.ImuArrays = inputs["imu"]
             torques = self.standing.torques(joints.position, joints.velocity, imu.orientation_xyzw)
-            self._publish(stamp_ns, torques)
+            self._publish_tick(stamp_ns, torques)
             return
         estimate = estimate_at(inputs["estimate"], stamp_ns)
         plan = plan_at(inputs["plan"], stamp_ns)
-        swing_torques, swing_mask = inputs["swing"]
         t = convert.seconds(stamp_ns)
         self._last_orientation_xyzw = estimate.orientation_xyzw
         R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
@@ -227,32 +257,56 @@ class StanceNode(Node):
                 f"stance MPC failed at t = {t:.3f} s ({exc}); standing controller holds",
                 throttle_duration_sec=1.0,
             )
-            self._publish(stamp_ns, self._fallback(joints, estimate, plan))
+            self._publish_tick(stamp_ns, self._fallback(joints, estimate, plan))
             return
-        stance_joints = np.repeat(np.asarray(plan.in_stance, dtype=bool), JOINTS_PER_LEG)
+        self._stance_parts[stamp_ns] = _StancePart(
+            joints, estimate, plan, stance.tau, update, (time.perf_counter() - started) * 1e3
+        )
+        _drop_oldest(self._stance_parts)
+        self._merge(stamp_ns)
+
+    def _merge(self, stamp_ns: int) -> None:
+        """Tick ``stamp_ns``'s command, once both its stance part and swing torques are in."""
+        if stamp_ns not in self._stance_parts or stamp_ns not in self._swing_parts:
+            return
+        part = self._stance_parts[stamp_ns]
+        swing_torques, swing_mask = self._swing_parts[stamp_ns]
+        stance_joints = np.repeat(np.asarray(part.plan.in_stance, dtype=bool), JOINTS_PER_LEG)
         swing_joints = swing_mask & ~stance_joints
         covered = stance_joints | swing_joints
         # The standing controller holds any joint that neither the MPC nor the swing node
         # covers this tick (it costs a pinocchio pass, so only when needed).
         torques = (
-            np.zeros(covered.size) if covered.all() else self._fallback(joints, estimate, plan)
+            np.zeros(covered.size)
+            if covered.all()
+            else self._fallback(part.joints, part.estimate, part.plan)
         )
-        torques[stance_joints] = stance.tau[stance_joints]
+        torques[stance_joints] = part.stance_tau[stance_joints]
         torques[swing_joints] = swing_torques[swing_joints]
-        mpc = update.mpc
+        # Same values as np.clip, without its Python wrapper (a few us per call).
+        self._publish_tick(
+            stamp_ns, np.minimum(np.maximum(torques, -TORQUE_LIMIT_NM), TORQUE_LIMIT_NM)
+        )
+        mpc = part.update.mpc
         self._pub_forces.publish(
             stance_forces_to_msg(
                 StanceForcesData(
                     stamp_ns=stamp_ns,
-                    forces=update.forces,
+                    forces=part.update.forces,
                     status=MPC_STATUS_CODES["fallback" if mpc.used_fallback else "solved"],
-                    solve_time_ms=(time.perf_counter() - started) * 1e3,
+                    solve_time_ms=part.solve_time_ms,
                     used_fallback=bool(mpc.used_fallback),
                 )
             )
         )
-        # Same values as np.clip, without its Python wrapper (a few us per call).
-        self._publish(stamp_ns, np.minimum(np.maximum(torques, -TORQUE_LIMIT_NM), TORQUE_LIMIT_NM))
+
+    def _publish_tick(self, stamp_ns: int, torques: np.ndarray) -> None:
+        """The command of tick ``stamp_ns``; parts of it and of older ticks are dropped."""
+        self._publish(stamp_ns, torques)
+        self._last_published_ns = max(self._last_published_ns, stamp_ns)
+        for parts in (self._stance_parts, self._swing_parts):
+            for old in [s for s in parts if s <= stamp_ns]:
+                del parts[old]
 
     def _fallback(self, joints, estimate, plan) -> np.ndarray:
         return self.standing.torques(

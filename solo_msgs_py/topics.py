@@ -33,6 +33,12 @@ were computed from):
 ``stance/forces`` (sensor_msgs/JointState used as a labelled vector)
     The stance MPC's ground reaction forces [N, world frame] per foot and its solve status.
 
+Which tick each node computes from: the joints (and, for the estimator, the IMU) of tick k; the
+gait, swing and stance nodes take the state estimate, and the swing and stance nodes the gait
+plan, of tick k-1, carried forward to tick k (:mod:`solo_msgs_py.extrapolate`), so that on every
+tick the path from the sensors to the motors is sim bridge -> swing -> stance -> sim bridge while
+the estimator and the gait node work on the same tick in parallel.
+
 How torques become one stream: the stance node owns ``joint_commands``. For each tick it takes its
 own torques for the legs in stance, the swing node's ``swing/torques`` for the legs in swing, and
 the standing PD controller for any joint without a valid, current command (``stand`` gait, start-up,

@@ -69,11 +69,13 @@ def trot() -> list[GaitPlanData]:
 
 
 def test_the_carried_plan_matches_the_planners_next_one(trot) -> None:
-    switch_ticks = 0
+    switch_ticks, later_rows_agree = 0, []
     for before, now in zip(trot[250:-1], trot[251:], strict=True):  # past the gait's start
         carried = plan_at(before, now.stamp_ns)
         assert carried.stamp_ns == now.stamp_ns
         np.testing.assert_array_equal(carried.in_stance, now.in_stance)
+        np.testing.assert_array_equal(carried.contact_schedule[0], now.contact_schedule[0])
+        later_rows_agree.append((carried.contact_schedule[1:] == now.contact_schedule[1:]).mean())
         switch_ticks += bool((carried.in_stance != before.in_stance).any())
         swinging = ~now.in_stance & ~before.in_stance
         # second-order carry of a smooth curve over 2 ms: well under a millimetre
@@ -88,6 +90,8 @@ def test_the_carried_plan_matches_the_planners_next_one(trot) -> None:
         np.testing.assert_allclose(carried.stance_progress, now.stance_progress, atol=1e-6)
         np.testing.assert_allclose(carried.phase, now.phase, atol=1e-6)
     assert switch_ticks >= 5  # lift-offs and touchdowns inside the gap (a pair every 0.15 s)
+    # the later rows are kept: off only for a row within 2 ms of a switch
+    assert np.mean(later_rows_agree) > 0.9
 
 
 def test_a_switching_leg_starts_its_new_phase_at_rest(trot) -> None:
