@@ -59,7 +59,7 @@ from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_msgs_py.sync import StampSync
+from solo_msgs_py.sync import StampSync, drop_oldest
 
 CONTROLLERS = ("stand", "mpc")
 PART_MEMORY = 64  # ticks of computed stance parts / received swing torques kept
@@ -75,11 +75,6 @@ class _StancePart:
     stance_tau: np.ndarray  # (12,) Nm, valid on the stance legs' joints
     update: object  # the StanceController update (forces, MPC status)
     solve_time_ms: float
-
-
-def _drop_oldest(parts: dict) -> None:
-    while len(parts) > PART_MEMORY:
-        del parts[min(parts)]
 
 
 class StanceNode(Node):
@@ -211,7 +206,7 @@ class StanceNode(Node):
         if stamp <= self._last_published_ns:
             return  # that tick's command went out already (a repeat, or too late)
         self._swing_parts[stamp] = (torques, mask)
-        _drop_oldest(self._swing_parts)
+        drop_oldest(self._swing_parts, PART_MEMORY)
         self._merge(stamp)
 
     def _decode(self, key: str, decoder, msg) -> None:
@@ -262,7 +257,7 @@ class StanceNode(Node):
         self._stance_parts[stamp_ns] = _StancePart(
             joints, estimate, plan, stance.tau, update, (time.perf_counter() - started) * 1e3
         )
-        _drop_oldest(self._stance_parts)
+        drop_oldest(self._stance_parts, PART_MEMORY)
         self._merge(stamp_ns)
 
     def _merge(self, stamp_ns: int) -> None:

@@ -22,9 +22,9 @@ def _checked_keep(keep: object) -> int:
     return keep
 
 
-def _drop_oldest(samples: dict[int, Any], keep: int) -> None:
+def drop_oldest(samples: dict[int, Any], keep: int) -> None:
     """Trim ``samples`` (stamp -> value) to ``keep``, oldest stamp first, in whatever order
-    they came."""
+    they came (also for a node's own per-tick buffers)."""
     while len(samples) > keep:
         del samples[min(samples)]
 
@@ -73,12 +73,12 @@ class StampSync:
             if stamp_ns < self.last_fired_ns:
                 return None  # older than any tick still to come can use
             samples[stamp_ns] = value
-            _drop_oldest(samples, self._keep)
+            drop_oldest(samples, self._keep)
             return None if self._waiting is None else self._try_fire(self._waiting)
         if stamp_ns <= self.last_fired_ns:
             return None
         samples[stamp_ns] = value
-        _drop_oldest(samples, self._keep)
+        drop_oldest(samples, self._keep)
         if self.previous and key == self.required[0]:
             self._primary_seen.append(stamp_ns)
             del self._primary_seen[:-PRIMARY_MEMORY]
