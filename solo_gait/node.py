@@ -58,7 +58,7 @@ from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_msgs_py.sync import StampSync
+from solo_msgs_py.sync import REALTIME_PREVIOUS_WINDOW_NS, StampSync
 from solo_swing.kinematics import all_foot_positions
 
 GAIT_PARAMETERS = (
@@ -141,7 +141,11 @@ class GaitNode(Node):
         self._command = np.zeros(3)  # rate-limited command in use
         self._last_t: float | None = None
         self._last_output: JointState | None = None
-        self._sync = StampSync(("joints",), previous=("estimate",))
+        self._sync = StampSync(
+            ("joints",),
+            previous=("estimate",),
+            previous_window_ns=None if input_qos is control_qos else REALTIME_PREVIOUS_WINDOW_NS,
+        )
         self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, control_qos)
         self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
         self.create_subscription(Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos)

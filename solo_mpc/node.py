@@ -59,10 +59,11 @@ from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_msgs_py.sync import StampSync, drop_oldest
+from solo_msgs_py.sync import REALTIME_PREVIOUS_WINDOW_NS, StampSync, drop_oldest
 
 CONTROLLERS = ("stand", "mpc")
 PART_MEMORY = 64  # ticks of computed stance parts / received swing torques kept
+MAX_SWING_AGE_NS = 10_000_000  # realtime only: swing torques this much older may be merged
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,7 @@ class StanceNode(Node):
     ) -> None:
         super().__init__(topics.STANCE_NODE, **node_kwargs)
         input_qos = declare_input_qos(self, control_qos)
+        self._latest_inputs_only = input_qos is not control_qos
         self.declare_parameter("controller", "stand")
         self.declare_parameter("input_timeout", 0.02)
         input_timeout = self.get_parameter("input_timeout").value
@@ -123,7 +125,13 @@ class StanceNode(Node):
         self._sync = (
             StampSync(("joints", "imu"))
             if self.mode == "stand"
-            else StampSync(("joints",), previous=("estimate", "plan"))
+            else StampSync(
+                ("joints",),
+                previous=("estimate", "plan"),
+                previous_window_ns=(
+                    REALTIME_PREVIOUS_WINDOW_NS if self._latest_inputs_only else None
+                ),
+            )
         )
         self._stance_parts: dict[int, _StancePart] = {}  # stamp -> computed, waiting for swing
         self._swing_parts: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # stamp -> (tau, mask)
@@ -203,7 +211,7 @@ class StanceNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"swing/torques rejected: {exc}", throttle_duration_sec=1.0)
             return
-        if stamp <= self._last_published_ns:
+        if stamp <= self._last_published_ns and not self._latest_inputs_only:
             return  # that tick's command went out already (a repeat, or too late)
         self._swing_parts[stamp] = (torques, mask)
         drop_oldest(self._swing_parts, PART_MEMORY)
@@ -261,11 +269,25 @@ class StanceNode(Node):
         self._merge(stamp_ns)
 
     def _merge(self, stamp_ns: int) -> None:
-        """Tick ``stamp_ns``'s command, once both its stance part and swing torques are in."""
-        if stamp_ns not in self._stance_parts or stamp_ns not in self._swing_parts:
+        """Tick ``stamp_ns``'s command, once both its stance part and swing torques are in.
+
+        With ``latest_inputs_only`` (realtime) a node that fell behind skips ticks, and the
+        swing node and this one skip different ones: waiting for the same tick's swing torques
+        would then answer only the few ticks both computed (measured: 5 % of them). There the
+        stance part goes out at once with the newest swing torques of at most
+        ``MAX_SWING_AGE_NS`` before it.
+        """
+        part = self._stance_parts.get(stamp_ns)
+        if part is None:
             return
-        part = self._stance_parts[stamp_ns]
-        swing_torques, swing_mask = self._swing_parts[stamp_ns]
+        swing_stamp = stamp_ns
+        if stamp_ns not in self._swing_parts:
+            older = [s for s in self._swing_parts if stamp_ns - MAX_SWING_AGE_NS <= s < stamp_ns]
+            # (in lockstep the same tick's swing torques always come: wait for them)
+            if not self._latest_inputs_only or not older:
+                return
+            swing_stamp = max(older)
+        swing_torques, swing_mask = self._swing_parts[swing_stamp]
         stance_joints = np.repeat(np.asarray(part.plan.in_stance, dtype=bool), JOINTS_PER_LEG)
         swing_joints = swing_mask & ~stance_joints
         covered = stance_joints | swing_joints
@@ -280,7 +302,9 @@ class StanceNode(Node):
         torques[swing_joints] = swing_torques[swing_joints]
         # Same values as np.clip, without its Python wrapper (a few us per call).
         self._publish_tick(
-            stamp_ns, np.minimum(np.maximum(torques, -TORQUE_LIMIT_NM), TORQUE_LIMIT_NM)
+            stamp_ns,
+            np.minimum(np.maximum(torques, -TORQUE_LIMIT_NM), TORQUE_LIMIT_NM),
+            swing_stamp,
         )
         mpc = part.update.mpc
         self._pub_forces.publish(
@@ -295,13 +319,18 @@ class StanceNode(Node):
             )
         )
 
-    def _publish_tick(self, stamp_ns: int, torques: np.ndarray) -> None:
-        """The command of tick ``stamp_ns``; parts of it and of older ticks are dropped."""
+    def _publish_tick(
+        self, stamp_ns: int, torques: np.ndarray, swing_stamp_ns: int | None = None
+    ) -> None:
+        """The command of tick ``stamp_ns``. Stance parts up to it are dropped, and swing parts
+        older than the one used (``swing_stamp_ns``), which may serve a later tick in realtime."""
         self._publish(stamp_ns, torques)
         self._last_published_ns = max(self._last_published_ns, stamp_ns)
-        for parts in (self._stance_parts, self._swing_parts):
-            for old in [s for s in parts if s <= stamp_ns]:
-                del parts[old]
+        for old in [s for s in self._stance_parts if s <= stamp_ns]:
+            del self._stance_parts[old]
+        keep_from = stamp_ns if swing_stamp_ns is None else swing_stamp_ns
+        for old in [s for s in self._swing_parts if s < keep_from]:
+            del self._swing_parts[old]
 
     def _fallback(self, joints, estimate, plan) -> np.ndarray:
         return self.standing.torques(

@@ -13,6 +13,7 @@ from collections.abc import Iterable
 from typing import Any
 
 DEFAULT_KEEP = 64  # samples per input: > the ~22 ms subscriber stalls at 500 Hz
+REALTIME_PREVIOUS_WINDOW_NS = 20_000_000  # ns: realtime previous inputs up to 10 ticks old
 PRIMARY_MEMORY = 8  # stamps of the first required input remembered, to find "the tick before"
 
 
@@ -46,13 +47,23 @@ class StampSync:
     the other, which takes two process-to-process hops off every tick's path through the graph.
     A writer's samples arrive in order, so in lockstep the choice never depends on the arrival
     order between topics: runs stay deterministic.
+
+    With ``previous_window_ns`` (realtime, where every node reads only the newest samples and
+    skips ticks when it falls behind, each node different ones) a ``previous`` input is instead
+    the newest sample no older than that window, tick k's own included: waiting for exactly the
+    tick before would leave most ticks unanswered.
     """
 
     def __init__(
-        self, required: Iterable[str], keep: int = DEFAULT_KEEP, previous: Iterable[str] = ()
+        self,
+        required: Iterable[str],
+        keep: int = DEFAULT_KEEP,
+        previous: Iterable[str] = (),
+        previous_window_ns: int | None = None,
     ) -> None:
         self.required = tuple(required)
         self.previous = tuple(previous)
+        self.previous_window_ns = previous_window_ns
         if not self.required:
             raise ValueError("required: give at least one input key")
         if set(self.required) & set(self.previous):
@@ -70,7 +81,7 @@ class StampSync:
             inputs = self.required + self.previous
             raise KeyError(f"{key!r} is not one of the required inputs {inputs}")
         if key in self.previous:
-            if stamp_ns < self.last_fired_ns:
+            if stamp_ns < self.last_fired_ns and self.previous_window_ns is None:
                 return None  # older than any tick still to come can use
             samples[stamp_ns] = value
             drop_oldest(samples, self._keep)
@@ -89,6 +100,9 @@ class StampSync:
     def _previous_for(self, key: str, stamp_ns: int) -> int | None:
         """The stamp of ``key``'s sample for tick ``stamp_ns`` (see the class docstring)."""
         samples = self._samples[key]
+        if self.previous_window_ns is not None:  # realtime: the newest sample in the window
+            recent = [s for s in samples if stamp_ns - self.previous_window_ns <= s <= stamp_ns]
+            return max(recent) if recent else None
         before = max((s for s in self._primary_seen if s < stamp_ns), default=self.last_fired_ns)
         earlier = [s for s in samples if before <= s < stamp_ns]
         if earlier:
@@ -112,8 +126,9 @@ class StampSync:
         for k in self.required:
             for old in [s for s in self._samples[k] if s <= stamp_ns]:
                 del self._samples[k][old]
-        for k in self.previous:  # a sample of this very tick stays: it may serve the next one
-            for old in [s for s in self._samples[k] if s < stamp_ns]:
+        for k, used in chosen.items():  # what may serve the next tick stays
+            keep_from = stamp_ns if self.previous_window_ns is None else used
+            for old in [s for s in self._samples[k] if s < keep_from]:
                 del self._samples[k][old]
         return result
 

@@ -118,3 +118,15 @@ def test_a_sample_from_before_an_outage_is_not_carried_across_it():
     assert sync.add("estimate", 10 * MS, "e10") is None  # the estimator is back
     assert sync.missing(10 * MS) == ["plan"]  # p2 is older than the tick before (9)
     assert sync.add("plan", 10 * MS, "p10") == {"joints": "j10", "estimate": "e10", "plan": "p10"}
+
+
+def test_with_a_window_the_newest_recent_sample_serves_any_tick():
+    """Realtime: nodes skip ticks, so a previous input is the newest within the window."""
+    sync = StampSync(("joints",), previous=("estimate",), previous_window_ns=10 * MS)
+    sync.add("estimate", 1 * MS, "e1")
+    assert sync.add("joints", 4 * MS, "j4") == {"joints": "j4", "estimate": "e1"}
+    assert sync.add("joints", 6 * MS, "j6") == {"joints": "j6", "estimate": "e1"}  # reused
+    sync.add("estimate", 5 * MS, "e5")  # older than the last fired tick: still of use
+    assert sync.add("joints", 8 * MS, "j8") == {"joints": "j8", "estimate": "e5"}
+    assert sync.add("joints", 20 * MS, "j20") is None  # e5 is 15 ms old: wait
+    assert sync.add("estimate", 20 * MS, "e20") == {"joints": "j20", "estimate": "e20"}
