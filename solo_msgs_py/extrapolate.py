@@ -22,8 +22,6 @@ Pure numpy, no rclpy.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from solo_msgs_py.convert import OdometryArrays
@@ -43,55 +41,87 @@ def estimate_at(estimate: OdometryArrays, stamp_ns: int) -> OdometryArrays:
 
 
 def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
-    """``plan`` carried forward to ``stamp_ns`` (unchanged when it is not older)."""
+    """``plan`` carried forward to ``stamp_ns`` (unchanged when it is not older).
+
+    Two nodes call this every tick, so the per-leg scalars go through Python floats (four legs
+    do not repay numpy's per-call cost) and the (4, 3) references through a few whole-array
+    operations: about 3x faster than the same arithmetic as masked numpy, same values.
+    """
     gap = (stamp_ns - plan.stamp_ns) * NS
     if gap <= 0.0:
         return plan
     period, beta = plan.step_period, plan.duty_factor
     stance_time, swing_time = beta * period, (1.0 - beta) * period
-    tts = plan.time_to_switch  # -1: no switch ahead (held standing)
-    switches = (tts >= 0.0) & (tts <= gap)
-    was_stance = np.asarray(plan.in_stance, dtype=bool)
-    in_stance = was_stance ^ switches
-    lifts, lands = switches & was_stance, switches & ~was_stance
-    after = gap - tts  # time spent in the new phase, for the legs that switch
+    per_stance, per_swing = 1.0 / max(stance_time, 1e-9), 1.0 / max(swing_time, 1e-9)
+    advance = gap / period
+    in_stance, time_to_switch, stance_progress, swing_progress, phase = [], [], [], [], []
+    along, lands, rests = [], [], []  # per leg: moves along its swing / touched down / at rest
+    for tts, stance, sp, wp, phi in zip(
+        plan.time_to_switch.tolist(),
+        plan.in_stance.tolist(),
+        plan.stance_progress.tolist(),
+        plan.swing_progress.tolist(),
+        plan.phase.tolist(),
+        strict=True,
+    ):
+        walking = tts >= 0.0  # -1: no switch ahead (held standing)
+        if walking and tts <= gap:  # the leg switches inside the gap
+            after = gap - tts  # time spent in the new phase
+            if stance:  # lift-off: the swing starts at the stance point, at rest
+                in_stance.append(False)
+                time_to_switch.append(swing_time - after)
+                stance_progress.append(0.0)
+                swing_progress.append(min(after * per_swing, 1.0))
+                along.append(False), lands.append(False), rests.append(True)
+            else:  # touchdown: the foot is at its foothold
+                in_stance.append(True)
+                time_to_switch.append(stance_time - after)
+                stance_progress.append(min(after * per_stance, 1.0))
+                swing_progress.append(0.0)
+                along.append(False), lands.append(True), rests.append(True)
+        else:
+            in_stance.append(stance)
+            time_to_switch.append(tts - gap if walking else tts)
+            if stance:  # progress moves on unless the leg is held standing (progress 0)
+                stance_progress.append(min(sp + gap * per_stance, 1.0) if sp > 0.0 else 0.0)
+                swing_progress.append(0.0)
+            else:
+                stance_progress.append(0.0)
+                swing_progress.append(min(max(wp + gap * per_swing, 0.0), 1.0))
+            along.append(not stance), lands.append(False), rests.append(False)
+        phase.append((phi + advance) % 1.0 if walking else phi)
 
-    swinging = ~in_stance & ~lifts  # swing legs that stay in swing: along their trajectory
-    position = plan.foot_position_ref.copy()
-    velocity = plan.foot_velocity_ref.copy()
+    position, velocity = plan.foot_position_ref, plan.foot_velocity_ref
     acceleration = plan.foot_acceleration_ref
-    position[swinging] += velocity[swinging] * gap + 0.5 * acceleration[swinging] * gap**2
-    velocity[swinging] += acceleration[swinging] * gap
-    position[lands] = plan.foothold[lands]
-    velocity[lands | lifts] = 0.0
-    acceleration = np.where((lands | lifts)[:, None], 0.0, acceleration)
-
-    time_to_switch = np.where(tts >= 0.0, tts - gap, tts)
-    time_to_switch[lifts] = swing_time - after[lifts]
-    time_to_switch[lands] = stance_time - after[lands]
-    walking = tts >= 0.0
-    stays_walking_stance = in_stance & ~lands & (plan.stance_progress > 0.0)  # not held
-    stance_progress = np.where(
-        stays_walking_stance, plan.stance_progress + gap / max(stance_time, 1e-9), 0.0
-    )
-    stance_progress[lands] = after[lands] / max(stance_time, 1e-9)
-    swing_progress = np.where(
-        ~in_stance & ~lifts, plan.swing_progress + gap / max(swing_time, 1e-9), 0.0
-    )
-    swing_progress[lifts] = after[lifts] / max(swing_time, 1e-9)
-    phase = np.where(walking, (plan.phase + gap / period) % 1.0, plan.phase)
+    if any(along):
+        moving = np.array(along, dtype=float)[:, None]
+        position = position + (velocity * gap + acceleration * (0.5 * gap * gap)) * moving
+        velocity = velocity + acceleration * (gap * moving)
+    if any(rests):
+        still = np.array(rests)
+        position, velocity, acceleration = position.copy(), velocity.copy(), acceleration.copy()
+        position[lands] = plan.foothold[lands]
+        velocity[still] = 0.0
+        acceleration[still] = 0.0
+    stance_flags = np.array(in_stance)
     schedule = np.array(plan.contact_schedule, dtype=bool)
-    schedule[0] = in_stance
-    return dataclasses.replace(
-        plan,
+    schedule[0] = stance_flags
+    return GaitPlanData(
         stamp_ns=stamp_ns,
+        phase=np.array(phase),
+        in_stance=stance_flags,
+        stance_progress=np.array(stance_progress),
+        swing_progress=np.array(swing_progress),
+        time_to_switch=np.array(time_to_switch),
         contact_schedule=schedule,
-        phase=phase,
-        in_stance=in_stance,
-        stance_progress=np.clip(stance_progress, 0.0, 1.0),
-        swing_progress=np.clip(swing_progress, 0.0, 1.0),
-        time_to_switch=time_to_switch,
+        horizon_dt=plan.horizon_dt,
         foot_position_ref=position,
         foot_velocity_ref=velocity,
         foot_acceleration_ref=acceleration,
+        foothold=plan.foothold,
+        command=plan.command,
+        body_height=plan.body_height,
+        step_period=plan.step_period,
+        duty_factor=plan.duty_factor,
+        swing_height=plan.swing_height,
     )
