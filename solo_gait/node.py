@@ -58,7 +58,7 @@ from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_msgs_py.sync import REALTIME_PREVIOUS_WINDOW_NS, StampSync
+from solo_msgs_py.sync import StampSync, previous_window
 from solo_swing.kinematics import all_foot_positions
 
 GAIT_PARAMETERS = (
@@ -144,7 +144,7 @@ class GaitNode(Node):
         self._sync = StampSync(
             ("joints",),
             previous=("estimate",),
-            previous_window_ns=None if input_qos is control_qos else REALTIME_PREVIOUS_WINDOW_NS,
+            previous_window_ns=previous_window(input_qos is not control_qos),
         )
         self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, control_qos)
         self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
@@ -294,25 +294,21 @@ class GaitNode(Node):
         return self._command
 
     def _plan(
-        self,
-        stamp_ns: int,
-        joints: convert.JointArrays,
-        estimate: convert.OdometryArrays,
+        self, stamp_ns: int, joints: convert.JointArrays, estimate: convert.OdometryArrays
     ) -> None:
         t = convert.seconds(stamp_ns)
         R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
         yaw = quat_xyzw_yaw(estimate.orientation_xyzw)
         v_world = R @ estimate.linear_velocity_body
-        position = estimate.position
-        feet_world = position + all_foot_positions(joints.position) @ R.T
+        feet_world = estimate.position + all_foot_positions(joints.position) @ R.T
         command = self._ramp_command(t)
-        if self._recover(t, float(position[2])):
+        if self._recover(t, float(estimate.position[2])):
             command = np.zeros(3)
             self._command = command
         try:
             plan = self.planner.step(
                 t,
-                position,
+                estimate.position,
                 yaw,
                 v_world,
                 command,

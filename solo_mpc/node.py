@@ -59,7 +59,7 @@ from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_msgs_py.sync import REALTIME_PREVIOUS_WINDOW_NS, StampSync, drop_oldest
+from solo_msgs_py.sync import StampSync, drop_oldest, previous_window
 
 CONTROLLERS = ("stand", "mpc")
 PART_MEMORY = 64  # ticks of computed stance parts / received swing torques kept
@@ -128,9 +128,7 @@ class StanceNode(Node):
             else StampSync(
                 ("joints",),
                 previous=("estimate", "plan"),
-                previous_window_ns=(
-                    REALTIME_PREVIOUS_WINDOW_NS if self._latest_inputs_only else None
-                ),
+                previous_window_ns=previous_window(self._latest_inputs_only),
             )
         )
         self._stance_parts: dict[int, _StancePart] = {}  # stamp -> computed, waiting for swing

@@ -22,6 +22,8 @@ Pure numpy, no rclpy.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from solo_msgs_py.convert import OdometryArrays
@@ -106,7 +108,8 @@ def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
     stance_flags = np.array(in_stance)
     schedule = np.array(plan.contact_schedule, dtype=bool)
     schedule[0] = stance_flags
-    return GaitPlanData(
+    return dataclasses.replace(
+        plan,
         stamp_ns=stamp_ns,
         phase=np.array(phase),
         in_stance=stance_flags,
@@ -114,14 +117,7 @@ def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
         swing_progress=np.array(swing_progress),
         time_to_switch=np.array(time_to_switch),
         contact_schedule=schedule,
-        horizon_dt=plan.horizon_dt,
         foot_position_ref=position,
         foot_velocity_ref=velocity,
         foot_acceleration_ref=acceleration,
-        foothold=plan.foothold,
-        command=plan.command,
-        body_height=plan.body_height,
-        step_period=plan.step_period,
-        duty_factor=plan.duty_factor,
-        swing_height=plan.swing_height,
     )

@@ -30,6 +30,12 @@ def drop_oldest(samples: dict[int, Any], keep: int) -> None:
         del samples[min(samples)]
 
 
+def previous_window(latest_inputs_only: bool) -> int | None:
+    """``previous_window_ns`` for a node's :class:`StampSync`: the realtime window when the node
+    reads only the newest inputs (``latest_inputs_only``), else None (exactly the tick before)."""
+    return REALTIME_PREVIOUS_WINDOW_NS if latest_inputs_only else None
+
+
 class StampSync:
     """Collects samples ``(key, stamp_ns, value)``; :meth:`add` returns the complete set.
 

@@ -602,7 +602,7 @@ def _run_multi(
                 | {child.spec.name: child.process.pid for child in supervisor.children}
             )
             if args.record:
-                supervisor.stop_deaf_recorder(log_dir)
+                supervisor.stop_deaf_recorder()
             failure = supervisor.check()
             if failure:
                 status = f"error: {failure}"
@@ -788,7 +788,7 @@ class Supervisor:
             self._extra_args(spec, incarnation),
         )
 
-    def stop_deaf_recorder(self, log_dir: Path) -> None:
+    def stop_deaf_recorder(self) -> None:
         """Stop (SIGINT: the file is closed properly) a recorder process that hears no clock
         although the monitor does; :meth:`check` then restarts it like any dead node."""
         monitor_ns = getattr(self._recorder, "latest_stamp_ns", None)
@@ -803,7 +803,7 @@ class Supervisor:
                 child.monitor_ns_at_start = monitor_ns
             if child.poll() is not None or now - child.started_at < DEAF_GRACE_S:
                 continue
-            status = read_recorder_status(recorder_status_path(log_dir, child.incarnation))
+            status = read_recorder_status(recorder_status_path(self._log_dir, child.incarnation))
             if status is None:
                 continue  # no status yet
             heard = status.get("latest_stamp_ns")
@@ -856,7 +856,7 @@ class Supervisor:
             if now >= due:
                 del self._pending[name]
                 self._restarts[name] += 1
-                n = self._restarts.setdefault(name, 0)
+                n = self._restarts[name]
                 self.children.append(self._start(spec, n))
                 self.faults.append(
                     {"node": name, "restarted": True, "sim_time_s": self._sim_time()}

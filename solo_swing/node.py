@@ -29,7 +29,7 @@ from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_msgs_py.sync import REALTIME_PREVIOUS_WINDOW_NS, StampSync
+from solo_msgs_py.sync import StampSync, previous_window
 from solo_swing.controller import SwingController, SwingControllerConfig
 
 DEFAULT_DT = 0.002  # s, used for the first tick (no previous stamp yet) and after a gap
@@ -72,7 +72,7 @@ class SwingNode(Node):
         self._sync = StampSync(
             ("joints",),
             previous=("estimate", "plan"),
-            previous_window_ns=None if input_qos is control_qos else REALTIME_PREVIOUS_WINDOW_NS,
+            previous_window_ns=previous_window(input_qos is not control_qos),
         )
         self._last_t: float | None = None
         self._last_output: JointState | None = None

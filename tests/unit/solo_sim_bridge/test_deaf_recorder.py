@@ -61,13 +61,13 @@ def test_a_recorder_that_never_heard_the_clock_is_stopped_and_the_fault_says_why
     monitor = SimpleNamespace(latest_stamp_ns=3 * S)
     supervisor, child = _supervisor_with(recorder_process, tmp_path, monitor)
     _status(tmp_path, None)
-    supervisor.stop_deaf_recorder(tmp_path)  # first look: notes where the clock was
+    supervisor.stop_deaf_recorder()  # first look: notes where the clock was
     assert child.monitor_ns_at_start == 3 * S and recorder_process.poll() is None
     monitor.latest_stamp_ns = int(3.5 * S)  # half a second of sim later: still within the lag
-    supervisor.stop_deaf_recorder(tmp_path)
+    supervisor.stop_deaf_recorder()
     assert recorder_process.poll() is None
     monitor.latest_stamp_ns = int(4.5 * S)
-    supervisor.stop_deaf_recorder(tmp_path)
+    supervisor.stop_deaf_recorder()
     assert recorder_process.wait(timeout=10.0) != 0  # SIGINT
     supervisor.check()
     fault = supervisor.faults[0]
@@ -79,6 +79,6 @@ def test_a_recorder_that_keeps_up_is_left_alone(tmp_path, recorder_process):
     supervisor, _ = _supervisor_with(recorder_process, tmp_path, monitor)
     _status(tmp_path, int(9.5 * S))
     for _ in range(3):
-        supervisor.stop_deaf_recorder(tmp_path)
+        supervisor.stop_deaf_recorder()
     assert recorder_process.poll() is None
     assert supervisor.faults == []
