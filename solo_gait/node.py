@@ -28,6 +28,10 @@ height (the robot sat down, e.g. under the driver's watchdog while a controller 
 node holds every leg in stance (the ``stand`` template) and commands zero velocity, so the stance
 MPC stands the robot up; once the height is back above ``recovery_high_fraction`` for
 ``recovery_hold_time`` the gait in force before resumes. The gait parameters are not changed.
+The same happens after ``RESUME_GAP_S`` without a plan (the estimator or this node was down and
+the stance node held the robot standing): resuming the gait mid-cycle would start swings from
+feet that are on the floor, far from their references (seen: swing torques at the 2.7 Nm limit
+and a tip-over right after an estimator restart).
 
 ``cmd_vel`` is validated at the boundary and rate-limited (``max_linear_acceleration``,
 ``max_yaw_acceleration``) so a step in the command does not kick the MPC.
@@ -80,6 +84,9 @@ MIN_SWING_DURATION = 0.15  # s, shortest swing the guard allows (a 0.3 s trot sw
 RECOVERY_LOW_FRACTION = 0.75  # of body_height: below this the robot is standing up first
 RECOVERY_HIGH_FRACTION = 0.92  # of body_height: above this (held) the gait resumes
 RECOVERY_HOLD_TIME = 0.3  # s the height must stay up before walking resumes
+# s of sim time without a plan (this node or its inputs were down) after which the gait
+# resumes from all feet down instead of mid-cycle
+RESUME_GAP_S = 0.1
 MAX_LINEAR_ACCELERATION = 1.0  # m/s^2, rate limit of the velocity command
 MAX_YAW_ACCELERATION = 3.0  # rad/s^2, rate limit of the yaw-rate command
 
@@ -176,19 +183,21 @@ class GaitNode(Node):
         self.get_logger().info(f"gait parameters now {config}")
         return SetParametersResult(successful=True)
 
-    def _recover(self, t: float, height: float) -> bool:
-        """Stand up before walking when the base is low; True while recovering."""
+    def _recover(self, t: float, height: float, gap: float) -> bool:
+        """Stand up before walking when the base is low, or all feet down after ``gap`` s
+        without a plan of this node; True while recovering."""
         if self._recovering_from is None:
-            if (
-                self.planner.config.gait == "stand"
-                or height >= self._recovery_low * self._body_height
-            ):
+            low = height < self._recovery_low * self._body_height
+            if self.planner.config.gait == "stand" or not (low or gap > RESUME_GAP_S):
                 return False
             self._recovering_from = self.planner.config
             self._height_ok_since = None
             self.planner.set_params(gait="stand")
             self.get_logger().warning(
                 f"base at {height:.3f} m at t = {t:.3f} s: standing up before walking on"
+                if low
+                else f"no plan for {gap:.3f} s before t = {t:.3f} s (the robot was held "
+                "standing): all feet down before walking on"
             )
             return True
         if height < self._recovery_high * self._body_height:
@@ -301,8 +310,9 @@ class GaitNode(Node):
         yaw = quat_xyzw_yaw(estimate.orientation_xyzw)
         v_world = R @ estimate.linear_velocity_body
         feet_world = estimate.position + all_foot_positions(joints.position) @ R.T
+        gap = 0.0 if self._last_t is None else t - self._last_t  # before the ramp moves it on
         command = self._ramp_command(t)
-        if self._recover(t, float(estimate.position[2])):
+        if self._recover(t, float(estimate.position[2]), gap):
             command = np.zeros(3)
             self._command = command
         try:
