@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from solo_mpc.convex_mpc import (
     _FINITE,
+    GRAVITY,
     MAX_ABS_ANGULAR_VELOCITY,
     MAX_ABS_LINEAR_VELOCITY,
     MAX_ABS_POSITION,
@@ -54,6 +55,14 @@ class StanceControllerConfig:
     this many control ticks (10 → 50 Hz). max_xy_error / max_z_error (m), max_yaw_error
     (rad): clamp of the desired pose around the estimate. torque_limit: Nm.
     gravity_compensation: add the legs' own gravity torques to the stance torques.
+    latency_s: s from the state a solve starts from to the moment its forces reach the feet
+    (transport and scheduling in a realtime graph). The MPC then starts from the base state
+    predicted that far ahead under the forces held until then (rigid body, the MPC's own mass
+    and inertia): a Smith predictor, the standard remedy for a known dead time. 0 (the default,
+    right for lockstep, where a command acts on the tick it was computed for) solves from the
+    estimate as it is. Measured in lockstep with the bridge's command_delay_ticks: a standing
+    robot pushed with 10 ms of delay had a joint at the torque limit on 9.4 % of ticks with 0
+    and on none with latency_s = 0.01; a 4 ms trot with one tick of delay on 30 % and none.
     """
 
     control_dt: float = 0.002
@@ -63,6 +72,7 @@ class StanceControllerConfig:
     max_yaw_error: float = DEFAULT_MAX_YAW_ERROR
     torque_limit: float = TORQUE_LIMIT_NM
     gravity_compensation: bool = True
+    latency_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not np.isfinite(self.control_dt) or self.control_dt <= 0.0:
@@ -71,7 +81,7 @@ class StanceControllerConfig:
             raise ValueError(
                 f"solve_every_ticks must be a positive int, got {self.solve_every_ticks!r}"
             )
-        for name in ("max_xy_error", "max_z_error", "max_yaw_error", "torque_limit"):
+        for name in ("max_xy_error", "max_z_error", "max_yaw_error", "torque_limit", "latency_s"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0.0:
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
@@ -235,6 +245,7 @@ class StanceController:
         self._last_solve_t: float | None = None
         self._last_update: StanceUpdate | None = None
         self._held_update: StanceUpdate | None = None
+        self._solved_contact: list[bool] | None = None  # schedule row 0 of the last solve
         self._desired_pos: np.ndarray | None = None  # (3,) world, m
         self._desired_yaw = 0.0  # rad
 
@@ -295,7 +306,11 @@ class StanceController:
         if last is not None and self._last_solve_t is not None:
             elapsed = t - self._last_solve_t
             period = self.config.solve_period_s
-            if 0.0 <= elapsed < period - SOLVE_TIME_SLACK * self.config.control_dt:
+            due = elapsed >= period - SOLVE_TIME_SLACK * self.config.control_dt
+            # Held forces belong to the contact set they were solved for: a foot that touched
+            # down since then would carry nothing until the next solve (up to 20 ms with the
+            # body short of support), so a change of the stance flags solves at once.
+            if 0.0 <= elapsed and not due and contact[0].tolist() == self._solved_contact:
                 return self._held_update
             if elapsed < 0.0:  # time went backwards (sim reset): start over
                 self.reset()
@@ -400,6 +415,12 @@ class StanceController:
     ) -> StanceUpdate:
         cfg = self.config
         mpc_cfg = self.mpc_config
+        com_offset = pin.centerOfMass(self.model, self._data, q_pin) - q_pin[:3]
+        feet_now = self.mapper._foot_positions_unchecked(q_pin)
+        if cfg.latency_s > 0.0 and self._last_update is not None:
+            q_pin, ang_vel, lin_vel = self._predict(
+                q_pin, ang_vel, lin_vel, feet_now - (q_pin[:3] + com_offset), cfg.latency_s
+            )
         rpy = quat_xyzw_to_rpy(q_pin[3:7])
         if abs(rpy[1]) > MAX_ABS_PITCH:
             raise ValueError(f"base pitch {rpy[1]:.2f} rad is beyond the MPC model's range")
@@ -433,8 +454,6 @@ class StanceController:
 
         # Lever arms about the CoM: the CoM offset from the base origin is held constant
         # over the horizon, so the base position's dynamics equal the CoM's.
-        com_offset = pin.centerOfMass(self.model, self._data, q_pin) - q_pin[:3]
-        feet_now = self.mapper._foot_positions_unchecked(q_pin)
         base_path = np.vstack([q_pin[:3], x_ref[:-1, 3:6]])  # (K,3) base position at step k
         r_feet = _predict_foot_positions(
             feet_now, footholds, contact.astype(bool, copy=False), base_path + com_offset
@@ -442,10 +461,37 @@ class StanceController:
         mpc = self.stand_mpc if self.stand_mpc is not None and contact.all() else self.mpc
         result = mpc.solve(x0, x_ref, r_feet, contact)
         self._last_solve_t = t
+        self._solved_contact = contact[0].tolist()
         self._last_update = StanceUpdate(result.forces, result, True, x_ref)
         # What update() returns until the next solve (immutable: built once, not per tick).
         self._held_update = StanceUpdate(result.forces, result, False, x_ref)
         return self._last_update
+
+    def _predict(
+        self,
+        q_pin: np.ndarray,
+        ang_vel: np.ndarray,
+        lin_vel: np.ndarray,
+        levers: np.ndarray,
+        horizon: float,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Base configuration (q_pin with the base pose moved), angular and linear velocity
+        (world) ``horizon`` s ahead under the held forces: constant forces on a rigid body with
+        the MPC's mass and base-frame inertia, levers (4, 3) from the CoM to the feet, world m.
+        Second order in ``horizon`` (the gyroscopic term, second order in the rates, left out
+        as in the MPC's own model)."""
+        forces = self.forces
+        mass = self.mpc_config.mass
+        accel = forces.sum(axis=0) / mass + np.array([0.0, 0.0, -GRAVITY])
+        rot = pin.Quaternion(q_pin[6], q_pin[3], q_pin[4], q_pin[5]).toRotationMatrix()
+        inertia_world = rot @ np.diag(self.mpc_config.inertia) @ rot.T
+        moment = np.cross(levers, forces).sum(axis=0)
+        ang_accel = np.linalg.solve(inertia_world, moment)
+        turn = pin.exp3(ang_vel * horizon + 0.5 * ang_accel * horizon**2) @ rot
+        q_new = q_pin.copy()
+        q_new[:3] += lin_vel * horizon + 0.5 * accel * horizon**2
+        q_new[3:7] = pin.Quaternion(turn).coeffs()
+        return q_new, ang_vel + ang_accel * horizon, lin_vel + accel * horizon
 
     def torques(
         self,

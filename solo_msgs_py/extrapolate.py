@@ -31,6 +31,10 @@ from solo_msgs_py.gait_plan import GaitPlanData
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 
 NS = 1e-9  # s per ns
+# A switch due within this much after the gap counts as inside it: the gait node's time to
+# switch is a difference of floats, and one a few ns past a tick would otherwise switch a whole
+# tick late.
+SWITCH_TOLERANCE_S = 1e-6
 
 
 def estimate_at(estimate: OdometryArrays, stamp_ns: int) -> OdometryArrays:
@@ -67,8 +71,8 @@ def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
         strict=True,
     ):
         walking = tts >= 0.0  # -1: no switch ahead (held standing)
-        if walking and tts <= gap:  # the leg switches inside the gap
-            after = gap - tts  # time spent in the new phase
+        if walking and tts <= gap + SWITCH_TOLERANCE_S:  # the leg switches inside the gap
+            after = max(gap - tts, 0.0)  # time spent in the new phase
             if stance:  # lift-off: the swing starts at the stance point, at rest
                 in_stance.append(False)
                 time_to_switch.append(swing_time - after)

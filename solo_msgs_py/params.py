@@ -22,13 +22,23 @@ def _to_ros(value: Any) -> Any:
 
 
 def declare_config(
-    node: Any, config_cls: type[T], defaults: T | None = None, prefix: str = ""
+    node: Any,
+    config_cls: type[T],
+    defaults: T | None = None,
+    prefix: str = "",
+    skip: tuple[str, ...] = (),
 ) -> T:
-    """Declare ``prefix + field`` parameters for every field and build the config from them."""
+    """Declare ``prefix + field`` parameters for every field and build the config from them.
+
+    ``skip``: fields that get no parameter and keep their value from ``defaults`` (fields that
+    are not plain values, e.g. a nested config or an optional empty tuple)."""
     base = defaults if defaults is not None else config_cls()
     values: dict[str, Any] = {}
     for f in dataclasses.fields(config_cls):  # type: ignore[arg-type]
         if not f.init:
+            continue
+        if f.name in skip:
+            values[f.name] = getattr(base, f.name)
             continue
         default = getattr(base, f.name)
         doc = f.metadata.get("doc", "") if f.metadata else ""

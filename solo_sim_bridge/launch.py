@@ -42,6 +42,13 @@ from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_sim_bridge.resources import SETTLE_S, ResourceMonitor
 from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 
+# Realtime defaults (a user's --params wins). On a 2-core machine the graph cannot keep 2 ms
+# ticks (lockstep RTF ~0.5 with one process per node): at 2 ms, 98 % of realtime ticks were late,
+# commands 5+ ticks old, and the trot fell within 1.5 s. At 4 ms (lockstep RTF 1.1-1.3) about
+# 70 % of the commands come in time. The stance MPC predicts the base one tick ahead for the
+# commands that do not (StanceControllerConfig.latency_s).
+REALTIME_CONTROL_PERIOD_S = 0.004
+REALTIME_LATENCY_S = 0.004
 RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
 RESPAWN_BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # s wall before restart n (launch_ros-like respawn)
 STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a child
@@ -154,6 +161,9 @@ def node_parameters(
         # Nobody waits for anybody: a node that fell behind goes on from the newest sample.
         for values in params.values():
             values[LATEST_INPUTS_PARAMETER] = True
+        params[topics.SIM_BRIDGE_NODE]["control_period"] = REALTIME_CONTROL_PERIOD_S
+        if graph == "walk":
+            params[topics.STANCE_NODE]["stance.latency_s"] = REALTIME_LATENCY_S
     for node, values in user_params.items():
         if node not in params:
             raise ValueError(f"--params: no node named {node!r} in the graph ({', '.join(params)})")

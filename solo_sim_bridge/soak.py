@@ -107,6 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=300.0, help="sim = wall seconds")
     parser.add_argument("--single-process", action="store_true", help="every node in one process")
     parser.add_argument("--record", type=Path, help="keep the recording here (default: none)")
+    parser.add_argument(
+        "--params", type=Path, help="ROS 2 params YAML for solo-launch (e.g. a control_period)"
+    )
     parser.add_argument("--settle", type=float, default=30.0, help="s before RSS must be flat")
     parser.add_argument("--max-rss-growth", type=float, default=10.0, help="%% after settle")
     parser.add_argument("--max-latency-growth", type=float, default=1.5, help="last/first")
@@ -128,6 +131,8 @@ def main(argv: list[str] | None = None) -> int:
             cmd.append("--single-process")
         if args.record:
             cmd += ["--record", str(args.record)]
+        if args.params:
+            cmd += ["--params", str(args.params)]
         proc = subprocess.run(
             cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL,
             timeout=args.duration * 3 + 120,

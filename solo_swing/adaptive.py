@@ -101,6 +101,29 @@ def default_bounds() -> tuple[np.ndarray, np.ndarray]:
     return lower, upper
 
 
+def change_bounds(theta0: np.ndarray, ratio: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lower (30,), upper (30,)): the estimates allowed within ``ratio`` of ``theta0``.
+
+    Masses and diagonal inertias (positive) stay in ``[theta0 / ratio, theta0 * ratio]``; the
+    signed first moments and products of inertia within ``(ratio - 1) * max(|theta0|, scale /
+    10)`` of theta0 (scale: :func:`parameter_scales`), so a nominal zero may still move. The
+    CAD values of a leg are good to far better than a factor of 2, and without this box the
+    estimates drifted when the torques reached the motors late: with 4-6 ms of command delay
+    the lower-leg mass went to 7x and the axis inertias to 10x their URDF values within 1.5 s,
+    the swing loop's gains (M_hat Lambda) grew with them and the trot tipped over.
+    """
+    theta0 = np.asarray(theta0, dtype=float)
+    if not np.isfinite(ratio):
+        return np.full(theta0.shape, -np.inf), np.full(theta0.shape, np.inf)
+    positive = np.zeros(theta0.shape, dtype=bool)
+    positive[dyn.MASS_INDICES] = True
+    positive[dyn.DIAGONAL_INERTIA_INDICES] = True
+    half_width = (ratio - 1.0) * np.maximum(np.abs(theta0), 0.1 * parameter_scales())
+    lower = np.where(positive, theta0 / ratio, theta0 - half_width)
+    upper = np.where(positive, theta0 * ratio, theta0 + half_width)
+    return lower, upper
+
+
 def parameter_scales() -> np.ndarray:
     """(30,) typical magnitude of each parameter (units of theta)."""
     scale = np.full(dyn.N_PARAMS, INERTIA_SCALE)
@@ -133,6 +156,9 @@ class AdaptiveConfig:
     a physical body (see the module docstring); ``sigma`` 1/s leakage toward the initial
     estimate; ``dt`` s, nominal control period; ``acceleration_filter_tau`` s, low-pass
     time constant of the differentiated joint velocity (computed-torque law only).
+    ``max_change_ratio`` (>= 1, ``inf`` = off): the projection box also keeps every estimate
+    near its initial value (:func:`change_bounds`), within that factor for the masses and
+    diagonal inertias.
     """
 
     law: str = LAW_SLOTINE_LI
@@ -151,6 +177,7 @@ class AdaptiveConfig:
     sigma: float = 0.0  # 1/s
     dt: float = 0.001  # s
     acceleration_filter_tau: float = 0.005  # s
+    max_change_ratio: float = 2.0  # -, how far an estimate may move from its initial value
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:
@@ -170,6 +197,8 @@ class AdaptiveConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name}: must be finite and > 0, got {value}")
+        if not self.max_change_ratio >= 1.0:  # also refuses NaN
+            raise ValueError(f"max_change_ratio: must be >= 1, got {self.max_change_ratio}")
         for name in ("lower_bounds", "upper_bounds"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.size not in (0, dyn.N_PARAMS) or not np.all(np.isfinite(value)):
@@ -236,6 +265,9 @@ class AdaptiveComputedTorque:
                 for i in np.flatnonzero((theta0 < self._lower) | (theta0 > self._upper))
             ]
             raise ValueError(f"initial_params: outside the bounds for {bad}")
+        near_lower, near_upper = change_bounds(theta0, self.config.max_change_ratio)
+        self._lower = np.maximum(self._lower, near_lower)
+        self._upper = np.minimum(self._upper, near_upper)
         self._theta0 = theta0.copy()
         if self.config.adapted == ADAPT_FULL:
             self.adapted_indices = np.arange(dyn.N_PARAMS)

@@ -13,6 +13,8 @@ stance node knows this tick's swing part is done). The stance node merges it int
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
@@ -25,11 +27,13 @@ from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at, plan_at
 from solo_msgs_py.gait_plan import gait_plan_from_msg
 from solo_msgs_py.local_dds import configure_local_dds
+from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync, previous_window
+from solo_swing.adaptive import AdaptiveConfig
 from solo_swing.controller import SwingController, SwingControllerConfig
 
 DEFAULT_DT = 0.002  # s, used for the first tick (no previous stamp yet) and after a gap
@@ -64,9 +68,17 @@ class SwingNode(Node):
         input_qos = declare_input_qos(self, control_qos)
         self.declare_parameter("adapt", True)
         base = config or SwingControllerConfig()
+        # One parameter per adaptive-law field (``adaptive.kp``, ``adaptive.lambda_``, ...);
+        # the projection box stays the config's (30 numbers, rarely set by hand).
+        adaptive = declare_config(
+            self,
+            AdaptiveConfig,
+            defaults=base.adaptive,
+            prefix="adaptive.",
+            skip=("lower_bounds", "upper_bounds"),
+        )
+        base = replace(base, adaptive=adaptive)
         if not self.get_parameter("adapt").value:
-            from dataclasses import replace
-
             base = replace(base, adapt_in_swing=False)
         self.controller = SwingController(base)
         self._sync = StampSync(

@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+from solo_sim_bridge.launch import REALTIME_CONTROL_PERIOD_S
+
 
 def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_id):
     scenario = tmp_path / "stand.yaml"
@@ -23,7 +25,8 @@ def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_
     assert proc.returncode == 0, proc.stdout + proc.stderr
     result = json.loads(summary.read_text())
     realtime = result["bridge"]["realtime"]
-    assert realtime["steps"] >= 1900  # 4 s at 500 Hz, the start-up tick aside
+    # 4 s at the realtime default period, the start-up tick aside
+    assert realtime["steps"] >= 0.95 * 4.0 / REALTIME_CONTROL_PERIOD_S
     assert 0 <= realtime["deadline_misses"] <= realtime["steps"]
     assert sum(realtime["command_age_ticks"].values()) == realtime["steps"]
     latency = realtime["command_latency_ms"]

@@ -130,3 +130,20 @@ def test_trot_degrades_gracefully_with_5_percent_message_loss(run_walk_graph, tm
     x = np.array([m.pose.pose.position.x for _, m in truth])
     speed = (x[-1] - x[-500]) / (499 * 0.002)  # the last second
     assert 0.3 * 0.85 < speed < 0.3 * 1.15
+
+
+def test_trot_holds_with_commands_three_ticks_late(run_walk_graph, tmp_path):
+    """Every command reaches the motors 6 ms late (the bridge's command_delay_ticks), as over a
+    slow transport. The adaptation's change box (AdaptiveConfig.max_change_ratio) keeps the
+    inertia estimates from drifting under the delay: without it this trot fell at 1.5-1.7 s."""
+    scenario = _write_scenario(tmp_path / "trot.yaml", duration=3.0, vx=0.3)
+    bridge = run_walk_graph(
+        scenario,
+        tmp_path / "delay.mcap",
+        bridge_overrides=(Parameter("command_delay_ticks", value=3),),
+    )
+    assert not bridge.fell
+    truth = _read(tmp_path / "delay.mcap", "/sim/ground_truth")
+    x = np.array([m.pose.pose.position.x for _, m in truth])
+    speed = (x[-1] - x[-500]) / (499 * 0.002)  # the last second
+    assert 0.3 * 0.85 < speed < 0.3 * 1.15

@@ -78,6 +78,29 @@ def test_solves_at_the_configured_rate_and_holds_between(ticks):
     assert solved_at == list(range(0, 25, ticks))
 
 
+def test_a_change_of_the_stance_flags_solves_at_once():
+    """Held forces belong to their contact set: a touchdown between two solves must not leave
+    the new stance foot without force until the next one."""
+    cfg = StanceControllerConfig(solve_every_ticks=10)
+    controller = StanceController(cfg, UNTIMED)
+    trot = np.ones((K, 4), dtype=bool)
+    trot[:, [1, 2]] = False  # FL and HR in stance
+    solved_at = []
+    for tick in range(25):
+        inputs = standing_inputs(controller, t=tick * cfg.control_dt)
+        # All four feet down from tick 3 on (the swing legs touched down between solves).
+        inputs["contact_schedule"] = trot if tick < 3 else np.ones((K, 4), dtype=bool)
+        out = controller.update(**inputs)
+        if out.solved:
+            solved_at.append(tick)
+        if tick < 3:
+            assert np.all(out.forces[[1, 2]] == 0.0)
+        else:  # the feet that touched down carry load from that very tick
+            assert np.all(out.forces[:, 2] > 1.0), tick
+    # The regular rate restarts from the event solve.
+    assert solved_at == [0, 3, 13, 23]
+
+
 def test_time_going_back_restarts(controller):
     controller.update(**standing_inputs(controller, t=1.0))
     out = controller.update(**standing_inputs(controller, t=0.5))
@@ -172,3 +195,60 @@ def test_standing_uses_the_stand_mpc_and_walking_does_not():
 def test_stand_mpc_must_share_the_horizon():
     with pytest.raises(ValueError, match="stand_mpc_config"):
         StanceController(StanceControllerConfig(), UNTIMED, MpcConfig(horizon_steps=20))
+
+
+def _held(controller, forces):
+    """The controller holding ``forces`` (4, 3), as after a solve."""
+    controller.update(**standing_inputs(controller))
+    held = controller._last_update
+    controller._last_update = dataclasses.replace(held, forces=np.asarray(forces, dtype=float))
+
+
+def test_latency_prediction_is_free_fall_without_forces():
+    controller = StanceController(StanceControllerConfig(), UNTIMED)
+    _held(controller, np.zeros((4, 3)))
+    q = standing_configuration()
+    v, w = np.array([0.3, 0.0, 0.0]), np.zeros(3)
+    q_new, w_new, v_new = controller._predict(q, w, v, np.zeros((4, 3)), 0.01)
+    np.testing.assert_allclose(v_new, v + [0.0, 0.0, -9.81 * 0.01], atol=1e-12)
+    np.testing.assert_allclose(q_new[:3], q[:3] + v * 0.01 + [0, 0, -0.5 * 9.81e-4], atol=1e-12)
+    np.testing.assert_allclose(q_new[3:], q[3:], atol=1e-12)  # no moment: attitude kept
+    np.testing.assert_allclose(w_new, 0.0)
+
+
+def test_latency_prediction_turns_the_base_under_a_moment():
+    """Weight carried by the left feet only: the body rolls right at I^-1 M (rigid body)."""
+    controller = StanceController(StanceControllerConfig(), UNTIMED)
+    mass, inertia = controller.mpc_config.mass, np.array(controller.mpc_config.inertia)
+    forces = np.zeros((4, 3))
+    forces[[0, 2], 2] = mass * 9.81 / 2.0  # FL and HL, y = +0.15 m
+    levers = np.array([[0.2, 0.15, -0.24], [0.2, -0.15, -0.24], [-0.2, 0.15, -0.24],
+                       [-0.2, -0.15, -0.24]])  # fmt: skip
+    _held(controller, forces)
+    q = standing_configuration()
+    horizon = 0.005
+    q_new, w_new, v_new = controller._predict(q, np.zeros(3), np.zeros(3), levers, horizon)
+    roll_accel = (0.15 * mass * 9.81) / inertia[0]
+    np.testing.assert_allclose(w_new, [roll_accel * horizon, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(v_new, 0.0, atol=1e-12)  # the weight is carried
+    rpy = quat_xyzw_to_rpy(q_new[3:7])
+    np.testing.assert_allclose(rpy, [0.5 * roll_accel * horizon**2, 0.0, 0.0], atol=1e-9)
+
+
+def test_latency_moves_the_state_the_mpc_starts_from():
+    """With latency_s the solve reacts to where the base will be: a base falling at 0.5 m/s
+    asks for more vertical force once that fall is carried 20 ms further."""
+    inputs = None
+    totals = []
+    for latency in (0.0, 0.02):
+        controller = StanceController(StanceControllerConfig(latency_s=latency), UNTIMED)
+        controller.update(**standing_inputs(controller))  # the held forces to predict with
+        inputs = standing_inputs(controller, t=0.02)
+        inputs["base_lin_vel_world"] = np.array([0.0, 0.0, -0.5])
+        totals.append(controller.update(**inputs).forces[:, 2].sum())
+    assert totals[1] > totals[0] + 0.5, totals
+
+
+def test_latency_must_not_be_negative():
+    with pytest.raises(ValueError, match="latency_s"):
+        StanceControllerConfig(latency_s=-0.001)

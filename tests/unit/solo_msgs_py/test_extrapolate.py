@@ -106,6 +106,18 @@ def test_a_switching_leg_starts_its_new_phase_at_rest(trot) -> None:
         )
 
 
+def test_a_switch_due_a_rounding_error_after_the_gap_happens_in_it(trot) -> None:
+    plan = trot[300]
+    gap = DT_NS * 1e-9
+    nearly = plan.time_to_switch.copy()
+    nearly[0] = gap + 1e-9  # the float difference of two times, a few ns past the tick
+    nearly[1] = gap + 1e-4  # clearly after the tick
+    carried = plan_at(dataclasses.replace(plan, time_to_switch=nearly), plan.stamp_ns + DT_NS)
+    assert carried.in_stance[0] != plan.in_stance[0]
+    assert carried.in_stance[1] == plan.in_stance[1]
+    assert carried.stance_progress[0] == 0.0 and carried.swing_progress[0] == 0.0
+
+
 def test_a_plan_of_this_tick_or_later_is_returned_as_it_is(trot) -> None:
     plan = trot[300]
     assert plan_at(plan, plan.stamp_ns) is plan

@@ -11,6 +11,8 @@ from solo_msgs_py import topics
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_sim_bridge.launch import (
     LOCKSTEP_OBSERVER_NICENESS,
+    REALTIME_CONTROL_PERIOD_S,
+    REALTIME_LATENCY_S,
     _parser,
     node_parameters,
     observer_niceness,
@@ -24,6 +26,26 @@ def test_realtime_sets_latest_inputs_only_on_every_node_and_lockstep_does_not():
     assert all(values[LATEST_INPUTS_PARAMETER] is True for values in realtime.values())
     lockstep = node_parameters("walk", SCENARIO, "lockstep", SUMMARY, {}, "trot")
     assert not any(LATEST_INPUTS_PARAMETER in values for values in lockstep.values())
+
+
+def test_realtime_defaults_to_its_own_period_and_latency_unless_the_user_sets_them():
+    params = node_parameters("walk", SCENARIO, "realtime", SUMMARY, {}, "trot")
+    assert params[topics.SIM_BRIDGE_NODE]["control_period"] == REALTIME_CONTROL_PERIOD_S
+    assert params[topics.ESTIMATOR_NODE]["control_period"] == REALTIME_CONTROL_PERIOD_S
+    assert params[topics.STANCE_NODE]["stance.latency_s"] == REALTIME_LATENCY_S
+    user = {
+        topics.SIM_BRIDGE_NODE: {"control_period": 0.002},
+        topics.STANCE_NODE: {"stance.latency_s": 0.0},
+    }
+    params = node_parameters("walk", SCENARIO, "realtime", SUMMARY, user, "trot")
+    assert params[topics.SIM_BRIDGE_NODE]["control_period"] == 0.002
+    assert params[topics.ESTIMATOR_NODE]["control_period"] == 0.002
+    assert params[topics.STANCE_NODE]["stance.latency_s"] == 0.0
+    stand = node_parameters("stand", SCENARIO, "realtime", SUMMARY, {}, "stand")
+    assert "stance.latency_s" not in stand[topics.STANCE_NODE]  # no MPC in that graph
+    lockstep = node_parameters("walk", SCENARIO, "lockstep", SUMMARY, {}, "trot")
+    assert "control_period" not in lockstep[topics.SIM_BRIDGE_NODE]
+    assert "stance.latency_s" not in lockstep[topics.STANCE_NODE]
 
 
 def test_the_bridge_control_period_reaches_the_estimator_unless_set_there():

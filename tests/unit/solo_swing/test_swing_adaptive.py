@@ -70,7 +70,9 @@ def _torque_prediction_error(theta: np.ndarray, traj: bench.Trajectory) -> float
 def test_estimates_move_toward_true_values_in_simulation(sim_and_traj, law, cycles, max_ratio):
     sim, traj = sim_and_traj
     truth = dyn.urdf_parameters(0)
-    ctrl = ad.AdaptiveComputedTorque(0, ad.AdaptiveConfig(law=law), 3.0 * truth)
+    # 3x off is beyond the default change box (2x): the law's own convergence is tested.
+    cfg = ad.AdaptiveConfig(law=law, max_change_ratio=np.inf)
+    ctrl = ad.AdaptiveComputedTorque(0, cfg, 3.0 * truth)
     before = _torque_prediction_error(ctrl.params, traj)
     assert bench.simulate(sim, traj, ctrl, cycles, True, 0).mujoco_warnings == 0
     after = _torque_prediction_error(ctrl.params, traj)
@@ -117,7 +119,10 @@ def test_dead_zone_stops_drift_under_noise(law):
 @pytest.mark.parametrize("physical", [False, True])
 def test_projection_keeps_estimates_inside_bounds(physical):
     truth = dyn.urdf_parameters(0)
-    cfg = ad.AdaptiveConfig(gamma=1e6, dead_zone=0.0, physical_consistency=physical)
+    # No change box: the absolute bounds and the M_hat guard are what is tested here.
+    cfg = ad.AdaptiveConfig(
+        gamma=1e6, dead_zone=0.0, physical_consistency=physical, max_change_ratio=np.inf
+    )
     ctrl = ad.AdaptiveComputedTorque(0, cfg, truth)
     leg_dyn = dyn.LegDynamics(0)
     lower, upper = cfg.bounds()
@@ -143,6 +148,50 @@ def test_projection_keeps_estimates_inside_bounds(physical):
         for _ in range(50):
             m_hat = leg_dyn.mass_matrix(rng.uniform(-np.pi, np.pi, 3), ctrl.params)
             assert np.linalg.eigvalsh(m_hat)[0] >= 3.645e-4 * (1 - 1e-9)
+
+
+def test_change_bounds_are_a_factor_for_positive_and_a_width_for_signed_parameters():
+    theta0 = dyn.urdf_parameters(2)
+    lower, upper = ad.change_bounds(theta0, 2.0)
+    positive = np.concatenate([dyn.MASS_INDICES, dyn.DIAGONAL_INERTIA_INDICES])
+    np.testing.assert_allclose(lower[positive], theta0[positive] / 2.0)
+    np.testing.assert_allclose(upper[positive], theta0[positive] * 2.0)
+    signed = np.setdiff1d(np.arange(dyn.N_PARAMS), positive)
+    width = np.maximum(np.abs(theta0[signed]), 0.1 * ad.parameter_scales()[signed])
+    np.testing.assert_allclose(upper[signed] - theta0[signed], width)
+    np.testing.assert_allclose(theta0[signed] - lower[signed], width)
+    assert np.all(upper[signed] > lower[signed])  # a nominal zero may still move
+    off_lower, off_upper = ad.change_bounds(theta0, np.inf)
+    assert np.all(off_lower == -np.inf) and np.all(off_upper == np.inf)
+
+
+@pytest.mark.parametrize("ratio", [1.0, 0.5, np.nan])
+def test_change_ratio_below_one_is_refused_by_name(ratio):
+    if ratio >= 1.0:
+        ad.AdaptiveConfig(max_change_ratio=ratio)  # 1.0: estimates frozen, valid
+        return
+    with pytest.raises(ValueError, match="max_change_ratio"):
+        ad.AdaptiveConfig(max_change_ratio=ratio)
+
+
+def test_default_box_holds_the_estimates_near_their_initial_values():
+    """A huge adaptation gain on random tracking errors (what delayed torques look like to the
+    law) moves the estimates to the edge of the box, never past it."""
+    theta0 = dyn.urdf_parameters(0)
+    cfg = ad.AdaptiveConfig(gamma=1e6, dead_zone=0.0)
+    ctrl = ad.AdaptiveComputedTorque(0, cfg, theta0)
+    lower, upper = ad.change_bounds(theta0, cfg.max_change_ratio)
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        q = rng.uniform(-1, 1, 3)
+        ctrl.step(q, rng.uniform(-10, 10, 3), q + rng.normal(scale=0.3, size=3),
+                  rng.uniform(-10, 10, 3), rng.uniform(-100, 100, 3), 0.001)  # fmt: skip
+        p = ctrl.params
+        assert np.all(p >= lower - 1e-15) and np.all(p <= upper + 1e-15)
+    moved = np.abs(ctrl.params - theta0) > 1e-9
+    assert moved.sum() > 10  # it did adapt
+    at_edge = np.isclose(ctrl.params, lower) | np.isclose(ctrl.params, upper)
+    assert at_edge.any()  # and the box is what stopped it
 
 
 def test_link_is_physical():

@@ -48,6 +48,7 @@ ADAPTIVE_LEG = 1  # the leg of the AdaptiveComputedTorque case
 CONTROLLER_INIT_SCALE = 1.5  # initial estimates = scale * URDF parameters
 ADAPTIVE_INIT_SCALE = 2.0
 SEED = 7
+# The oracle predates AdaptiveConfig.max_change_ratio: every case runs without the change box.
 # Adaptive configurations of the controller sequences (the stored data lists them as JSON).
 CONTROLLER_CONFIGS = {
     "default": {},
@@ -276,7 +277,7 @@ def _run_controller(
 def controller_outputs(data: dict, config: str, method: str) -> dict[str, np.ndarray]:
     controller = ctl.SwingController(
         ctl.SwingControllerConfig(
-            adaptive=ad.AdaptiveConfig(**CONTROLLER_CONFIGS[config]),
+            adaptive=ad.AdaptiveConfig(**CONTROLLER_CONFIGS[config], max_change_ratio=np.inf),
             ik=wbik.WholeBodyIkConfig(method=method),
         ),
         initial_params=data["ctl.in.initial_params"],
@@ -296,7 +297,9 @@ def adaptive_outputs(data: dict) -> dict[str, np.ndarray]:
     out = {}
     for law in ad.LAWS:
         leg = ad.AdaptiveComputedTorque(
-            ADAPTIVE_LEG, ad.AdaptiveConfig(law=law), data["adapt.in.initial_params"]
+            ADAPTIVE_LEG,
+            ad.AdaptiveConfig(law=law, max_change_ratio=np.inf),
+            data["adapt.in.initial_params"],
         )
         rows: dict[str, list] = {"torque": [], "step_torque": [], "params": [], "status": []}
         for n, joints in enumerate(data[f"adapt.{law}.in.joints"]):
