@@ -46,7 +46,7 @@ from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 # ticks (lockstep RTF ~0.5 with one process per node): at 2 ms, 98 % of realtime ticks were late,
 # commands 5+ ticks old, and the trot fell within 1.5 s. At 4 ms (lockstep RTF 1.1-1.3) about
 # 70 % of the commands come in time. The stance MPC predicts the base one tick ahead for the
-# commands that do not (StanceControllerConfig.latency_s).
+# commands that do not (StanceControllerConfig.latency_s), and the swing node keeps its model.
 REALTIME_CONTROL_PERIOD_S = 0.004
 REALTIME_LATENCY_S = 0.004
 RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
@@ -164,6 +164,10 @@ def node_parameters(
         params[topics.SIM_BRIDGE_NODE]["control_period"] = REALTIME_CONTROL_PERIOD_S
         if graph == "walk":
             params[topics.STANCE_NODE]["stance.latency_s"] = REALTIME_LATENCY_S
+            # The adaptation law assumes a torque acts when it is computed; late commands bias
+            # it (lockstep, 4 ms ticks, one tick of delay: swing-foot error 8.4 mm RMS adapting,
+            # 5.7 mm with the URDF model held).
+            params[topics.SWING_NODE]["adapt"] = False
     for node, values in user_params.items():
         if node not in params:
             raise ValueError(f"--params: no node named {node!r} in the graph ({', '.join(params)})")

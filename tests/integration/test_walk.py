@@ -147,3 +147,18 @@ def test_trot_holds_with_commands_three_ticks_late(run_walk_graph, tmp_path):
     x = np.array([m.pose.pose.position.x for _, m in truth])
     speed = (x[-1] - x[-500]) / (499 * 0.002)  # the last second
     assert 0.3 * 0.85 < speed < 0.3 * 1.15
+
+
+def test_top_speed_1_5_m_s_without_a_fall(run_walk_graph, tmp_path):
+    """The walking issue's moonshot, shortened: 1.0 m/s, then 1.5 m/s from 2.5 s."""
+    scenario = tmp_path / "top_speed.yaml"
+    scenario.write_text(
+        "duration: 5.0\ngait: trot\ncommands:\n  - {t: 0.0, vx: 0.0}\n"
+        "  - {t: 0.5, vx: 1.0}\n  - {t: 2.5, vx: 1.5}\nsensor_noise: true\n"
+    )
+    bridge = run_walk_graph(scenario, tmp_path / "top_speed.mcap")
+    assert not bridge.fell
+    truth = _read(tmp_path / "top_speed.mcap", "/sim/ground_truth")
+    x = np.array([m.pose.pose.position.x for _, m in truth])
+    speed = (x[-1] - x[-750]) / (749 * 0.002)  # the last 1.5 s
+    assert 1.5 * 0.85 < speed < 1.5 * 1.15, speed

@@ -33,6 +33,7 @@ def test_realtime_defaults_to_its_own_period_and_latency_unless_the_user_sets_th
     assert params[topics.SIM_BRIDGE_NODE]["control_period"] == REALTIME_CONTROL_PERIOD_S
     assert params[topics.ESTIMATOR_NODE]["control_period"] == REALTIME_CONTROL_PERIOD_S
     assert params[topics.STANCE_NODE]["stance.latency_s"] == REALTIME_LATENCY_S
+    assert params[topics.SWING_NODE]["adapt"] is False
     user = {
         topics.SIM_BRIDGE_NODE: {"control_period": 0.002},
         topics.STANCE_NODE: {"stance.latency_s": 0.0},
@@ -46,6 +47,7 @@ def test_realtime_defaults_to_its_own_period_and_latency_unless_the_user_sets_th
     lockstep = node_parameters("walk", SCENARIO, "lockstep", SUMMARY, {}, "trot")
     assert "control_period" not in lockstep[topics.SIM_BRIDGE_NODE]
     assert "stance.latency_s" not in lockstep[topics.STANCE_NODE]
+    assert "adapt" not in lockstep[topics.SWING_NODE]
 
 
 def test_the_bridge_control_period_reaches_the_estimator_unless_set_there():
