@@ -8,6 +8,7 @@ afford an idle executor burning one, so nothing here calls ``spin()``.
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Callable
 from typing import Any
 
@@ -21,11 +22,27 @@ def make_executor(context: Any = None) -> Any:
     return EventsExecutor(context=context) if context is not None else EventsExecutor()
 
 
+def freeze_startup_heap() -> None:
+    """Collect once, then exempt every object alive now from later collections (``gc.freeze``).
+
+    Call it when a process has built its nodes and is about to spin. A node process holds about
+    90 000 objects after start-up (pinocchio models, OSQP, numpy, rclpy), and a full collection
+    walks all of them: 43 ms measured, twenty 2 ms ticks, often enough to leave a realtime trot
+    without commands for that long (a 50 ms stall preceded a fall). After the freeze a full
+    collection walks only what was allocated since (0.01 ms measured). The frozen objects are
+    still freed by reference counting; only reference cycles among them stay.
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def spin_until(
     executor: Any, stop: Callable[[], bool] = lambda: False, context: Any = None
 ) -> None:
-    """Spin until ``stop()`` is true or the context shuts down (Ctrl-C, SIGTERM)."""
+    """Spin until ``stop()`` is true or the context shuts down (Ctrl-C, SIGTERM), after
+    :func:`freeze_startup_heap`."""
     import rclpy
 
+    freeze_startup_heap()
     while rclpy.ok(context=context) and not stop():
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)

@@ -30,6 +30,9 @@ class BridgeConfig:
     command_delay_ticks: int = 0  # test option: apply each command this many ticks late
     fall_height: float = 0.05  # m: a base below this counts as a fall (damped sitting: ~0.067)
     fall_tilt: float = 1.0  # rad: a base tilted more than this counts as a fall
+    # realtime: the first this many s of sim time are stepped in lockstep (each tick waits for
+    # its command), so every node has paid its first-call costs before the wall clock paces it
+    realtime_warmup: float = 0.5
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -43,6 +46,10 @@ class BridgeConfig:
             "friction",
             "fall_tilt",
         )
+        if isinstance(self.realtime_warmup, bool) or not (
+            isinstance(self.realtime_warmup, (int, float)) and 0.0 <= self.realtime_warmup <= 10.0
+        ):
+            raise ValueError(f"realtime_warmup must be in [0, 10] s, got {self.realtime_warmup!r}")
         for name in positive:
             value = getattr(self, name)
             if isinstance(value, bool) or not (

@@ -520,7 +520,7 @@ def _run_single(
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from solo_msgs_py.spinning import make_executor
+    from solo_msgs_py.spinning import freeze_startup_heap, make_executor
 
     rclpy.init()
     nodes: list[Any] = []
@@ -538,6 +538,7 @@ def _run_single(
         for node in nodes:
             executor.add_node(node)
         me = {"graph (single process)": os.getpid()}
+        freeze_startup_heap()
         while rclpy.ok() and not bridge.done:
             executor.spin_once(timeout_sec=POLL_S)
             resources.poll(me)

@@ -14,7 +14,10 @@ Two modes:
   command, like hardware would (a late timer catches up; more than ``MAX_CATCH_UP_TICKS``
   behind, the ticks are given up and counted). The summary's ``realtime`` section counts
   deadline misses (ticks stepped before the command of the state just published came in) and
-  the command latency per 30 s window (:mod:`solo_sim_bridge.realtime_stats`).
+  the command latency per 30 s window (:mod:`solo_sim_bridge.realtime_stats`). The first
+  ``realtime_warmup`` s of sim time (0.5 s) are stepped as in lockstep and not counted: the
+  nodes' first ticks cost far more than later ones (first solves, first calls), and paced by
+  the wall clock they left the trot in place without half its commands in its first steps.
 
 The bridge also plays the scenario (it is the clock master, so it is the one place where events
 happen at exact sim times): ``cmd_vel`` set points are published and gait changes are sent to the
@@ -189,6 +192,8 @@ class SimBridgeNode(Node):
         self._newest_command_ns = -1  # realtime: stamp of the newest command accepted
         self._realtime_origin = 0.0  # realtime: wall time [s] at which sim time was 0
         self._behind_window = (time.monotonic(), 0, 0)  # (wall s, steps, misses) at its start
+        # realtime: step like lockstep until realtime_warmup s of sim time have passed
+        self._warming_up = cfg.mode == "realtime" and cfg.realtime_warmup > 0.0
         if cfg.mode == "realtime":
             self.realtime_stats = RealtimeStats(cfg.control_period)
             self._realtime_timer = self.create_timer(
@@ -286,7 +291,7 @@ class SimBridgeNode(Node):
         except ValueError as exc:
             self._reject(str(exc))
             return
-        if self.config.mode == "realtime":
+        if self.config.mode == "realtime" and not self._warming_up:
             if stamp > self.stamp_ns:
                 self._reject(f"stamp {stamp} ns is ahead of the sim time {self.stamp_ns} ns")
                 return
@@ -313,6 +318,9 @@ class SimBridgeNode(Node):
         self._accept(torques)
         if self.phase == "startup":
             self._begin_running()
+        if self._warming_up and self.sim_time >= self.config.realtime_warmup - 1e-9:
+            self._start_realtime_pacing()
+            return
         self._between_ticks()
 
     def _accept(self, torques: np.ndarray) -> None:
@@ -334,9 +342,18 @@ class SimBridgeNode(Node):
         self.phase = "running"
         self._wall_start = time.monotonic()
         self.get_logger().info("first command received: simulation running")
-        if self._realtime_timer is not None:
-            self._realtime_origin = self._wall_start - self.tick * self.config.control_period
-            self._realtime_timer.reset()
+        if self._realtime_timer is not None and not self._warming_up:
+            self._start_realtime_pacing()
+
+    def _start_realtime_pacing(self) -> None:
+        """From now on the wall clock paces the ticks (after the warm-up, if any)."""
+        if self._warming_up:
+            self._warming_up = False
+            self.get_logger().info(
+                f"realtime warm-up done at t = {self.sim_time:.3f} s: paced by the wall clock"
+            )
+        self._realtime_origin = time.monotonic() - self.tick * self.config.control_period
+        self._realtime_timer.reset()
 
     def _between_ticks(self) -> None:
         """Tick k's command is in: play scenario events due before tick k+1, then step."""
@@ -510,13 +527,13 @@ class SimBridgeNode(Node):
             if now - self._last_tick0_publish > STARTUP_REPUBLISH_S:
                 self._last_tick0_publish = now
                 self._publish_state()
-            if self.config.mode == "realtime" and self._last_tick0_publish:
+            if self.config.mode == "realtime" and self._last_tick0_publish and not self._warming_up:
                 # Realtime does not wait for a command: the watchdog protects the start.
                 self._begin_running()
             return
-        if self.phase == "running" and self.realtime_stats is not None:
+        if self.phase == "running" and self.realtime_stats is not None and not self._warming_up:
             self._warn_if_behind(now)
-        if self.phase != "running" or self.config.mode != "lockstep":
+        if self.phase != "running" or (self.config.mode != "lockstep" and not self._warming_up):
             return
         if self._pending_parameter_call is not None:
             if now - self._pending_since > PARAMETER_CALL_TIMEOUT_S:

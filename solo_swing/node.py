@@ -34,7 +34,8 @@ from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync, previous_window
 from solo_swing.adaptive import AdaptiveConfig
-from solo_swing.controller import SwingController, SwingControllerConfig
+from solo_swing.controller import SwingController, SwingControllerConfig, foot_positions_world
+from solo_swing.touchdown import EarlyTouchdown, SwingReferences, TouchdownConfig
 
 DEFAULT_DT = 0.002  # s, used for the first tick (no previous stamp yet) and after a gap
 MAX_ADAPT_DT = 0.01  # s: a longer gap between two ticks counts as one DEFAULT_DT
@@ -81,6 +82,11 @@ class SwingNode(Node):
         if not self.get_parameter("adapt").value:
             base = replace(base, adapt_in_swing=False)
         self.controller = SwingController(base)
+        self.declare_parameter("early_touchdown", True)
+        touchdown = declare_config(self, TouchdownConfig, prefix="touchdown.")
+        self.touchdown = (
+            EarlyTouchdown(touchdown) if self.get_parameter("early_touchdown").value else None
+        )
         self._sync = StampSync(
             ("joints",),
             previous=("estimate", "plan"),
@@ -128,7 +134,15 @@ class SwingNode(Node):
         torques = np.zeros(mask.size)
         if swing.any():
             R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
+            references = SwingReferences(
+                plan.foot_position_ref, plan.foot_velocity_ref, plan.foot_acceleration_ref
+            )
             try:
+                if self.touchdown is not None:
+                    feet = foot_positions_world(joints.position, estimate.position, R)
+                    references = self.touchdown.update(
+                        swing, plan.swing_progress, feet, plan.foothold, references
+                    )
                 command = self.controller.step(
                     dt,
                     joints.position,
@@ -138,9 +152,7 @@ class SwingNode(Node):
                     R @ estimate.linear_velocity_body,
                     R @ estimate.angular_velocity_body,
                     swing,
-                    plan.foot_position_ref,
-                    plan.foot_velocity_ref,
-                    plan.foot_acceleration_ref,
+                    *references,
                 )
                 torques = command.torques
             except ValueError as exc:

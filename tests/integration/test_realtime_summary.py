@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+from solo_sim_bridge.config import BridgeConfig
 from solo_sim_bridge.launch import REALTIME_CONTROL_PERIOD_S
 
 
@@ -25,8 +26,10 @@ def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_
     assert proc.returncode == 0, proc.stdout + proc.stderr
     result = json.loads(summary.read_text())
     realtime = result["bridge"]["realtime"]
-    # 4 s at the realtime default period, the start-up tick aside
-    assert realtime["steps"] >= 0.95 * 4.0 / REALTIME_CONTROL_PERIOD_S
+    # 4 s at the realtime default period, less the warm-up stepped in lockstep
+    paced = 4.0 - BridgeConfig().realtime_warmup
+    assert 0.95 * paced / REALTIME_CONTROL_PERIOD_S <= realtime["steps"]
+    assert realtime["steps"] <= 1.01 * paced / REALTIME_CONTROL_PERIOD_S
     assert 0 <= realtime["deadline_misses"] <= realtime["steps"]
     assert sum(realtime["command_age_ticks"].values()) == realtime["steps"]
     latency = realtime["command_latency_ms"]

@@ -97,3 +97,13 @@ def test_frozen() -> None:
 def test_command_delay_ticks_must_be_a_small_integer(delay: object) -> None:
     with pytest.raises(ValueError, match="command_delay_ticks"):
         BridgeConfig(command_delay_ticks=delay)
+
+
+@pytest.mark.parametrize("warmup", [-0.1, 11.0, True, "0.5", float("nan")])
+def test_realtime_warmup_must_be_a_short_duration(warmup: object) -> None:
+    with pytest.raises(ValueError, match="realtime_warmup"):
+        BridgeConfig(realtime_warmup=warmup)
+
+
+def test_realtime_warmup_may_be_off() -> None:
+    assert BridgeConfig(realtime_warmup=0.0).realtime_warmup == 0.0
