@@ -139,7 +139,11 @@ class SwingNode(Node):
             )
             try:
                 if self.touchdown is not None:
-                    feet = foot_positions_world(joints.position, estimate.position, R)
+                    feet = (
+                        foot_positions_world(joints.position, estimate.position, R)
+                        if self.touchdown.wants_feet(swing, plan.swing_progress)
+                        else None
+                    )
                     references = self.touchdown.update(
                         swing, plan.swing_progress, feet, plan.foothold, references
                     )

@@ -68,19 +68,31 @@ class EarlyTouchdown:
     def reset(self) -> None:
         self._held = [None] * len(LEGS)
 
+    def wants_feet(self, in_swing: np.ndarray, swing_progress: np.ndarray) -> bool:
+        """Whether :meth:`update` needs the measured feet this tick: some leg is late in its
+        swing and not held yet (the node skips the forward kinematics otherwise)."""
+        min_progress = self.config.min_progress
+        return any(
+            swinging and progress >= min_progress and held is None
+            for swinging, progress, held in zip(
+                in_swing.tolist(), swing_progress.tolist(), self._held, strict=True
+            )
+        )
+
     def update(
         self,
         in_swing: np.ndarray,
         swing_progress: np.ndarray,
-        foot_world: np.ndarray,
+        foot_world: np.ndarray | None,
         foothold: np.ndarray,
         references: SwingReferences,
     ) -> SwingReferences:
         """The references to track this tick: the plan's, except for the legs held down.
 
         in_swing: (4,) bool. swing_progress: (4,) 0..1. foot_world: (4, 3) measured foot ball
-        centres (estimated base pose and joint angles), m. foothold: (4, 3) planned landing
-        points, m. references: the plan's swing references.
+        centres (estimated base pose and joint angles), m; may be None when
+        :meth:`wants_feet` is False. foothold: (4, 3) planned landing points, m. references:
+        the plan's swing references.
         """
         cfg = self.config
         position, velocity, acceleration = references
@@ -90,9 +102,9 @@ class EarlyTouchdown:
                 self._held[leg] = None  # touched down as planned (or never swung)
                 continue
             if self._held[leg] is None:
-                late = swing_progress[leg] >= cfg.min_progress
-                down = foot_world[leg, 2] <= foothold[leg, 2] + cfg.height_margin
-                if not (late and down):
+                if swing_progress[leg] < cfg.min_progress or foot_world is None:
+                    continue
+                if foot_world[leg, 2] > foothold[leg, 2] + cfg.height_margin:
                     continue
                 held = foot_world[leg].copy()
                 held[2] = foothold[leg, 2] - cfg.press_depth

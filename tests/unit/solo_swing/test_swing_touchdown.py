@@ -65,3 +65,17 @@ def test_without_early_landings_the_references_pass_through_untouched():
 def test_config_rejects_bad_values_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         TouchdownConfig(**{field: value})
+
+
+def test_the_feet_are_wanted_only_for_legs_late_in_their_swing_and_not_yet_down():
+    touchdown = EarlyTouchdown()
+    swing = np.array([True, True, False, False])
+    assert not touchdown.wants_feet(swing, np.array([0.2, 0.4, 0.9, 0.9]))
+    assert touchdown.wants_feet(swing, np.array([0.2, 0.6, 0.9, 0.9]))
+    touchdown.update(swing, np.array([0.2, 0.6, 0.0, 0.0]), FOOTHOLD, FOOTHOLD, _references())
+    assert touchdown.landed.tolist() == [False, True, False, False]
+    assert not touchdown.wants_feet(swing, np.array([0.2, 0.7, 0.9, 0.9]))  # FR is held
+    # Without the feet, a held leg stays held and the others follow the plan.
+    out = touchdown.update(swing, np.array([0.3, 0.8, 0.0, 0.0]), None, FOOTHOLD, _references())
+    assert touchdown.landed.tolist() == [False, True, False, False]
+    np.testing.assert_array_equal(out.position[0], _references().position[0])
