@@ -64,6 +64,7 @@ from solo_msgs_py.sync import StampSync, drop_oldest, previous_window
 CONTROLLERS = ("stand", "mpc")
 PART_MEMORY = 64  # ticks of computed stance parts / received swing torques kept
 MAX_SWING_AGE_NS = 10_000_000  # realtime only: swing torques this much older may be merged
+LOCKSTEP_TIME_LIMIT_S = 10.0  # s, OSQP time limit in lockstep: off in practice (max_iter bounds it)
 
 
 @dataclass(frozen=True)
@@ -105,13 +106,20 @@ class StanceNode(Node):
         self.standing = StandingController(
             declare_config(self, StandingConfig, defaults=standing, prefix="standing.")
         )
+        # OSQP's wall-clock time limit makes a solve's result depend on the machine's load. In
+        # lockstep a slow solve only costs wall time, so there the limit is off by default and
+        # two runs stay identical (on a VM at a quarter of its speed, 5 ms cut solves short and
+        # the determinism test failed); in realtime it keeps MpcConfig's 5 ms.
+        time_limit = MpcConfig().time_limit_s if self._latest_inputs_only else LOCKSTEP_TIME_LIMIT_S
         self.stance = StanceController(
             declare_config(self, StanceControllerConfig, prefix="stance."),
-            declare_config(self, MpcConfig, prefix="mpc."),
+            declare_config(
+                self, MpcConfig, defaults=MpcConfig(time_limit_s=time_limit), prefix="mpc."
+            ),
             declare_config(
                 self,
                 MpcConfig,
-                defaults=MpcConfig(state_weights=STAND_STATE_WEIGHTS),
+                defaults=MpcConfig(state_weights=STAND_STATE_WEIGHTS, time_limit_s=time_limit),
                 prefix="mpc_stand.",
             ),
         )

@@ -1,0 +1,33 @@
+"""The stance node's OSQP time limit: off in lockstep (results independent of the machine's
+load), MpcConfig's 5 ms in realtime, and a user's parameter wins."""
+
+from __future__ import annotations
+
+import pytest
+from rclpy.parameter import Parameter
+
+from solo_mpc.convex_mpc import MpcConfig
+from solo_mpc.node import LOCKSTEP_TIME_LIMIT_S, StanceNode
+from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
+
+
+@pytest.mark.parametrize(
+    ("overrides", "expected"),
+    [
+        ((), LOCKSTEP_TIME_LIMIT_S),
+        ((Parameter(LATEST_INPUTS_PARAMETER, value=True),), MpcConfig().time_limit_s),
+        ((Parameter("mpc.time_limit_s", value=0.004),), 0.004),
+    ],
+)
+def test_time_limit_by_mode(ros_context, overrides, expected):
+    node = StanceNode(
+        context=ros_context,
+        parameter_overrides=[Parameter("controller", value="mpc"), *overrides],
+    )
+    try:
+        assert node.stance.mpc_config.time_limit_s == expected
+        user_set = any(p.name == "mpc.time_limit_s" for p in overrides)
+        if not user_set:  # the standing MPC follows the same mode default
+            assert node.stance.stand_mpc.config.time_limit_s == expected
+    finally:
+        node.destroy_node()
