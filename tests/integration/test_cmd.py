@@ -459,10 +459,13 @@ def test_steps_with_sim_time_follow_the_clock(ros_context: Context, ros_spin_unt
     assert run.returncode == 0, run.stderr
     changes = receiver.changes()
     assert [c for _, c in changes] == [V(0.1, 0, 0), V(0.2, 0, 0), ZERO]
-    # 2 s and 3 s of sim time at 4x: 0.5 s and 0.75 s of wall time (wall timing would be 2 s).
+    # 2 s and 3 s of sim time at 4x: 0.5 s and 0.75 s of wall time (wall timing would be 2 s
+    # and 3 s). The first set point may reach us late (its first sends can precede the match:
+    # measured 0.35 s on a slow machine), which only shortens the first offset; the step from
+    # the second set point to the last (1 s of sim time) is what the clock alone decides.
     offsets = [t - changes[0][0] for t, _ in changes]
-    assert offsets[1] == pytest.approx(2.0 / FastClock.SPEED, abs=0.15), offsets
-    assert offsets[2] == pytest.approx(3.0 / FastClock.SPEED, abs=0.2), offsets
+    assert offsets[1] <= 2.0 / FastClock.SPEED + 0.15, offsets
+    assert offsets[2] - offsets[1] == pytest.approx(1.0 / FastClock.SPEED, abs=0.1), offsets
 
 
 def test_sim_time_without_clock_exits_1(ros_context: Context) -> None:
