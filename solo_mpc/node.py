@@ -41,7 +41,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 
-from solo_mpc.controller import StanceController, StanceControllerConfig
+from solo_mpc.controller import StanceController, StanceControllerConfig, StanceUpdate
 from solo_mpc.convex_mpc import STAND_STATE_WEIGHTS, MpcConfig
 from solo_mpc.standing import StandingConfig, StandingController
 from solo_msgs_py import convert, topics
@@ -75,7 +75,7 @@ class _StancePart:
     estimate: convert.OdometryArrays
     plan: GaitPlanData
     stance_tau: np.ndarray  # (12,) Nm, valid on the stance legs' joints
-    update: object  # the StanceController update (forces, MPC status)
+    update: StanceUpdate  # the held forces and the MPC result
     solve_time_ms: float
 
 

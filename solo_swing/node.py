@@ -163,6 +163,10 @@ class SwingNode(Node):
                 # No swing torques this tick: the stance node holds those joints (standing PD).
                 self.get_logger().warning(f"swing control failed: {exc}", throttle_duration_sec=1.0)
                 mask[:] = False
+        elif self.touchdown is not None:
+            # No leg in swing (a stand, or between the swings of a slow walk): every hold ends
+            # here, or a leg held at its last landing would stay held through its next swing.
+            self.touchdown.reset()
         self._last_output = convert.partial_torques_to_msg(stamp_ns, torques, mask)
         self._pub.publish(self._last_output)
 

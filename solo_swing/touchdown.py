@@ -58,7 +58,7 @@ class EarlyTouchdown:
     def __init__(self, config: TouchdownConfig | None = None) -> None:
         self.config = config if config is not None else TouchdownConfig()
         self._held: list[np.ndarray | None] = [None] * len(LEGS)  # reference where it landed
-        self.early_landings = 0  # count since construction (for the node's diagnostics)
+        self.early_landings = 0  # early touchdowns since construction
 
     @property
     def landed(self) -> np.ndarray:
@@ -66,6 +66,7 @@ class EarlyTouchdown:
         return np.array([held is not None for held in self._held])
 
     def reset(self) -> None:
+        """Every hold ends (a tick with no leg in swing)."""
         self._held = [None] * len(LEGS)
 
     def wants_feet(self, in_swing: np.ndarray, swing_progress: np.ndarray) -> bool:

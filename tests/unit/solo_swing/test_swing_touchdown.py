@@ -79,3 +79,16 @@ def test_the_feet_are_wanted_only_for_legs_late_in_their_swing_and_not_yet_down(
     out = touchdown.update(swing, np.array([0.3, 0.8, 0.0, 0.0]), None, FOOTHOLD, _references())
     assert touchdown.landed.tolist() == [False, True, False, False]
     np.testing.assert_array_equal(out.position[0], _references().position[0])
+
+
+def test_after_a_reset_the_next_swing_follows_its_plan():
+    """The node resets on a tick with no leg in swing: a leg held at its last landing must not
+    stay held through its next swing."""
+    touchdown = EarlyTouchdown()
+    swing = np.array([True, False, False, False])
+    touchdown.update(swing, np.full(4, 0.9), FOOTHOLD, FOOTHOLD, _references())
+    assert touchdown.landed[0]
+    touchdown.reset()
+    assert not touchdown.landed.any()
+    lifting = touchdown.update(swing, np.full(4, 0.1), FOOTHOLD, FOOTHOLD, _references())
+    np.testing.assert_array_equal(lifting.position, _references().position)
