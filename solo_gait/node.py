@@ -364,7 +364,7 @@ def main(args: list[str] | None = None) -> None:
         node = GaitNode()
         executor = make_executor()
         executor.add_node(node)
-        spin_until(executor)
+        spin_until(executor, announce=node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -13,6 +13,9 @@ from collections.abc import Callable
 from typing import Any
 
 SPIN_TIMEOUT_S = 0.1  # s: longest idle wait before the loop re-checks its stop condition
+# Logged by spin_until(..., announce=node) once a node process is built and starts spinning; the
+# launcher's supervisor reads it in the node's log to time how long a restarted node has been up.
+SPINNING_MESSAGE = "up and spinning"
 
 
 def make_executor(context: Any = None) -> Any:
@@ -37,12 +40,17 @@ def freeze_startup_heap() -> None:
 
 
 def spin_until(
-    executor: Any, stop: Callable[[], bool] = lambda: False, context: Any = None
+    executor: Any,
+    stop: Callable[[], bool] = lambda: False,
+    context: Any = None,
+    announce: Any = None,
 ) -> None:
     """Spin until ``stop()`` is true or the context shuts down (Ctrl-C, SIGTERM), after
-    :func:`freeze_startup_heap`."""
+    :func:`freeze_startup_heap`. ``announce``, a node, logs ``SPINNING_MESSAGE`` first."""
     import rclpy
 
     freeze_startup_heap()
+    if announce is not None:
+        announce.get_logger().info(SPINNING_MESSAGE)
     while rclpy.ok(context=context) and not stop():
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)

@@ -39,6 +39,8 @@ import yaml
 from solo_msgs_py import topics
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
+from solo_msgs_py.spinning import SPINNING_MESSAGE
+from solo_sim_bridge.bag import absolute_topic
 from solo_sim_bridge.resources import SETTLE_S, ResourceMonitor
 from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 
@@ -68,6 +70,15 @@ LOCKSTEP_OBSERVER_NICENESS = 19
 DEAF_SIM_LAG_S = 1.0
 DEAF_GRACE_S = 3.0
 DEAF_CHECK_PERIOD_S = 0.5  # s wall: a recorder rewrites its status once per flush (0.1 s)
+# The same Fast DDS fault can leave a restarted *controller* without a match (seen once in CI: a
+# restarted estimator never heard or was never heard, and the robot stood for the rest of the
+# run). A restarted controller whose output topic nobody has heard MUTE_GRACE_S of wall time
+# after it logged SPINNING_MESSAGE, while the clock went on by more than MUTE_SIM_LAG_S, is
+# stopped and restarted like a dead one. Counting from "spinning", not from the start, keeps
+# the 2-5 s a restarted node takes to import on a loaded 2-core machine out of the grace;
+# discovery then takes about 0.5 s (fastdds_profile.xml).
+MUTE_GRACE_S = 3.0
+MUTE_SIM_LAG_S = 0.5
 POLL_S = 0.05  # s: executor spin granularity of the launcher
 EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -79,6 +90,8 @@ class NodeSpec:
     name: str
     module: str
     factory: Callable[..., Any]
+    output: topics.TopicSpec | None = None  # published every tick: shows the node is heard
+    inputs: tuple[topics.TopicSpec, ...] = ()  # while these flow, ``output`` must too
 
 
 def _bridge_factory(**kw: Any) -> Any:
@@ -113,10 +126,36 @@ def _swing_factory(**kw: Any) -> Any:
 
 RECORDER = NodeSpec(topics.RECORDER_NODE, "solo_sim_bridge.recorder", lambda **kw: None)
 BRIDGE = NodeSpec(topics.SIM_BRIDGE_NODE, "solo_sim_bridge.node", _bridge_factory)
-STANCE = NodeSpec(topics.STANCE_NODE, "solo_mpc.node", _stance_factory)
-ESTIMATOR = NodeSpec(topics.ESTIMATOR_NODE, "solo_estimator.node", _estimator_factory)
-GAIT = NodeSpec(topics.GAIT_NODE, "solo_gait.node", _gait_factory)
-SWING = NodeSpec(topics.SWING_NODE, "solo_swing.node", _swing_factory)
+# Inputs: what a node cannot answer a tick without (the stance node holds the robot standing on
+# the joints alone when the others are missing).
+STANCE = NodeSpec(
+    topics.STANCE_NODE,
+    "solo_mpc.node",
+    _stance_factory,
+    topics.JOINT_COMMANDS,
+    (topics.JOINT_STATES,),
+)
+ESTIMATOR = NodeSpec(
+    topics.ESTIMATOR_NODE,
+    "solo_estimator.node",
+    _estimator_factory,
+    topics.STATE_ESTIMATE,
+    (topics.JOINT_STATES, topics.IMU),
+)
+GAIT = NodeSpec(
+    topics.GAIT_NODE,
+    "solo_gait.node",
+    _gait_factory,
+    topics.GAIT_PLAN,
+    (topics.JOINT_STATES, topics.STATE_ESTIMATE),
+)
+SWING = NodeSpec(
+    topics.SWING_NODE,
+    "solo_swing.node",
+    _swing_factory,
+    topics.SWING_TORQUES,
+    (topics.JOINT_STATES, topics.STATE_ESTIMATE, topics.GAIT_PLAN),
+)
 
 GRAPHS: dict[str, tuple[NodeSpec, ...]] = {
     # The robot stands on the standing controller alone: the foundation graph.
@@ -223,6 +262,9 @@ class Child:
         self.incarnation = incarnation
         self.started_at = time.monotonic()
         self.monitor_ns_at_start: int | None = None  # the launcher's clock then (see Supervisor)
+        self.counts_at_start: dict[str, int] = {}  # heard on its output and inputs by then
+        self.heard = False  # its output was heard since it started (see Supervisor)
+        self.up_at: float | None = None  # time.monotonic() when its log said SPINNING_MESSAGE
         suffix = f".{incarnation}" if incarnation else ""
         self.log_path = log_dir / f"{spec.name}{suffix}.log"
         cmd = [sys.executable, "-m", spec.module, "--ros-args", "--params-file", str(params_file)]
@@ -247,6 +289,8 @@ class Child:
             for line in self.process.stdout:
                 log.write(line)
                 log.flush()
+                if self.up_at is None and SPINNING_MESSAGE in line:
+                    self.up_at = time.monotonic()
                 if "[ERROR]" in line or "Traceback" in line:
                     self.errors += 1
                     sys.stderr.write(f"[{self.spec.name}] {line}")
@@ -618,6 +662,7 @@ def _run_multi(
             )
             if args.record:
                 supervisor.stop_deaf_recorder()
+            supervisor.stop_mute_nodes()
             failure = supervisor.check()
             if failure:
                 status = f"error: {failure}"
@@ -773,7 +818,9 @@ class Supervisor:
     Like launch_ros ``respawn``: a dead node is restarted after a back-off that grows with each
     restart of that node, at most ``RESPAWN_LIMIT`` times. Meanwhile the sim bridge's watchdog
     damps the joints, as a hardware driver would. Every fault and recovery is listed in
-    ``faults`` for the run's summary.
+    ``faults`` for the run's summary. A process that is alive but not heard is stopped and
+    restarted the same way: a recorder that hears no clock (:meth:`stop_deaf_recorder`), a
+    restarted controller whose output nobody hears (:meth:`stop_mute_nodes`).
     """
 
     def __init__(
@@ -792,6 +839,8 @@ class Supervisor:
         self._restarts: dict[str, int] = {spec.name: 0 for spec in specs}
         self._deaf: dict[int, str] = {}  # pid -> why it was stopped
         self._next_deaf_check = 0.0  # s monotonic: status files change once per flush only
+        self._next_mute_check = 0.0
+        self._kill_at: dict[int, float] = {}  # pid -> when a stopped one gets SIGKILL
         self._pending: dict[str, tuple[float, NodeSpec]] = {}  # name -> (restart at, spec)
 
     def _start(self, spec: NodeSpec, incarnation: int) -> Child:
@@ -831,9 +880,69 @@ class Supervisor:
                 "(DDS never matched it with the sim bridge): restarted"
             )
             sys.stderr.write(f"solo-launch: recorder {reason}\n")
-            self._deaf[child.process.pid] = reason
-            with contextlib.suppress(ProcessLookupError):
-                child.process.send_signal(signal.SIGINT)
+            self._stop_unheard(child, reason)
+
+    def _stop_unheard(self, child: Child, reason: str) -> None:
+        """SIGINT (a recorder closes its file) and note why; SIGKILL in :meth:`check` if the
+        process is still there ``STOP_GRACE_S`` later."""
+        self._deaf[child.process.pid] = reason
+        self._kill_at[child.process.pid] = time.monotonic() + STOP_GRACE_S
+        with contextlib.suppress(ProcessLookupError):
+            child.process.send_signal(signal.SIGINT)
+
+    def _heard_counts(self) -> dict[str, int]:
+        """Messages per topic heard so far: the recorder processes' when one records (the
+        monitor then reads only the clock), else the monitor's own counts."""
+        if any(child.spec is RECORDER for child in (*self.children, *self.retired)):
+            return recorded_counts(self._log_dir)
+        return dict(getattr(self._recorder, "counts", {}))
+
+    def stop_mute_nodes(self) -> None:
+        """Stop (SIGINT) a restarted controller whose output nobody heard ``MUTE_GRACE_S``
+        after it was up (spinning), while its inputs flowed and the clock went on;
+        :meth:`check` then restarts it."""
+        monitor_ns = getattr(self._recorder, "latest_stamp_ns", None)
+        now = time.monotonic()
+        unheard = [
+            child
+            for child in self.children
+            if child.spec.output is not None
+            and child.incarnation > 0
+            and child.up_at is not None
+            and not child.heard
+        ]
+        if monitor_ns is None or not unheard or now < self._next_mute_check:
+            return
+        self._next_mute_check = now + DEAF_CHECK_PERIOD_S
+        counts = self._heard_counts()
+        for child in unheard:
+            assert child.spec.output is not None
+            watched = [absolute_topic(t.name) for t in (child.spec.output, *child.spec.inputs)]
+            if child.monitor_ns_at_start is None:  # first look since it was up
+                child.monitor_ns_at_start = monitor_ns
+                child.counts_at_start = {topic: counts.get(topic, 0) for topic in watched}
+                continue
+            grew = {topic: counts.get(topic, 0) > child.counts_at_start[topic] for topic in watched}
+            output = watched[0]
+            if grew[output]:
+                child.heard = True
+                continue
+            lag_s = (monitor_ns - child.monitor_ns_at_start) / 1e9
+            if (
+                child.poll() is not None
+                or child.process.pid in self._deaf
+                or now - child.up_at < MUTE_GRACE_S
+                or lag_s <= MUTE_SIM_LAG_S
+                or not all(grew[topic] for topic in watched[1:])  # waiting on another node
+            ):
+                continue
+            reason = (
+                f"nothing heard on {child.spec.output.name} {now - child.up_at:.1f} s after "
+                f"it was up again while its inputs flowed and the clock went on {lag_s:.1f} s "
+                "(DDS never matched it with the graph): restarted"
+            )
+            sys.stderr.write(f"solo-launch: node {child.spec.name} {reason}\n")
+            self._stop_unheard(child, reason)
 
     def _sim_time(self) -> float | None:
         stamp = getattr(self._recorder, "latest_stamp_ns", None)
@@ -845,7 +954,11 @@ class Supervisor:
         for child in list(self.children):
             code = child.poll()
             if code is None:
+                if now >= self._kill_at.get(child.process.pid, float("inf")):
+                    with contextlib.suppress(ProcessLookupError):
+                        child.process.kill()  # stopped as unheard, but ignored SIGINT
                 continue
+            self._kill_at.pop(child.process.pid, None)
             name = child.spec.name
             self.children.remove(child)
             self.retired.append(child)

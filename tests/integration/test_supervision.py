@@ -51,8 +51,17 @@ def _wait_for(predicate, timeout_s: float) -> bool:
 
 SCENARIOS = {
     "stand": "duration: 6.0\ngait: stand\n",
-    "trot": "duration: 8.0\ngait: trot\ncommands:\n  - {t: 0.0, vx: 0.0}\n  - {t: 0.3, vx: 0.3}\n",
+    # 9 s: room for a restarted node that DDS left unmatched to be restarted once more.
+    "trot": "duration: 9.0\ngait: trot\ncommands:\n  - {t: 0.0, vx: 0.0}\n  - {t: 0.3, vx: 0.3}\n",
 }
+
+
+def _log_tails(logs: Path, lines: int = 6) -> str:
+    """The last lines of every node log of a run, for a failure message."""
+    return "\n".join(
+        f"--- {log.name}\n" + "\n".join(log.read_text().splitlines()[-lines:])
+        for log in sorted(logs.glob("*.log"))
+    )
 
 
 @pytest.mark.parametrize(
@@ -111,7 +120,10 @@ def test_killed_node_is_restarted_and_the_robot_recovers(tmp_path, gait, module,
     if gait == "trot":
         x = np.array([m.pose.pose.position.x for m in truth])
         speed = (x[-1] - x[-1000]) / (999 * 0.002)  # the last 2 s of sim, ticks of 2 ms
-        assert speed > 0.2, f"walking at {speed:.3f} m/s after the recovery, commanded 0.3"
+        assert speed > 0.2, (
+            f"walking at {speed:.3f} m/s after the recovery, commanded 0.3; faults {faults}\n"
+            + _log_tails(logs)
+        )
 
 
 def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path):
