@@ -72,11 +72,12 @@ DEAF_GRACE_S = 3.0
 DEAF_CHECK_PERIOD_S = 0.5  # s wall: a recorder rewrites its status once per flush (0.1 s)
 # The same Fast DDS fault can leave a restarted *controller* without a match (most likely what
 # CI saw once: after an estimator restart the gait never resumed, and the robot stood for the
-# rest of the run; 20 kills here did not reproduce it). A restarted controller whose output topic nobody has heard MUTE_GRACE_S of wall time
-# after it logged SPINNING_MESSAGE, while the clock went on by more than MUTE_SIM_LAG_S, is
-# stopped and restarted like a dead one. Counting from "spinning", not from the start, keeps
-# the 2-5 s a restarted node takes to import on a loaded 2-core machine out of the grace;
-# discovery then takes about 0.5 s (fastdds_profile.xml).
+# rest of the run; 20 kills here did not reproduce it). A restarted controller whose output
+# topic nobody has heard MUTE_GRACE_S of wall time after it logged SPINNING_MESSAGE, while its
+# inputs flowed and the clock went on by more than MUTE_SIM_LAG_S, is stopped and restarted
+# like a dead one. Counting from "spinning", not from the start, keeps the 2-5 s a restarted
+# node takes to import on a loaded 2-core machine out of the grace; discovery then takes
+# about 0.5 s (fastdds_profile.xml).
 MUTE_GRACE_S = 3.0
 MUTE_SIM_LAG_S = 0.5
 POLL_S = 0.05  # s: executor spin granularity of the launcher
