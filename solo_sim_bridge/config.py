@@ -28,6 +28,10 @@ class BridgeConfig:
     friction: float = 1.0  # floor friction coefficient
     message_loss: float = 0.0  # test option: fraction of sensor and of command messages dropped
     command_delay_ticks: int = 0  # test option: apply each command this many ticks late
+    # test option: this fraction of the commands comes 1..late_command_max_ticks ticks later
+    # still (uniform, seeded); the motors apply the newest command that has come, as in realtime
+    late_command_fraction: float = 0.0
+    late_command_max_ticks: int = 4
     fall_height: float = 0.05  # m: a base below this counts as a fall (damped sitting: ~0.067)
     fall_tilt: float = 1.0  # rad: a base tilted more than this counts as a fall
     # realtime: the first this many s of sim time are stepped in lockstep (each tick waits for
@@ -74,9 +78,13 @@ class BridgeConfig:
                 f"control_period ({self.control_period}) must be a whole multiple of "
                 f"physics_dt ({self.physics_dt})"
             )
-        delay = self.command_delay_ticks
-        if isinstance(delay, bool) or not isinstance(delay, int) or not 0 <= delay <= 50:
-            raise ValueError(f"command_delay_ticks must be an integer in [0, 50], got {delay!r}")
+        for name, low in (("command_delay_ticks", 0), ("late_command_max_ticks", 1)):
+            ticks = getattr(self, name)
+            if isinstance(ticks, bool) or not isinstance(ticks, int) or not low <= ticks <= 50:
+                raise ValueError(f"{name} must be an integer in [{low}, 50], got {ticks!r}")
+        late = self.late_command_fraction
+        if isinstance(late, bool) or not (isinstance(late, (int, float)) and 0.0 <= late <= 1.0):
+            raise ValueError(f"late_command_fraction must be a fraction in [0, 1], got {late!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"seed must be >= 0 and an integer, got {self.seed!r}")
         for name in ("scenario_path", "summary_path", "expected_nodes"):

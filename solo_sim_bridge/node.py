@@ -29,6 +29,12 @@ Delayed transport (a test option, ``command_delay_ticks``): each accepted comman
 motors that many ticks late, deterministically, to measure how much latency the controllers
 tolerate without the noise of a realtime run.
 
+Late commands (a test option, ``late_command_fraction``): that fraction of the commands comes
+a further 1 to ``late_command_max_ticks`` ticks late (uniform, seeded), and the motors apply the
+newest command that has come; one overtaken by a newer one is never applied. That is how
+realtime transport delivers (the soak measured 60 % of the commands in time, 26 % one tick
+late, 13 % two to four), reproduced in lockstep so a fall can be replayed.
+
 Lossy transport (a test option, ``message_loss``): that fraction of ticks publishes no
 ``joint_states``/``imu`` (the controllers never see the tick), and independently that fraction of
 received ``joint_commands`` is thrown away (the motors hold the last command). The draws come
@@ -76,6 +82,7 @@ STARTUP_REPUBLISH_S = 0.5  # s wall: re-send tick 0 while no controller has answ
 GRAPH_SETTLE_S = 1.0
 SUPERVISION_PERIOD_S = 0.01  # s wall: how often timeouts are checked
 PARAMETER_CALL_TIMEOUT_S = 2.0  # s wall: longest wait for the gait node to accept a change
+LATE_SEED_OFFSET = 104729  # the late-command generator's: seed + this
 LOSS_SEED_OFFSET = 7919  # the loss generator's seed is seed + this (independent of sensor noise)
 LOG_THROTTLE_S = 1.0  # s: repeated rejections are logged at most this often
 BEHIND_WINDOW_S = 1.0  # s wall: realtime deadline misses are judged per window this long
@@ -145,7 +152,11 @@ class SimBridgeNode(Node):
         self.phase = "startup"  # startup -> running -> done
         self.done = False
         self._torques = np.zeros(12)  # last valid command, Nm
-        self._delayed: deque[np.ndarray] = deque(maxlen=cfg.command_delay_ticks + 1)
+        # Delayed transport (test options): commands on their way as
+        # (index of the accept they reach the motors at, index accepted at, torques).
+        self._in_transit: deque[tuple[int, int, np.ndarray]] = deque()
+        self._accepts = 0
+        self._late_rng = np.random.default_rng(cfg.seed + LATE_SEED_OFFSET)
         self._last_valid_tick: int | None = None
         self._watchdog_active = False
         self._awaiting_since = time.monotonic()
@@ -325,17 +336,33 @@ class SimBridgeNode(Node):
 
     def _accept(self, torques: np.ndarray) -> None:
         self._missed_tick = False
-        if self.config.command_delay_ticks:
-            # Test option: the motors get the command of ``command_delay_ticks`` ticks ago (the
-            # oldest kept until that many came in), as a slow transport would deliver it.
-            self._delayed.append(torques)
-            torques = self._delayed[0]
+        if self.config.command_delay_ticks or self.config.late_command_fraction > 0.0:
+            torques = self._through_slow_transport(torques)
         self._torques = torques
         self._last_valid_tick = self.tick
         self.stats["commands_accepted"] += 1
         if self._watchdog_active:
             self._watchdog_active = False
             self.get_logger().info(f"valid commands again at t = {self.sim_time:.3f} s")
+
+    def _through_slow_transport(self, torques: np.ndarray) -> np.ndarray:
+        """Test options: what reaches the motors at this accept when each command takes
+        ``command_delay_ticks`` (+ 1..``late_command_max_ticks`` for a ``late_command_fraction``
+        of them) accepts to arrive: the newest arrived; before the first one, the oldest sent."""
+        cfg, index = self.config, self._accepts
+        self._accepts += 1
+        delay = cfg.command_delay_ticks
+        if cfg.late_command_fraction > 0.0 and self._late_rng.random() < cfg.late_command_fraction:
+            delay += int(self._late_rng.integers(1, cfg.late_command_max_ticks + 1))
+        self._in_transit.append((index + delay, index, torques))
+        arrived = [sent for at, sent, _ in self._in_transit if at <= index]
+        if not arrived:
+            return self._torques if self._last_valid_tick is not None else self._in_transit[0][2]
+        newest = max(arrived)
+        applied = next(t for _, sent, t in self._in_transit if sent == newest)
+        # Older ones still on their way are overtaken: dropped, like a stale realtime command.
+        self._in_transit = deque(c for c in self._in_transit if c[1] > newest)
+        return applied
 
     # ------------------------------------------------------------------ stepping
     def _begin_running(self) -> None:

@@ -48,3 +48,35 @@ def test_commands_reach_the_motors_delay_ticks_late(tmp_path, free_domain_id, de
     # and not any other lag: the standing torques change a little every tick
     other = delay + 1
     assert max(np.abs(applied[k + 1] - commanded[k - other]).max() for k in ticks) > 0.0
+
+
+def test_late_commands_arrive_up_to_max_ticks_late_and_never_out_of_order(tmp_path, free_domain_id):
+    """``late_command_fraction``: the motors get the newest command that has come; a late one
+    never overrides a newer one that came before it."""
+    scenario, params, bag = tmp_path / "s.yaml", tmp_path / "p.yaml", tmp_path / "run.mcap"
+    scenario.write_text("duration: 0.6\ngait: stand\n")
+    params.write_text(
+        "sim_bridge: {ros__parameters: {late_command_fraction: 0.5, late_command_max_ticks: 3}}\n"
+    )
+    proc = subprocess.run(
+        [
+            sys.executable, "-m", "solo_sim_bridge.launch", "--scenario", str(scenario),
+            "--graph", "stand", "--single-process", "--params", str(params), "--record", str(bag),
+            "--domain-id", str(free_domain_id), "--log-dir", str(tmp_path / "logs"),
+        ],
+        capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    applied = _efforts(bag, "/joint_states")
+    commanded = _efforts(bag, "/joint_commands")
+    ticks = range(20, 250)
+    lags = []
+    for k in ticks:
+        matches = [lag for lag in range(0, 8) if np.array_equal(applied[k + 1], commanded[k - lag])]
+        assert len(matches) == 1, f"tick {k}: applied torque matches lags {matches}"
+        lags.append(matches[0])
+    assert max(lags) <= 3  # command k - 3 has come by tick k at the latest
+    sources = [k - lag for k, lag in zip(ticks, lags, strict=True)]
+    assert all(b >= a for a, b in zip(sources, sources[1:], strict=False)), "out of order"
+    on_time = lags.count(0) / len(lags)
+    assert 0.3 < on_time < 0.7, f"{on_time:.0%} on time, half expected"

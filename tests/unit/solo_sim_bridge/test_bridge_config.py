@@ -107,3 +107,28 @@ def test_realtime_warmup_must_be_a_short_duration(warmup: object) -> None:
 
 def test_realtime_warmup_may_be_off() -> None:
     assert BridgeConfig(realtime_warmup=0.0).realtime_warmup == 0.0
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("late_command_fraction", -0.1),
+        ("late_command_fraction", 1.5),
+        ("late_command_fraction", float("nan")),
+        ("late_command_fraction", True),
+        ("late_command_fraction", "0.2"),
+        ("late_command_max_ticks", 0),
+        ("late_command_max_ticks", 51),
+        ("late_command_max_ticks", 2.0),
+        ("late_command_max_ticks", False),
+    ],
+)
+def test_late_command_options_are_validated_by_name(field: str, value: object) -> None:
+    with pytest.raises(ValueError, match=field):
+        BridgeConfig(**{field: value})
+
+
+def test_late_command_defaults_are_off() -> None:
+    config = BridgeConfig(late_command_fraction=1.0, late_command_max_ticks=50)
+    assert (config.late_command_fraction, config.late_command_max_ticks) == (1.0, 50)
+    assert BridgeConfig().late_command_fraction == 0.0
