@@ -27,6 +27,18 @@ velocity and height measurement noise (so a moving or lifted foot says nothing a
 The relative-position measurement keeps its nominal noise, as in the Cheetah filter: it is what
 re-anchors the foot state at touchdown.
 
+Outlier gate (not in the Cheetah filter; the standard chi-square innovation test): a trusted
+foot whose velocity and height measurements lie further from the prediction than
+``velocity_gate`` (a squared Mahalanobis distance over its 4 rows, against S = H P Hᵀ + R) is
+treated as untrusted for that update, its state variance included. A foot that slips, or one
+the schedule calls stance while it is still swinging in (a late touchdown under late
+commands), otherwise pulls the base velocity by metres per second for a few ticks (measured
+in realtime trots: foot velocity innovations of 2–10 m/s at the tick the trust ramp reached
+1, estimate spikes of 1–3 m/s, which the MPC answered at the torque limit). A foot rejected
+for longer than ``gate_blackout_s`` is taken as it is until it agrees again: then it is the
+prediction that is off (an unmodelled push), and the legs are what brings it back.
+``gated_velocity_measurements`` counts the rejected updates.
+
 Unlike the Cheetah code, B integrates the position with ½ dt², noise parameters are continuous
 densities scaled by dt, and no ad-hoc shrinking of the x-y covariance is done (x, y are
 unobservable and their variance grows as a random walk, as it should for odometry).
@@ -107,6 +119,11 @@ class BaseKalmanFilterConfig:
       gyro noise, stance-foot rolling).
     - ``foot_height_noise``: m, std of "a stance foot is on the floor" (floor flatness).
     - ``untrusted_inflation``: covariance factor 1 + (1 − trust) · this, dimensionless.
+    - ``velocity_gate``: squared Mahalanobis distance (4 degrees of freedom: velocity and
+      height) beyond which a trusted foot's measurements are treated as untrusted for that
+      update; the default 18.47 is the chi-square 99.9 % quantile; ``inf`` turns the gate off.
+    - ``gate_blackout_s``: s, longest the gate rejects one foot in a row; then its
+      measurements are taken as they are until they agree again (the prediction is off).
     - ``initial_height``: m, base height used by ``BaseKalmanFilter()`` before any reset.
     - ``foot_radius``: m, foot ball radius (ball centre above the contact point).
     - ``ground_height``: m, floor height in the odom frame.
@@ -121,6 +138,8 @@ class BaseKalmanFilterConfig:
     foot_velocity_noise: float = 0.05
     foot_height_noise: float = 0.003
     untrusted_inflation: float = 1e6
+    velocity_gate: float = 18.47
+    gate_blackout_s: float = 0.05
     initial_height: float = STANDING_BASE_HEIGHT
     foot_radius: float = FOOT_RADIUS
     ground_height: float = 0.0
@@ -139,6 +158,7 @@ class BaseKalmanFilterConfig:
                 "foot_velocity_noise",
                 "foot_height_noise",
                 "untrusted_inflation",
+                "gate_blackout_s",
                 "initial_height",
                 "initial_position_std",
                 "initial_velocity_std",
@@ -147,6 +167,9 @@ class BaseKalmanFilterConfig:
             nonneg=("foot_radius",),
         )
         as_finite_float(self.ground_height, "ground_height")
+        gate = self.velocity_gate
+        if isinstance(gate, bool) or not isinstance(gate, (int, float)) or not gate > 0.0:
+            raise ValueError(f"velocity_gate must be > 0 (inf: no gate), got {gate!r}")
 
 
 class BaseKalmanFilter:
@@ -189,6 +212,8 @@ class BaseKalmanFilter:
                 np.full(N_FEET, cfg.foot_height_noise**2),
             ]
         )
+        self.gated_velocity_measurements = 0  # trusted feet's velocities the gate rejected
+        self._rejected_s = [0.0] * N_FEET  # s each foot's measurements have been rejected
         # Until reset() is called: standing at the origin, feet straight under the base.
         self.reset(
             np.array([0.0, 0.0, self.config.initial_height]),
@@ -316,6 +341,10 @@ class BaseKalmanFilter:
             np.negative(vel, out=self._z_vel)
         np.matmul(r, rot.T, out=self._z_rel_pos)
 
+        if cfg.velocity_gate < np.inf:
+            # First: a foot the gate rejects is untrusted in every respect below, its state
+            # variance included (anchored, its sliding would drag the base through p_f - p).
+            self._gate_velocities(inflation)
         # A foot that is not (yet, still) firmly in stance may move: grow its state variance.
         # Done here rather than in predict() because the trust arrives with the measurement;
         # F is the identity on the feet, so adding it after the prediction is the same. The
@@ -328,6 +357,33 @@ class BaseKalmanFilter:
         # those in place, inflation of the row's foot times the row's nominal variance.
         self._R.flat[_INFLATED_DIAGONAL] = np.array(inflation)[_FOOT_OF_ROW] * self._nominal_var
         self._kf.update(self._z, R=self._R, H=self._H)
+
+    def _gate_velocities(self, inflation: list[float]) -> None:
+        """Chi-square test of each trusted foot's velocity and height innovation (see the
+        module docstring); a rejected foot gets the untrusted inflation in ``inflation``."""
+        cfg = self.config
+        x, P = self._kf.x[:, 0], self._kf.P
+        velocity_innovations = None
+        vel_var, height_var = cfg.foot_velocity_noise**2, cfg.foot_height_noise**2
+        for i, f in enumerate(inflation):
+            if f >= 2.0:  # not trusted (trust below 1 - 1/k): nothing to judge
+                self._rejected_s[i] = 0.0
+                continue
+            if velocity_innovations is None:
+                velocity_innovations = self._z_vel - x[_V]  # (4, 3): the rows measure v
+            height_state = _foot(i).start + 2
+            rows = [3, 4, 5, height_state]
+            s = P[np.ix_(rows, rows)] + np.diag([vel_var] * 3 + [height_var]) * f
+            y = np.append(velocity_innovations[i], self._z[_HEIGHT_ROW + i, 0] - x[height_state])
+            if float(y @ np.linalg.solve(s, y)) <= cfg.velocity_gate:
+                self._rejected_s[i] = 0.0
+                continue
+            # Rejected for longer than gate_blackout_s: then it is the estimate that is off (an
+            # unmodelled push), and the foot is taken as it is until it agrees again.
+            if self._rejected_s[i] < cfg.gate_blackout_s - 1e-9:
+                inflation[i] = 1.0 + cfg.untrusted_inflation
+                self.gated_velocity_measurements += 1
+            self._rejected_s[i] += self._last_dt
 
     @property
     def state(self) -> np.ndarray:

@@ -109,3 +109,72 @@ def test_predict_and_reset_reject_bad_input():
         kf.predict(DT, [0.0, np.inf, 0.0])
     with pytest.raises(ValueError, match="foot_positions_world"):
         kf.reset(BASE, np.zeros((4, 2)))
+
+
+# ---------------------------------------------------------------- outlier gate
+TROT_PAIR = np.array([1.0, 0.0, 0.0, 1.0])  # FL and HR in stance
+
+
+def _stand_still(kf, ticks, foot_vel=None, trust=TROT_PAIR, accel=STILL):
+    """``ticks`` updates of a base at rest, the stance feet measuring ``foot_vel`` (4, 3)."""
+    for _ in range(ticks):
+        kf.predict(DT, accel)
+        kf.update(
+            np.eye(3),
+            relative_feet(),
+            np.zeros((4, 3)) if foot_vel is None else foot_vel,
+            np.zeros(3),
+            trust,
+        )
+
+
+def test_gate_keeps_a_touchdown_slam_out_of_the_velocity():
+    """Both stance feet of a trot pair measure 2-3 m/s for 5 ms (feet the schedule calls
+    stance, still swinging in): the gated filter keeps the base at rest, the ungated one jumps."""
+    slam = np.zeros((4, 3))
+    slam[0], slam[3] = [2.0, 1.0, 2.0], [-2.5, 0.5, 1.0]  # foot velocity relative to the base
+    peaks = {}
+    for gate in (np.inf, BaseKalmanFilterConfig().velocity_gate):
+        kf = BaseKalmanFilter(BaseKalmanFilterConfig(velocity_gate=gate))
+        kf.reset(BASE, standing_feet_world())
+        _stand_still(kf, 200)
+        _stand_still(kf, 5, slam)
+        peaks[gate] = np.abs(kf.velocity).max()
+        if gate < np.inf:
+            assert kf.gated_velocity_measurements == 10  # 2 feet x 5 updates
+    assert peaks[np.inf] > 0.5
+    assert peaks[BaseKalmanFilterConfig().velocity_gate] < 0.01
+
+
+def test_gate_gives_way_when_the_legs_keep_disagreeing():
+    """The estimate is off (a push the IMU model missed): after ``gate_blackout_s`` the legs
+    are believed again and the velocity converges to what they say."""
+    config = BaseKalmanFilterConfig()
+    kf = BaseKalmanFilter(config)
+    kf.reset(BASE, standing_feet_world())
+    _stand_still(kf, 200)
+    moving = np.tile([-0.5, 0.0, 0.0], (4, 1))  # feet sliding back: the base moves at +0.5
+    blackout_ticks = int(round(config.gate_blackout_s / DT))
+    _stand_still(kf, blackout_ticks - 2, moving)
+    assert np.abs(kf.velocity).max() < 0.01  # still rejected
+    _stand_still(kf, 100, moving)
+    np.testing.assert_allclose(kf.velocity, [0.5, 0.0, 0.0], atol=0.02)
+
+
+def test_gate_leaves_agreeing_measurements_alone():
+    kf = BaseKalmanFilter()
+    kf.reset(BASE, standing_feet_world())
+    _stand_still(kf, 300, trust=np.ones(4))
+    assert kf.gated_velocity_measurements == 0
+
+
+@pytest.mark.parametrize("gate", [0.0, -1.0, float("nan"), True, "16"])
+def test_gate_config_is_validated(gate):
+    with pytest.raises(ValueError, match="velocity_gate"):
+        BaseKalmanFilterConfig(velocity_gate=gate)
+
+
+def test_gate_can_be_turned_off_and_its_blackout_must_be_positive():
+    assert BaseKalmanFilterConfig(velocity_gate=np.inf).velocity_gate == np.inf
+    with pytest.raises(ValueError, match="gate_blackout_s"):
+        BaseKalmanFilterConfig(gate_blackout_s=0.0)

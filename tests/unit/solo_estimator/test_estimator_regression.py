@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from solo_estimator.base_kf import BaseKalmanFilterConfig
 from solo_estimator.estimator import (
     SensorRejected,
     StateEstimator,
@@ -40,10 +41,15 @@ NOISE = {"q": 1e-4, "dq": 5e-3, "gyro": 2e-3, "accel": 5e-2}  # rad, rad/s, rad/
 # The lifted-foot check came after the reference: its synthetic joint motion lifts "stance"
 # feet by more than the check allows, so the check is off here (it has tests of its own).
 NO_LIFT_CHECK = 10.0  # m
+# So did the outlier gate: the synthetic "stance" feet move against the IMU (the joints are
+# sinusoids, not a walking robot), which the gate rightly rejects. Off here; tests of its own
+# in test_base_kf.py.
+NO_GATE = BaseKalmanFilterConfig(velocity_gate=np.inf)
 CONFIGS = {
-    "default": StateEstimatorConfig(lifted_foot_height=NO_LIFT_CHECK),
+    "default": StateEstimatorConfig(lifted_foot_height=NO_LIFT_CHECK, base=NO_GATE),
     "joint_filter": StateEstimatorConfig(
         lifted_foot_height=NO_LIFT_CHECK,
+        base=NO_GATE,
         use_joint_filter=True,
         rolling_feet=False,
         orientation=OrientationFilterConfig(gyro_lowpass_cutoff_hz=20.0),
