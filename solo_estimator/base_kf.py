@@ -34,10 +34,11 @@ treated as untrusted for that update, its state variance included. A foot that s
 the schedule calls stance while it is still swinging in (a late touchdown under late
 commands), otherwise pulls the base velocity by metres per second for a few ticks (measured
 in realtime trots: foot velocity innovations of 2–10 m/s at the tick the trust ramp reached
-1, estimate spikes of 1–3 m/s, which the MPC answered at the torque limit). A foot rejected
-for longer than ``gate_blackout_s`` is taken as it is until it agrees again: then it is the
-prediction that is off (an unmodelled push), and the legs are what brings it back.
-``gated_velocity_measurements`` counts the rejected updates.
+1, estimate spikes of 1–3 m/s, which the MPC answered at the torque limit). Once the gate
+has rejected every trusted foot for ``gate_blackout_s`` of updates (summed until some foot
+agrees again, across stance phases) it stands aside until one does: then it is the prediction
+that is off (an unmodelled push, an impact the IMU sample aliased), and the legs are what
+brings it back. ``gated_velocity_measurements`` counts the rejected foot updates.
 
 Unlike the Cheetah code, B integrates the position with ½ dt², noise parameters are continuous
 densities scaled by dt, and no ad-hoc shrinking of the x-y covariance is done (x, y are
@@ -122,8 +123,8 @@ class BaseKalmanFilterConfig:
     - ``velocity_gate``: squared Mahalanobis distance (4 degrees of freedom: velocity and
       height) beyond which a trusted foot's measurements are treated as untrusted for that
       update; the default 18.47 is the chi-square 99.9 % quantile; ``inf`` turns the gate off.
-    - ``gate_blackout_s``: s, longest the gate rejects one foot in a row; then its
-      measurements are taken as they are until they agree again (the prediction is off).
+    - ``gate_blackout_s``: s of updates in which every trusted foot was rejected, after
+      which the measurements are taken as they are until one agrees (the prediction is off).
     - ``initial_height``: m, base height used by ``BaseKalmanFilter()`` before any reset.
     - ``foot_radius``: m, foot ball radius (ball centre above the contact point).
     - ``ground_height``: m, floor height in the odom frame.
@@ -213,7 +214,7 @@ class BaseKalmanFilter:
             ]
         )
         self.gated_velocity_measurements = 0  # trusted feet's velocities the gate rejected
-        self._rejected_s = [0.0] * N_FEET  # s each foot's measurements have been rejected
+        self._rejected_s = 0.0  # s of updates in which the gate rejected every trusted foot
         # Until reset() is called: standing at the origin, feet straight under the base.
         self.reset(
             np.array([0.0, 0.0, self.config.initial_height]),
@@ -362,28 +363,31 @@ class BaseKalmanFilter:
         """Chi-square test of each trusted foot's velocity and height innovation (see the
         module docstring); a rejected foot gets the untrusted inflation in ``inflation``."""
         cfg = self.config
+        trusted = [i for i, f in enumerate(inflation) if f < 2.0]  # trust above 1 - 1/k
+        if not trusted:
+            return
         x, P = self._kf.x[:, 0], self._kf.P
-        velocity_innovations = None
+        velocity_innovations = self._z_vel - x[_V]  # (4, 3): the velocity rows measure v
         vel_var, height_var = cfg.foot_velocity_noise**2, cfg.foot_height_noise**2
-        for i, f in enumerate(inflation):
-            if f >= 2.0:  # not trusted (trust below 1 - 1/k): nothing to judge
-                self._rejected_s[i] = 0.0
-                continue
-            if velocity_innovations is None:
-                velocity_innovations = self._z_vel - x[_V]  # (4, 3): the rows measure v
+        failed = []
+        for i in trusted:
             height_state = _foot(i).start + 2
             rows = [3, 4, 5, height_state]
-            s = P[np.ix_(rows, rows)] + np.diag([vel_var] * 3 + [height_var]) * f
+            s = P[np.ix_(rows, rows)] + np.diag([vel_var] * 3 + [height_var]) * inflation[i]
             y = np.append(velocity_innovations[i], self._z[_HEIGHT_ROW + i, 0] - x[height_state])
-            if float(y @ np.linalg.solve(s, y)) <= cfg.velocity_gate:
-                self._rejected_s[i] = 0.0
-                continue
-            # Rejected for longer than gate_blackout_s: then it is the estimate that is off (an
-            # unmodelled push), and the foot is taken as it is until it agrees again.
-            if self._rejected_s[i] < cfg.gate_blackout_s - 1e-9:
-                inflation[i] = 1.0 + cfg.untrusted_inflation
-                self.gated_velocity_measurements += 1
-            self._rejected_s[i] += self._last_dt
+            if float(y @ np.linalg.solve(s, y)) > cfg.velocity_gate:
+                failed.append(i)
+        if len(failed) < len(trusted):
+            self._rejected_s = 0.0  # a foot agrees with the prediction: it holds
+        else:
+            # No trusted foot agrees. Past gate_blackout_s of such updates (summed over the
+            # stance phases in between) it is the prediction that is off: believe the legs.
+            self._rejected_s += self._last_dt
+            if self._rejected_s > cfg.gate_blackout_s + 1e-9:
+                return
+        for i in failed:
+            inflation[i] = 1.0 + cfg.untrusted_inflation
+        self.gated_velocity_measurements += len(failed)
 
     @property
     def state(self) -> np.ndarray:

@@ -15,6 +15,8 @@ from solo_estimator.estimator import (
 )
 from solo_msgs_py.robot import STANDING_BASE_HEIGHT, STANDING_JOINT_POSITIONS
 
+NO_GATE = BaseKalmanFilterConfig(velocity_gate=np.inf)  # the outlier gate off
+
 NOISE = {"q": 1e-3, "dq": 0.05, "quat": 0.01, "gyro": 0.01, "accel": 0.1}  # per-sample std
 VELOCITY = np.array([0.3, 0.0, 0.0])  # m/s
 HALF = 500  # samples: the second half of a 1 s run, after convergence
@@ -118,24 +120,25 @@ def test_swing_foot_with_zero_trust_does_not_disturb_the_estimate():
 
 def test_swing_foot_with_full_trust_would_disturb_it():
     """Counter-check that the previous test can fail: trusting the swinging foot hurts (with
-    the lifted-foot check off, which would otherwise catch it when it is high)."""
+    the lifted-foot check and the outlier gate off, which would otherwise catch it)."""
     stream = make_stream(1.0, swing_foot=1, swing_amplitude=0.04, seed=5)
     stream.trust = np.ones_like(stream.trust)
-    est = run(StateEstimator(StateEstimatorConfig(lifted_foot_height=10.0)), stream)
+    config = StateEstimatorConfig(lifted_foot_height=10.0, base=NO_GATE)
+    est = run(StateEstimator(config), stream)
     assert np.abs(arrays(est, "linear_velocity_world")).max() > 0.05
 
 
 def test_a_lifted_foot_the_schedule_calls_stance_does_not_pull_the_base_down():
     """A foot said to be in stance but kinematically more than ``lifted_foot_height`` above the
     lowest one (a controller down, a late touchdown) gets no trust: its "on the floor" height
-    measurement would pull the base estimate down by the foot's height."""
+    measurement would pull the base estimate down by the foot's height. (The outlier gate
+    catches this foot too; it is off here, so the check is tested on its own.)"""
     height_error = {}
     for lifted_foot_height in (10.0, 0.025):  # check off, default
         stream = make_stream(1.0, swing_foot=1, swing_amplitude=0.04, seed=5)
         stream.trust = np.ones_like(stream.trust)  # the schedule claims all four in stance
-        est = run(
-            StateEstimator(StateEstimatorConfig(lifted_foot_height=lifted_foot_height)), stream
-        )
+        config = StateEstimatorConfig(lifted_foot_height=lifted_foot_height, base=NO_GATE)
+        est = run(StateEstimator(config), stream)
         z = arrays(est, "position")[:, 2]
         height_error[lifted_foot_height] = np.abs(z - STANDING_BASE_HEIGHT).max()
     assert height_error[10.0] > 0.015
