@@ -79,6 +79,8 @@ def _foot(i: int) -> slice:
     return slice(6 + 3 * i, 9 + 3 * i)
 
 
+# The outlier gate's block of P per foot: base velocity (3) and that foot's height.
+_GATE_BLOCK = [np.ix_(rows, rows) for rows in ([3, 4, 5, 8 + 3 * i] for i in range(N_FEET))]
 # P[k, k] for the 12 foot coordinates (states 6..17), and the foot (0..3) each belongs to.
 _FOOT_DIAGONAL = slice(6 * (DIM_X + 1), None, DIM_X + 1)
 _FOOT_OF_STATE = np.repeat(np.arange(N_FEET), 3)
@@ -213,7 +215,7 @@ class BaseKalmanFilter:
                 np.full(N_FEET, cfg.foot_height_noise**2),
             ]
         )
-        self.gated_velocity_measurements = 0  # trusted feet's velocities the gate rejected
+        self.gated_velocity_measurements = 0  # foot updates the outlier gate rejected
         self._rejected_s = 0.0  # s of updates in which the gate rejected every trusted foot
         # Until reset() is called: standing at the origin, feet straight under the base.
         self.reset(
@@ -251,6 +253,7 @@ class BaseKalmanFilter:
         )
         self._kf.P = np.diag(std**2)
         self._last_dt = 0.0
+        self._rejected_s = 0.0
 
     def predict(self, dt: float, accel_world: np.ndarray) -> None:
         """Propagate by ``dt`` s > 0 with the base acceleration ``accel_world`` (3,) m/s²,
@@ -372,8 +375,7 @@ class BaseKalmanFilter:
         failed = []
         for i in trusted:
             height_state = _foot(i).start + 2
-            rows = [3, 4, 5, height_state]
-            s = P[np.ix_(rows, rows)] + np.diag([vel_var] * 3 + [height_var]) * inflation[i]
+            s = P[_GATE_BLOCK[i]] + np.diag([vel_var] * 3 + [height_var]) * inflation[i]
             y = np.append(velocity_innovations[i], self._z[_HEIGHT_ROW + i, 0] - x[height_state])
             if float(y @ np.linalg.solve(s, y)) > cfg.velocity_gate:
                 failed.append(i)
