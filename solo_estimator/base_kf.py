@@ -79,8 +79,9 @@ def _foot(i: int) -> slice:
     return slice(6 + 3 * i, 9 + 3 * i)
 
 
-# The outlier gate's block of P per foot: base velocity (3) and that foot's height.
-_GATE_BLOCK = [np.ix_(rows, rows) for rows in ([3, 4, 5, 8 + 3 * i] for i in range(N_FEET))]
+# The outlier gate's states per foot: base velocity (3) and that foot's height; (4, 4).
+_GATE_STATES = np.array([[3, 4, 5, 8 + 3 * i] for i in range(N_FEET)])
+_GATE_DIAGONAL = (slice(None), np.arange(4), np.arange(4))  # S[:, k, k] of the (4, 4, 4) stack
 # P[k, k] for the 12 foot coordinates (states 6..17), and the foot (0..3) each belongs to.
 _FOOT_DIAGONAL = slice(6 * (DIM_X + 1), None, DIM_X + 1)
 _FOOT_OF_STATE = np.repeat(np.arange(N_FEET), 3)
@@ -215,6 +216,8 @@ class BaseKalmanFilter:
                 np.full(N_FEET, cfg.foot_height_noise**2),
             ]
         )
+        # The gate's measurement variances per foot: velocity (3), then height.
+        self._gate_noise = np.array([cfg.foot_velocity_noise**2] * 3 + [cfg.foot_height_noise**2])
         self.gated_velocity_measurements = 0  # foot updates the outlier gate rejected
         self._rejected_s = 0.0  # s of updates in which the gate rejected every trusted foot
         # Until reset() is called: standing at the origin, feet straight under the base.
@@ -369,16 +372,15 @@ class BaseKalmanFilter:
         trusted = [i for i, f in enumerate(inflation) if f < 2.0]  # trust above 1 - 1/k
         if not trusted:
             return
-        x, P = self._kf.x[:, 0], self._kf.P
-        velocity_innovations = self._z_vel - x[_V]  # (4, 3): the velocity rows measure v
-        vel_var, height_var = cfg.foot_velocity_noise**2, cfg.foot_height_noise**2
-        failed = []
-        for i in trusted:
-            height_state = _foot(i).start + 2
-            s = P[_GATE_BLOCK[i]] + np.diag([vel_var] * 3 + [height_var]) * inflation[i]
-            y = np.append(velocity_innovations[i], self._z[_HEIGHT_ROW + i, 0] - x[height_state])
-            if float(y @ np.linalg.solve(s, y)) > cfg.velocity_gate:
-                failed.append(i)
+        x = self._kf.x[:, 0]
+        # All four feet at once (a stacked 4 × 4 solve costs less than a loop over the trusted).
+        s = self._kf.P[_GATE_STATES[:, :, None], _GATE_STATES[:, None, :]]  # (4, 4, 4)
+        s[_GATE_DIAGONAL] += np.outer(inflation, self._gate_noise)
+        y = np.empty((N_FEET, 4))
+        y[:, :3] = self._z_vel - x[_V]  # the velocity rows measure v
+        y[:, 3] = self._z[_HEIGHT_ROW:, 0] - x[_GATE_STATES[:, 3]]
+        distance = np.einsum("ni,ni->n", y, np.linalg.solve(s, y[:, :, None])[:, :, 0])
+        failed = [i for i in trusted if distance[i] > cfg.velocity_gate]
         if len(failed) < len(trusted):
             self._rejected_s = 0.0  # a foot agrees with the prediction: it holds
         else:
