@@ -92,7 +92,9 @@ class SimConfig:
     """Physics and sensor parameters of the Solo-12 simulation.
 
     Noise standard deviations apply to the measured channels only (joint encoders and IMU),
-    never to the ground truth.
+    never to the ground truth. ``accel_tick_mean``: the accelerometer reads the mean specific
+    force over the physics steps since the last reading (a delta-velocity IMU output) instead
+    of the instantaneous value at the reading.
     """
 
     physics_dt: float = 0.001  # s, MuJoCo timestep
@@ -104,10 +106,15 @@ class SimConfig:
     accel_noise: float = 0.0  # m/s^2, std dev of accelerometer noise
     orientation_noise: float = 0.0  # rad, std dev of each axis of the orientation error
     seed: int = 0  # -, seed of the sensor-noise generator
+    accel_tick_mean: bool = True
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "accel_tick_mean":
+                if not isinstance(value, bool):
+                    raise ValueError(f"accel_tick_mean must be a bool, got {value!r}")
+                continue
             if f.name == "seed":
                 if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                     raise ValueError(f"seed must be an int, got {value!r}")

@@ -63,7 +63,9 @@ class SimReading:
     joint_torques: np.ndarray  # (12,) Nm, torque applied by each motor (after clamping)
     imu_quaternion_xyzw: np.ndarray  # (4,) base orientation in world (x, y, z, w)
     imu_angular_velocity: np.ndarray  # (3,) rad/s, base_link frame
-    imu_linear_acceleration: np.ndarray  # (3,) m/s^2, specific force in base_link (+g z at rest)
+    # (3,) m/s^2, specific force in base_link (+g z at rest); the mean since the last reading
+    # unless SimConfig.accel_tick_mean is off
+    imu_linear_acceleration: np.ndarray
     base_position: np.ndarray  # (3,) m, base_link origin in world
     base_quaternion_xyzw: np.ndarray  # (4,) base_link orientation in world (x, y, z, w)
     base_linear_velocity_world: np.ndarray  # (3,) m/s, base origin velocity in world
@@ -218,6 +220,7 @@ class SoloSim:
         d.qpos[b + 2] = base_height
         self._push_until = -math.inf
         self._rng = np.random.default_rng(self.config.seed)
+        self._clear_accel_mean()
         self._warnings = self._warning_counts()
         mujoco.mj_forward(m, d)
         self._check_warnings()
@@ -246,6 +249,7 @@ class SoloSim:
         d.qvel[dof + 3 : dof + 6] = v[3:6]
         d.qvel[self._joint_dof] = v[6:]
         mujoco.mj_forward(m, d)
+        self._clear_accel_mean()
         self._check_warnings()
 
     def apply_base_force(self, force_world: np.ndarray, until_time: float) -> None:
@@ -285,10 +289,24 @@ class SoloSim:
         while remaining > 0:
             pushed = self._pushed_steps_left()
             chunk = min(remaining, pushed) if pushed > 0 else remaining
-            mujoco.mj_step(m, d, chunk)
+            if self.config.accel_tick_mean:
+                # One step at a time: after mj_step the sensors hold the values of that
+                # step's start state under these torques, the acceleration it integrated.
+                accel = self._sensordata[self._sensor[SENSOR_IMU_ACCEL]]
+                for _ in range(chunk):
+                    mujoco.mj_step(m, d)
+                    self._accel_sum += accel
+                self._accel_steps += chunk
+            else:
+                mujoco.mj_step(m, d, chunk)
             remaining -= chunk
             self._check_warnings()
         self._pushed_steps_left()  # clears a push that ended with this call
+
+    def _clear_accel_mean(self) -> None:
+        """Start a new accelerometer mean (at a reading, or when the state was set)."""
+        self._accel_sum = np.zeros(3)
+        self._accel_steps = 0
 
     def _pushed_steps_left(self) -> int:
         """Steps that still start before the push ends; clears the force once there are none."""
@@ -360,7 +378,11 @@ class SoloSim:
             noisy_quat, sensordata[self._sensor[SENSOR_IMU_QUAT]], _rotvec_to_quat_wxyz(n_rot)
         )
         gyro = sensordata[self._sensor[SENSOR_IMU_GYRO]] + n_gyro
-        accel = sensordata[self._sensor[SENSOR_IMU_ACCEL]] + n_accel
+        if self._accel_steps:
+            accel = self._accel_sum / self._accel_steps + n_accel
+        else:  # no step since the last reading (or the mean is off): the value now
+            accel = sensordata[self._sensor[SENSOR_IMU_ACCEL]] + n_accel
+        self._clear_accel_mean()
         q = qpos[self._joint_qpos] + n_q
         dq = qvel[self._joint_dof] + n_dq
 

@@ -147,6 +147,8 @@ def test_mesh_files_exist_and_no_package_uri():
         ("joint_position_noise", "0.1"),
         ("seed", -1),
         ("seed", 1.5),
+        ("accel_tick_mean", 1),
+        ("accel_tick_mean", "yes"),
     ],
 )
 def test_config_validation_names_field(field, value):

@@ -18,6 +18,7 @@ from solo_msgs_py.robot import (
     joint_position_bounds,
     load_pinocchio_model,
 )
+from solo_sim_bridge.mjcf import SENSOR_IMU_ACCEL
 from solo_sim_bridge.sim import SimConfig, SoloSim
 
 KP = 3.0  # Nm/rad, standing PD of the smoke test
@@ -190,6 +191,69 @@ def test_free_fall_accelerometer_reads_zero(sim):
     r = sim.read()
     np.testing.assert_allclose(r.imu_linear_acceleration, 0.0, atol=1e-9)
     np.testing.assert_allclose(r.base_linear_velocity_world, [0, 0, -GRAVITY * 0.01], atol=1e-9)
+
+
+def _imu_velocity_world(sim: SoloSim) -> np.ndarray:
+    """World-frame linear velocity of the IMU site (MuJoCo's own, not from the sensors)."""
+    site = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_SITE, "imu")
+    vel = np.zeros(6)
+    mujoco.mj_objectVelocity(sim.model, sim.data, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
+    return vel[3:]
+
+
+def _delta_v_errors(accel_tick_mean: bool, steps_per_tick: int = 4) -> np.ndarray:
+    """Per tick, |R a dt + g dt - dv| m/s of the IMU site: how well one accelerometer reading
+    per tick predicts the tick's velocity change, through a 6 cm drop with its impacts."""
+    from scipy.spatial.transform import Rotation
+
+    sim = SoloSim(SimConfig(accel_tick_mean=accel_tick_mean))
+    sim.reset(base_height=STANDING_BASE_HEIGHT + 0.06)
+    tick = steps_per_tick * sim.timestep
+    sim.read()
+    v_before = _imu_velocity_world(sim)
+    errors = []
+    for k in range(250):
+        sim.step(np.full(N_JOINTS, 0.3 * np.sin(0.05 * k)), steps_per_tick)
+        r = sim.read()
+        v_after = _imu_velocity_world(sim)
+        rot = Rotation.from_quat(r.base_quaternion_xyzw).as_matrix()
+        predicted = (rot @ r.imu_linear_acceleration - [0.0, 0.0, GRAVITY]) * tick
+        errors.append(np.linalg.norm(predicted - (v_after - v_before)))
+        v_before = v_after
+    return np.array(errors)
+
+
+def test_accelerometer_mean_over_the_tick_predicts_its_velocity_change():
+    # The tick mean is what a delta-velocity IMU output gives; a single sample at the tick
+    # aliases a 1 ms impact over the whole 4 ms tick (left: measured 0.005 vs 0.23 m/s).
+    mean, instantaneous = _delta_v_errors(True), _delta_v_errors(False)
+    assert mean.max() < 0.02
+    assert instantaneous.max() > 10 * mean.max()  # the control: sampling does alias
+    assert mean.sum() < 0.1 * instantaneous.sum()
+
+
+def test_accelerometer_mean_is_the_mean_of_the_steps_since_the_last_reading():
+    tau = np.full(N_JOINTS, 0.5)
+    averaged, stepwise = SoloSim(), SoloSim(SimConfig(accel_tick_mean=False))
+    for s in (averaged, stepwise):
+        s.reset(base_height=STANDING_BASE_HEIGHT + 0.02)
+    averaged.step(tau, 2)
+    averaged.step(tau, 3)  # two calls before one reading: one mean over all five steps
+    sensor = mujoco.mj_name2id(stepwise.model, mujoco.mjtObj.mjOBJ_SENSOR, SENSOR_IMU_ACCEL)
+    adr = stepwise.model.sensor_adr[sensor]
+    samples = []
+    for _ in range(5):
+        stepwise.step(tau, 1)  # after a step: the values of that step's start, as integrated
+        samples.append(stepwise.data.sensordata[adr : adr + 3].copy())
+    np.testing.assert_allclose(
+        averaged.read().imu_linear_acceleration, np.mean(samples, axis=0), atol=1e-12
+    )
+    # Right after a reading (or a state set by hand) there is no mean: the value now.
+    np.testing.assert_allclose(
+        averaged.read().imu_linear_acceleration,
+        stepwise.read().imu_linear_acceleration,
+        atol=1e-12,
+    )
 
 
 def _noisy_config(seed: int) -> SimConfig:
