@@ -36,9 +36,16 @@ commands), otherwise pulls the base velocity by metres per second for a few tick
 in realtime trots: foot velocity innovations of 2–10 m/s at the tick the trust ramp reached
 1, estimate spikes of 1–3 m/s, which the MPC answered at the torque limit). Once the gate
 has rejected every trusted foot for ``gate_blackout_s`` of updates (summed until some foot
-agrees again, across stance phases) it stands aside until one does: then it is the prediction
-that is off (an unmodelled push, an impact the IMU sample aliased), and the legs are what
-brings it back. ``gated_velocity_measurements`` counts the rejected foot updates.
+agrees again, across stance phases) it stands aside until one does, provided at least two
+feet are trusted and they agree with each other (each pair's velocity difference within
+``agreement_gate``, a 3-dof chi-square test against their two measurement noises): then it is
+the prediction that is off (an unmodelled push, a corrupted estimate), and the legs are what
+brings it back. A lone foot, or feet that disagree among themselves, are no evidence against
+the prediction: in a realtime trot a bouncing robot had one foot left trusted (its pair partner
+was found lifted), still in the air; releasing the gate for it after 50 ms took the estimate
+from the truth to 6 m/s off within 40 ms, while the IMU-driven prediction alone (the
+accelerometer's mean over each tick) had followed the truth within 0.05 m/s.
+``gated_velocity_measurements`` counts the rejected foot updates.
 
 Unlike the Cheetah code, B integrates the position with ½ dt², noise parameters are continuous
 densities scaled by dt, and no ad-hoc shrinking of the x-y covariance is done (x, y are
@@ -127,7 +134,11 @@ class BaseKalmanFilterConfig:
       height) beyond which a trusted foot's measurements are treated as untrusted for that
       update; the default 18.47 is the chi-square 99.9 % quantile; ``inf`` turns the gate off.
     - ``gate_blackout_s``: s of updates in which every trusted foot was rejected, after
-      which the measurements are taken as they are until one agrees (the prediction is off).
+      which the measurements are taken as they are until one agrees (the prediction is off),
+      if two or more feet are trusted and they agree with each other.
+    - ``agreement_gate``: squared velocity difference of two trusted feet over the sum of their
+      measurement variances (3 degrees of freedom) beyond which they disagree; the default
+      16.27 is the chi-square 99.9 % quantile.
     - ``initial_height``: m, base height used by ``BaseKalmanFilter()`` before any reset.
     - ``foot_radius``: m, foot ball radius (ball centre above the contact point).
     - ``ground_height``: m, floor height in the odom frame.
@@ -144,6 +155,7 @@ class BaseKalmanFilterConfig:
     untrusted_inflation: float = 1e6
     velocity_gate: float = 18.47
     gate_blackout_s: float = 0.05
+    agreement_gate: float = 16.27
     initial_height: float = STANDING_BASE_HEIGHT
     foot_radius: float = FOOT_RADIUS
     ground_height: float = 0.0
@@ -163,6 +175,7 @@ class BaseKalmanFilterConfig:
                 "foot_height_noise",
                 "untrusted_inflation",
                 "gate_blackout_s",
+                "agreement_gate",
                 "initial_height",
                 "initial_position_std",
                 "initial_velocity_std",
@@ -385,13 +398,31 @@ class BaseKalmanFilter:
             self._rejected_s = 0.0  # a foot agrees with the prediction: it holds
         else:
             # No trusted foot agrees. Past gate_blackout_s of such updates (summed over the
-            # stance phases in between) it is the prediction that is off: believe the legs.
+            # stance phases in between), if the legs agree among themselves, it is the
+            # prediction that is off: believe the legs.
             self._rejected_s += self._last_dt
-            if self._rejected_s > cfg.gate_blackout_s + 1e-9:
+            if self._rejected_s > cfg.gate_blackout_s + 1e-9 and self._feet_agree(
+                trusted, inflation
+            ):
                 return
         for i in failed:
             inflation[i] = 1.0 + cfg.untrusted_inflation
         self.gated_velocity_measurements += len(failed)
+
+    def _feet_agree(self, feet: list[int], inflation: list[float]) -> bool:
+        """Whether there are two or more ``feet`` and every pair measures the same base
+        velocity within ``agreement_gate`` (the estimate cancels out of the difference)."""
+        if len(feet) < 2:
+            return False
+        vel_var = self.config.foot_velocity_noise**2
+        for k, i in enumerate(feet):
+            for j in feet[k + 1 :]:
+                d = self._z_vel[i] - self._z_vel[j]
+                if float(d @ d) > self.config.agreement_gate * vel_var * (
+                    inflation[i] + inflation[j]
+                ):
+                    return False
+        return True
 
     @property
     def state(self) -> np.ndarray:

@@ -161,6 +161,42 @@ def test_gate_gives_way_when_the_legs_keep_disagreeing():
     np.testing.assert_allclose(kf.velocity, [0.5, 0.0, 0.0], atol=0.02)
 
 
+@pytest.mark.parametrize("agreement_gate", [1e12, BaseKalmanFilterConfig().agreement_gate])
+def test_gate_holds_the_prediction_when_the_legs_disagree_among_themselves(agreement_gate):
+    """Both feet of the trot pair are off for 3 blackouts, 4 m/s apart (a bouncing robot's
+    "stance" feet, still in the air): they are no evidence against the prediction, which
+    holds the base at rest. The control (every pair "agrees") gives way and is thrown off."""
+    config = BaseKalmanFilterConfig(agreement_gate=agreement_gate)
+    kf = BaseKalmanFilter(config)
+    kf.reset(BASE, standing_feet_world())
+    _stand_still(kf, 200)
+    apart = np.zeros((4, 3))
+    apart[0], apart[3] = [-3.0, 0.0, 0.0], [-1.0, -2.0, 0.0]  # base at (3, 0, 0) / (1, 2, 0)
+    _stand_still(kf, 3 * int(round(config.gate_blackout_s / DT)), apart)
+    if agreement_gate < 1e12:
+        assert np.abs(kf.velocity).max() < 0.01
+    else:
+        assert np.abs(kf.velocity).max() > 0.3
+
+
+def test_gate_does_not_give_way_to_a_lone_foot():
+    """One trusted foot (its partner found lifted) says the base moves at 2 m/s: with nothing
+    to check it against, the prediction holds past the blackout. (A small enough error does
+    pass in time: the gate's S grows with the prediction's own variance.)"""
+    config = BaseKalmanFilterConfig()
+    kf = BaseKalmanFilter(config)
+    kf.reset(BASE, standing_feet_world())
+    _stand_still(kf, 200)
+    one_foot = np.array([1.0, 0.0, 0.0, 0.0])
+    moving = np.tile([-2.0, 0.0, 0.0], (4, 1))
+    _stand_still(kf, 3 * int(round(config.gate_blackout_s / DT)), moving, trust=one_foot)
+    assert np.abs(kf.velocity).max() < 0.01
+    # Two feet that agree are believed again (the case the blackout is for).
+    _stand_still(kf, 200, moving)
+    # (Not quite 2: the synthetic feet slide along with the base, against their own model.)
+    np.testing.assert_allclose(kf.velocity, [2.0, 0.0, 0.0], atol=0.05)
+
+
 def test_gate_leaves_agreeing_measurements_alone():
     kf = BaseKalmanFilter()
     kf.reset(BASE, standing_feet_world())
@@ -178,3 +214,5 @@ def test_gate_can_be_turned_off_and_its_blackout_must_be_positive():
     assert BaseKalmanFilterConfig(velocity_gate=np.inf).velocity_gate == np.inf
     with pytest.raises(ValueError, match="gate_blackout_s"):
         BaseKalmanFilterConfig(gate_blackout_s=0.0)
+    with pytest.raises(ValueError, match="agreement_gate"):
+        BaseKalmanFilterConfig(agreement_gate=-1.0)
