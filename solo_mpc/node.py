@@ -7,7 +7,9 @@ computed for:
 - legs in swing: the swing node's ``swing/torques`` for that tick;
 - any joint without a valid, current input (the ``stand`` controller mode, start-up, a
   missing estimate, plan or swing command): the standing PD controller with gravity
-  feed-forward, which is also the safe fallback.
+  feed-forward, which is also the safe fallback;
+- then the joint speed governor (:mod:`solo_mpc.speed_governor`, ``speed_governor.*``
+  parameters): a joint faster than 40 rad/s gets only braking torque.
 
 The joints and swing torques are those of the tick; the state estimate and the gait plan are
 those of the tick before (``previous`` inputs of :class:`solo_msgs_py.sync.StampSync`, carried
@@ -43,6 +45,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from solo_mpc.controller import StanceController, StanceControllerConfig, StanceUpdate
 from solo_mpc.convex_mpc import STAND_STATE_WEIGHTS, MpcConfig
+from solo_mpc.speed_governor import SpeedGovernorConfig, govern_joint_speeds
 from solo_mpc.standing import StandingConfig, StandingController
 from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at, plan_at
@@ -123,6 +126,7 @@ class StanceNode(Node):
                 prefix="mpc_stand.",
             ),
         )
+        self.governor = declare_config(self, SpeedGovernorConfig, prefix="speed_governor.")
         self._pub_command = self.create_publisher(
             JointState, topics.JOINT_COMMANDS.name, control_qos
         )
@@ -306,6 +310,8 @@ class StanceNode(Node):
         )
         torques[stance_joints] = part.stance_tau[stance_joints]
         torques[swing_joints] = swing_torques[swing_joints]
+        if self.governor.speed_limit < np.inf:
+            torques = govern_joint_speeds(torques, part.joints.velocity, self.governor)
         # Same values as np.clip, without its Python wrapper (a few us per call).
         self._publish_tick(
             stamp_ns,

@@ -1,5 +1,6 @@
 """The stance node's OSQP time limit: off in lockstep (results independent of the machine's
-load), MpcConfig's 5 ms in realtime, and a user's parameter wins."""
+load), MpcConfig's 5 ms in realtime, and a user's parameter wins; the speed governor's
+parameters."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from rclpy.parameter import Parameter
 
 from solo_mpc.convex_mpc import MpcConfig
 from solo_mpc.node import LOCKSTEP_TIME_LIMIT_S, StanceNode
+from solo_mpc.speed_governor import SpeedGovernorConfig
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 
 
@@ -31,3 +33,25 @@ def test_time_limit_by_mode(ros_context, overrides, expected):
             assert node.stance.stand_mpc.config.time_limit_s == expected
     finally:
         node.destroy_node()
+
+
+def test_speed_governor_parameters(ros_context):
+    """The governor's defaults, a user's override (``.inf`` turns it off), a bad value named."""
+    node = StanceNode(context=ros_context, parameter_overrides=[])
+    try:
+        assert node.governor == SpeedGovernorConfig()
+    finally:
+        node.destroy_node()
+    node = StanceNode(
+        context=ros_context,
+        parameter_overrides=[Parameter("speed_governor.speed_limit", value=float("inf"))],
+    )
+    try:
+        assert node.governor.speed_limit == float("inf")
+    finally:
+        node.destroy_node()
+    with pytest.raises(ValueError, match="damping"):
+        StanceNode(
+            context=ros_context,
+            parameter_overrides=[Parameter("speed_governor.damping", value=-1.0)],
+        )
