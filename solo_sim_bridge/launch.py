@@ -46,11 +46,14 @@ from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 
 # Realtime defaults (a user's --params wins). On a 2-core machine the graph cannot keep 2 ms
 # ticks (lockstep RTF ~0.5 with one process per node): at 2 ms, 98 % of realtime ticks were late,
-# commands 5+ ticks old, and the trot fell within 1.5 s. At 4 ms (lockstep RTF 1.1-1.3) about
-# 70 % of the commands come in time. The stance MPC predicts the base one tick ahead for the
-# commands that do not (StanceControllerConfig.latency_s), and the swing node keeps its model.
-REALTIME_CONTROL_PERIOD_S = 0.004
-REALTIME_LATENCY_S = 0.004
+# commands 5+ ticks old, and the trot fell within 1.5 s. At 4 ms 30-95 % of the commands came
+# in time, depending on the hour. At 6 ms, in the same slow hour, three 60 s soaks had 7-25 %
+# of the commands late against 62-74 % at 4 ms, and fell at 19.7, 44.0 and 3.3 s against 3.2,
+# 2.7 and 3.8 s; lockstep trots at 6 ms track as well as at 4 ms. The stance MPC predicts the
+# base one tick ahead for the late commands (StanceControllerConfig.latency_s), and the swing
+# node keeps its model.
+REALTIME_CONTROL_PERIOD_S = 0.006
+REALTIME_LATENCY_S = 0.006
 RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
 RESPAWN_BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # s wall before restart n (launch_ros-like respawn)
 STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a child
