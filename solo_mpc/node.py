@@ -8,8 +8,10 @@ computed for:
 - any joint without a valid, current input (the ``stand`` controller mode, start-up, a
   missing estimate, plan or swing command): the standing PD controller with gravity
   feed-forward, which is also the safe fallback;
-- then the joint speed governor (:mod:`solo_mpc.speed_governor`, ``speed_governor.*``
-  parameters): a joint faster than 40 rad/s gets only braking torque.
+- then the knee branch guard (:mod:`solo_mpc.knee_guard`, ``knee_guard.*``): a knee bent less
+  than 0.5 rad on its standing side is pushed back; and the joint speed governor
+  (:mod:`solo_mpc.speed_governor`, ``speed_governor.*``): a joint faster than 40 rad/s gets
+  only braking torque.
 
 The joints and swing torques are those of the tick; the state estimate and the gait plan are
 those of the tick before (``previous`` inputs of :class:`solo_msgs_py.sync.StampSync`, carried
@@ -45,6 +47,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from solo_mpc.controller import StanceController, StanceControllerConfig, StanceUpdate
 from solo_mpc.convex_mpc import STAND_STATE_WEIGHTS, MpcConfig
+from solo_mpc.knee_guard import KneeGuardConfig, guard_knee_branch
 from solo_mpc.speed_governor import SpeedGovernorConfig, govern_joint_speeds
 from solo_mpc.standing import StandingConfig, StandingController
 from solo_msgs_py import convert, topics
@@ -127,6 +130,7 @@ class StanceNode(Node):
             ),
         )
         self.governor = declare_config(self, SpeedGovernorConfig, prefix="speed_governor.")
+        self.knee_guard = declare_config(self, KneeGuardConfig, prefix="knee_guard.")
         self._pub_command = self.create_publisher(
             JointState, topics.JOINT_COMMANDS.name, control_qos
         )
@@ -310,6 +314,8 @@ class StanceNode(Node):
         )
         torques[stance_joints] = part.stance_tau[stance_joints]
         torques[swing_joints] = swing_torques[swing_joints]
+        if self.knee_guard.min_bend > 0.0:
+            torques = guard_knee_branch(torques, part.joints.position, self.knee_guard)
         if self.governor.speed_limit < np.inf:
             torques = govern_joint_speeds(torques, part.joints.velocity, self.governor)
         # Same values as np.clip, without its Python wrapper (a few us per call).

@@ -1,6 +1,6 @@
 """The stance node's OSQP time limit: off in lockstep (results independent of the machine's
-load), MpcConfig's 5 ms in realtime, and a user's parameter wins; the speed governor's
-parameters."""
+load), MpcConfig's 5 ms in realtime, and a user's parameter wins; the knee guard's and
+the speed governor's parameters."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import pytest
 from rclpy.parameter import Parameter
 
 from solo_mpc.convex_mpc import MpcConfig
+from solo_mpc.knee_guard import KneeGuardConfig
 from solo_mpc.node import LOCKSTEP_TIME_LIMIT_S, StanceNode
 from solo_mpc.speed_governor import SpeedGovernorConfig
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
@@ -40,6 +41,7 @@ def test_speed_governor_parameters(ros_context):
     node = StanceNode(context=ros_context, parameter_overrides=[])
     try:
         assert node.governor == SpeedGovernorConfig()
+        assert node.knee_guard == KneeGuardConfig()
     finally:
         node.destroy_node()
     node = StanceNode(
@@ -50,6 +52,11 @@ def test_speed_governor_parameters(ros_context):
         assert node.governor.speed_limit == float("inf")
     finally:
         node.destroy_node()
+    with pytest.raises(ValueError, match="min_bend"):
+        StanceNode(
+            context=ros_context,
+            parameter_overrides=[Parameter("knee_guard.min_bend", value=-0.5)],
+        )
     with pytest.raises(ValueError, match="damping"):
         StanceNode(
             context=ros_context,
