@@ -35,7 +35,7 @@ from solo_mpc.reference import (
     _reference_trajectory,
 )
 from solo_mpc.stance import StanceTorqueMapper, StanceTorques, check_stance_mask
-from solo_msgs_py.robot import N_JOINTS, TORQUE_LIMIT_NM, load_pinocchio_model
+from solo_msgs_py.robot import FOOT_RADIUS, N_JOINTS, TORQUE_LIMIT_NM, load_pinocchio_model
 
 SOLVE_TIME_SLACK = 0.5  # fraction of a control tick tolerated early when deciding to solve
 MAX_ABS_PITCH = 1.5  # rad, pitch beyond which ZYX Euler angles are near their singularity
@@ -63,6 +63,11 @@ class StanceControllerConfig:
     estimate as it is. Measured in lockstep with the bridge's command_delay_ticks: a standing
     robot pushed with 10 ms of delay had a joint at the torque limit on 9.4 % of ticks with 0
     and on none with latency_s = 0.01; a 4 ms trot with one tick of delay on 30 % and none.
+    late_touchdown_height: m above resting on the floor beyond which a foot the schedule calls
+    stance has not touched down (:meth:`StanceController.airborne_feet`; ``inf``: never).
+    Lockstep trots never reach the default 15 mm (the demo's, the pushes', the turns' and the
+    1.5 m/s run's commands are unchanged by it); before realtime falls, scheduled stance feet
+    were 1-15 cm up for 100 ms and more while the MPC pushed them down.
     """
 
     control_dt: float = 0.002
@@ -73,6 +78,7 @@ class StanceControllerConfig:
     torque_limit: float = TORQUE_LIMIT_NM
     gravity_compensation: bool = True
     latency_s: float = 0.0
+    late_touchdown_height: float = 0.015
 
     def __post_init__(self) -> None:
         if not np.isfinite(self.control_dt) or self.control_dt <= 0.0:
@@ -87,6 +93,9 @@ class StanceControllerConfig:
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
         if self.torque_limit == 0.0:
             raise ValueError("torque_limit must be > 0")
+        late = self.late_touchdown_height
+        if isinstance(late, bool) or not (isinstance(late, (int, float)) and late > 0.0):
+            raise ValueError(f"late_touchdown_height must be > 0 m (inf: off), got {late!r}")
 
     @property
     def solve_period_s(self) -> float:
@@ -492,6 +501,23 @@ class StanceController:
         q_new[:3] += lin_vel * horizon + 0.5 * accel * horizon**2
         q_new[3:7] = pin.Quaternion(turn).coeffs()
         return q_new, ang_vel + ang_accel * horizon, lin_vel + accel * horizon
+
+    def airborne_feet(
+        self,
+        q: np.ndarray,
+        base_pos: np.ndarray,
+        base_quat_xyzw: np.ndarray,
+        stance_mask: np.ndarray,
+    ) -> np.ndarray:
+        """(4,) bool: the ``stance_mask`` legs whose foot ball centre is more than
+        ``late_touchdown_height`` above resting on the floor (base_pos z is the height above
+        it), i.e. stance feet that have not touched down yet. Arguments as for :meth:`torques`."""
+        mask = check_stance_mask(stance_mask)
+        if not mask.any() or self.config.late_touchdown_height == np.inf:
+            return np.zeros(N_FEET, dtype=bool)
+        q_pin = self.pin_configuration(base_pos, base_quat_xyzw, q)
+        feet_z = self.mapper._foot_positions_unchecked(q_pin)[:, 2]
+        return mask & (feet_z > FOOT_RADIUS + self.config.late_touchdown_height)
 
     def torques(
         self,

@@ -4,9 +4,10 @@ Each control tick it publishes one torque command for all 12 joints, stamped wit
 computed for:
 
 - legs in stance: the stance MPC's ground reaction forces mapped to joint torques, unless the
-  foot is still more than ``late_touchdown_height`` (15 mm) above the floor by the estimate
-  and the joints (a late touchdown): then it gets no force this tick (the MPC's later steps
-  still count on it) and its leg the standing PD, which reaches the foot down;
+  foot is still more than ``stance.late_touchdown_height`` (15 mm) above the floor by the
+  estimate and the joints (a late touchdown, :meth:`StanceController.airborne_feet`): then it
+  gets no force this tick (the MPC's later steps still count on it) and its leg the standing
+  PD, which reaches the foot down;
 - legs in swing: the swing node's ``swing/torques`` for that tick;
 - any joint without a valid, current input (the ``stand`` controller mode, start-up, a
   missing estimate, plan or swing command): the standing PD controller with gravity
@@ -65,18 +66,13 @@ from solo_msgs_py.gait_plan import (
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
-from solo_msgs_py.robot import FOOT_RADIUS, JOINTS_PER_LEG, TORQUE_LIMIT_NM
+from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync, drop_oldest, previous_window
 
 CONTROLLERS = ("stand", "mpc")
 PART_MEMORY = 64  # ticks of computed stance parts / received swing torques kept
-# m above resting on the floor: a stance foot higher than this has not touched down. Lockstep
-# trots never reach it (the demo's, the pushes', the turns' and the 1.5 m/s run's commands are
-# unchanged by the check); before realtime falls, scheduled stance feet were 1-15 cm up for
-# 100 ms and more while the MPC pushed them down.
-LATE_TOUCHDOWN_HEIGHT_M = 0.015
 MAX_SWING_AGE_NS = 10_000_000  # realtime only: swing torques this much older may be merged
 LOCKSTEP_TIME_LIMIT_S = 10.0  # s, OSQP time limit in lockstep: off in practice (max_iter bounds it)
 
@@ -138,12 +134,6 @@ class StanceNode(Node):
                 prefix="mpc_stand.",
             ),
         )
-        self.declare_parameter("late_touchdown_height", LATE_TOUCHDOWN_HEIGHT_M)
-        late = self.get_parameter("late_touchdown_height").value
-        if isinstance(late, bool) or not (isinstance(late, (int, float)) and late > 0.0):
-            raise ValueError(f"late_touchdown_height must be > 0 m (inf: off), got {late!r}")
-        self._late_touchdown_height = float(late)
-        self.late_touchdown_ticks = 0  # leg-ticks a scheduled stance foot was still in the air
         self.governor = declare_config(self, SpeedGovernorConfig, prefix="speed_governor.")
         self.knee_guard = declare_config(self, KneeGuardConfig, prefix="knee_guard.")
         self._pub_command = self.create_publisher(
@@ -270,12 +260,13 @@ class StanceNode(Node):
         in_stance = np.asarray(plan.in_stance, dtype=bool)
         schedule = plan.contact_schedule
         try:
-            airborne = self._airborne_stance_feet(joints, estimate, in_stance)
+            airborne = self.stance.airborne_feet(
+                joints.position, estimate.position, estimate.orientation_xyzw, in_stance
+            )
             if airborne.any():
                 # A late touchdown: the schedule says stance, the foot is still in the air.
                 # No force on it now (the MPC's later steps still count on it), and its leg
                 # is left to the standing PD, which reaches the foot down toward the floor.
-                self.late_touchdown_ticks += int(airborne.sum())
                 in_stance = in_stance & ~airborne
                 schedule = np.array(schedule, dtype=bool)
                 schedule[0] &= ~airborne
@@ -308,18 +299,6 @@ class StanceNode(Node):
         )  # fmt: skip
         drop_oldest(self._stance_parts, PART_MEMORY)
         self._merge(stamp_ns)
-
-    def _airborne_stance_feet(self, joints, estimate, in_stance: np.ndarray) -> np.ndarray:
-        """(4,) bool: legs the plan calls stance whose foot ball centre is more than
-        ``late_touchdown_height`` above resting on the floor, from the estimate and the joints
-        (the estimate's z is the height above the floor)."""
-        if not in_stance.any() or self._late_touchdown_height == np.inf:
-            return np.zeros_like(in_stance)
-        q_pin = self.stance.pin_configuration(
-            estimate.position, estimate.orientation_xyzw, joints.position
-        )
-        feet_z = self.stance.mapper.foot_positions(q_pin)[:, 2]
-        return in_stance & (feet_z > FOOT_RADIUS + self._late_touchdown_height)
 
     def _merge(self, stamp_ns: int) -> None:
         """Tick ``stamp_ns``'s command, once both its stance part and swing torques are in.

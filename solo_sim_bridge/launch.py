@@ -133,33 +133,22 @@ BRIDGE = NodeSpec(topics.SIM_BRIDGE_NODE, "solo_sim_bridge.node", _bridge_factor
 # Inputs: what a node cannot answer a tick without (the stance node holds the robot standing on
 # the joints alone when the others are missing).
 STANCE = NodeSpec(
-    topics.STANCE_NODE,
-    "solo_mpc.node",
-    _stance_factory,
-    topics.JOINT_COMMANDS,
-    (topics.JOINT_STATES,),
-)
+    topics.STANCE_NODE, "solo_mpc.node", _stance_factory,
+    output=topics.JOINT_COMMANDS, inputs=(topics.JOINT_STATES,),
+)  # fmt: skip
 ESTIMATOR = NodeSpec(
-    topics.ESTIMATOR_NODE,
-    "solo_estimator.node",
-    _estimator_factory,
-    topics.STATE_ESTIMATE,
-    (topics.JOINT_STATES, topics.IMU),
-)
+    topics.ESTIMATOR_NODE, "solo_estimator.node", _estimator_factory,
+    output=topics.STATE_ESTIMATE, inputs=(topics.JOINT_STATES, topics.IMU),
+)  # fmt: skip
 GAIT = NodeSpec(
-    topics.GAIT_NODE,
-    "solo_gait.node",
-    _gait_factory,
-    topics.GAIT_PLAN,
-    (topics.JOINT_STATES, topics.STATE_ESTIMATE),
-)
+    topics.GAIT_NODE, "solo_gait.node", _gait_factory,
+    output=topics.GAIT_PLAN, inputs=(topics.JOINT_STATES, topics.STATE_ESTIMATE),
+)  # fmt: skip
 SWING = NodeSpec(
-    topics.SWING_NODE,
-    "solo_swing.node",
-    _swing_factory,
-    topics.SWING_TORQUES,
-    (topics.JOINT_STATES, topics.STATE_ESTIMATE, topics.GAIT_PLAN),
-)
+    topics.SWING_NODE, "solo_swing.node", _swing_factory,
+    output=topics.SWING_TORQUES,
+    inputs=(topics.JOINT_STATES, topics.STATE_ESTIMATE, topics.GAIT_PLAN),
+)  # fmt: skip
 
 GRAPHS: dict[str, tuple[NodeSpec, ...]] = {
     # The robot stands on the standing controller alone: the foundation graph.

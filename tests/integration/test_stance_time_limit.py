@@ -1,6 +1,6 @@
 """The stance node's OSQP time limit: off in lockstep (results independent of the machine's
-load), MpcConfig's 5 ms in realtime, and a user's parameter wins; the knee guard's and
-the speed governor's parameters."""
+load), MpcConfig's 5 ms in realtime, and a user's parameter wins; the late-touchdown
+height's, the knee guard's and the speed governor's parameters."""
 
 from __future__ import annotations
 
@@ -36,8 +36,8 @@ def test_time_limit_by_mode(ros_context, overrides, expected):
         node.destroy_node()
 
 
-def test_speed_governor_parameters(ros_context):
-    """The governor's defaults, a user's override (``.inf`` turns it off), a bad value named."""
+def test_mux_guard_parameters(ros_context):
+    """The guards' defaults, a user's override (``.inf``: governor off), bad values named."""
     node = StanceNode(context=ros_context, parameter_overrides=[])
     try:
         assert node.governor == SpeedGovernorConfig()
@@ -52,6 +52,11 @@ def test_speed_governor_parameters(ros_context):
         assert node.governor.speed_limit == float("inf")
     finally:
         node.destroy_node()
+    with pytest.raises(ValueError, match="late_touchdown_height"):
+        StanceNode(
+            context=ros_context,
+            parameter_overrides=[Parameter("stance.late_touchdown_height", value=-0.01)],
+        )
     with pytest.raises(ValueError, match="min_bend"):
         StanceNode(
             context=ros_context,
