@@ -8,6 +8,9 @@ such an input over the gap ``g`` between its stamp and tick k (one control perio
 - :func:`estimate_at`: the base position moves with the estimated velocity (0.6 mm at 0.3 m/s).
   The orientation and the velocities are kept: 2 ms of rotation at 1 rad/s is 2 mrad, and the
   velocities change by less than the estimator's noise in that time.
+- :func:`joints_at`: the joint angles move with the measured joint velocities (the swing node's
+  dead-time compensation, :mod:`solo_swing.preview`, carries the joints a command's latency
+  ahead).
 - :func:`plan_at`: a swing foot's reference moves along its own trajectory to second order
   (``p + v g + a g^2 / 2``, ``v + a g``); a leg whose ``time_to_switch`` falls inside the gap
   switches (lift-off: the swing starts at the stance point at rest; touchdown: the foot is at its
@@ -26,7 +29,7 @@ import dataclasses
 
 import numpy as np
 
-from solo_msgs_py.convert import OdometryArrays
+from solo_msgs_py.convert import JointArrays, OdometryArrays
 from solo_msgs_py.gait_plan import GaitPlanData
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 
@@ -44,6 +47,15 @@ def estimate_at(estimate: OdometryArrays, stamp_ns: int) -> OdometryArrays:
         return estimate
     v_world = quat_xyzw_to_matrix(estimate.orientation_xyzw) @ estimate.linear_velocity_body
     return estimate._replace(stamp_ns=stamp_ns, position=estimate.position + v_world * gap)
+
+
+def joints_at(joints: JointArrays, stamp_ns: int) -> JointArrays:
+    """``joints`` carried forward to ``stamp_ns`` at their velocities (unchanged when not older);
+    velocities and efforts are kept."""
+    gap = (stamp_ns - joints.stamp_ns) * NS
+    if gap <= 0.0:
+        return joints
+    return joints._replace(stamp_ns=stamp_ns, position=joints.position + joints.velocity * gap)
 
 
 def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:

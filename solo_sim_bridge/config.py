@@ -32,6 +32,9 @@ class BridgeConfig:
     # still (uniform, seeded); the motors apply the newest command that has come, as in realtime
     late_command_fraction: float = 0.0
     late_command_max_ticks: int = 4
+    # test option: each command reaches the motors this many s into its tick (a whole number of
+    # physics steps, less than a tick); until then they hold the one before, as in realtime
+    command_arrival_s: float = 0.0
     fall_height: float = 0.05  # m: a base below this counts as a fall (damped sitting: ~0.067)
     fall_tilt: float = 1.0  # rad: a base tilted more than this counts as a fall
     # realtime: the first this many s of sim time are stepped in lockstep (each tick waits for
@@ -82,6 +85,20 @@ class BridgeConfig:
             ticks = getattr(self, name)
             if isinstance(ticks, bool) or not isinstance(ticks, int) or not low <= ticks <= 50:
                 raise ValueError(f"{name} must be an integer in [{low}, 50], got {ticks!r}")
+        arrival = self.command_arrival_s
+        if isinstance(arrival, bool) or not (
+            isinstance(arrival, (int, float)) and 0.0 <= arrival < self.control_period
+        ):
+            raise ValueError(
+                f"command_arrival_s must be in [0, control_period = {self.control_period}) s, "
+                f"got {arrival!r}"
+            )
+        steps = arrival / self.physics_dt
+        if abs(steps - round(steps)) > 1e-9:
+            raise ValueError(
+                f"command_arrival_s ({arrival}) must be a whole multiple of "
+                f"physics_dt ({self.physics_dt})"
+            )
         late = self.late_command_fraction
         if isinstance(late, bool) or not (isinstance(late, (int, float)) and 0.0 <= late <= 1.0):
             raise ValueError(f"late_command_fraction must be a fraction in [0, 1], got {late!r}")
@@ -96,6 +113,11 @@ class BridgeConfig:
     @property
     def substeps(self) -> int:
         return int(round(self.control_period / self.physics_dt))
+
+    @property
+    def arrival_steps(self) -> int:
+        """Physics steps of each tick that still hold the previous command."""
+        return int(round(self.command_arrival_s / self.physics_dt))
 
     @property
     def control_period_ns(self) -> int:

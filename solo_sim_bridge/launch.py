@@ -50,10 +50,19 @@ from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 # in time, depending on the hour. At 6 ms, in the same slow hour, three 60 s soaks had 7-25 %
 # of the commands late against 62-74 % at 4 ms, and fell at 19.7, 44.0 and 3.3 s against 3.2,
 # 2.7 and 3.8 s; lockstep trots at 6 ms track as well as at 4 ms. The stance MPC predicts the
-# base one tick ahead for the late commands (StanceControllerConfig.latency_s), and the swing
-# node keeps its model.
+# base one tick ahead for the late commands (StanceControllerConfig.latency_s), the swing node
+# computes its torques for the joints and references of that moment (solo_swing.preview), and
+# keeps its model.
 REALTIME_CONTROL_PERIOD_S = 0.006
 REALTIME_LATENCY_S = 0.006
+# With a command latency of most of a tick, MPC forces held for lockstep's 20 ms (every 4th 6 ms
+# tick) let the base roll and bounce. Lockstep fault model (6 ms ticks, each command 5 ms into
+# its tick, 30 % of them 1-2 ticks later still; seeds 0, 1, 3, 5 of a 20 s soak cycle): a solve
+# every 24 ms fell in 3 of 4 runs, with 17-19 % of stance-leg ticks off the floor; every 12 ms
+# and every 6 ms in none, 13-16 % and 12-13 %. A solve costs about 1 ms on the stance node's
+# path to the command: realtime 60 s soaks in one hour had 17 % of commands late solving every
+# 20 ms, 35 % every 2 ticks and 50 % every tick, so every 2 ticks.
+REALTIME_SOLVE_EVERY_TICKS = 2
 RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
 RESPAWN_BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # s wall before restart n (launch_ros-like respawn)
 STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a child
@@ -196,6 +205,10 @@ def node_parameters(
         params[topics.SIM_BRIDGE_NODE]["control_period"] = REALTIME_CONTROL_PERIOD_S
         if graph == "walk":
             params[topics.STANCE_NODE]["stance.latency_s"] = REALTIME_LATENCY_S
+            params[topics.SWING_NODE]["latency_s"] = REALTIME_LATENCY_S
+            # The MPC solves every REALTIME_SOLVE_EVERY_TICKS ticks (its control_dt is the
+            # bridge's period, set below), not every 20 ms as in lockstep: see the constant.
+            params[topics.STANCE_NODE]["stance.solve_every_ticks"] = REALTIME_SOLVE_EVERY_TICKS
             # The adaptation law assumes a torque acts when it is computed; late commands bias
             # it (lockstep, 4 ms ticks, one tick of delay: swing-foot error 8.4 mm RMS adapting,
             # 5.7 mm with the URDF model held).
@@ -209,6 +222,9 @@ def node_parameters(
     if period is not None and estimator is not None:
         # The estimator pairs each tick with the plan of the tick before: same period.
         estimator.setdefault("control_period", period)
+    stance = params.get(topics.STANCE_NODE)
+    if mode == "realtime" and period is not None and stance is not None and graph == "walk":
+        stance.setdefault("stance.control_dt", period)  # the MPC's tick is the bridge's
     return params
 
 

@@ -29,6 +29,11 @@ Delayed transport (a test option, ``command_delay_ticks``): each accepted comman
 motors that many ticks late, deterministically, to measure how much latency the controllers
 tolerate without the noise of a realtime run.
 
+Mid-tick arrival (a test option, ``command_arrival_s``): each command reaches the motors that
+far into its tick, and the motors hold the one before until then. That is the realtime graph's
+own timing (command latency medians of 3.4-5.5 ms at 6 ms ticks), which a whole-tick
+``command_delay_ticks`` overstates.
+
 Late commands (a test option, ``late_command_fraction``): that fraction of the commands comes
 a further 1 to ``late_command_max_ticks`` ticks late (uniform, seeded), and the motors apply the
 newest command that has come; one overtaken by a newer one is never applied. That is how
@@ -155,6 +160,8 @@ class SimBridgeNode(Node):
         # Delayed transport (test options): commands on their way as
         # (index of the accept they reach the motors at, index accepted at, torques).
         self._in_transit: deque[tuple[int, int, np.ndarray]] = deque()
+        # the torques of the tick before (held into the next until command_arrival_s)
+        self._applied_before: np.ndarray | None = None
         self._accepts = 0
         self._late_rng = np.random.default_rng(cfg.seed + LATE_SEED_OFFSET)
         self._last_valid_tick: int | None = None
@@ -483,7 +490,13 @@ class SimBridgeNode(Node):
             if np.any(np.abs(torques) > TORQUE_LIMIT_NM):
                 self.stats["torque_clamped_ticks"] += 1
             self._apply_due_pushes()
-            self.sim.step(torques, self.config.substeps)
+            arrival = self.config.arrival_steps
+            if arrival and self._applied_before is not None:
+                self.sim.step(self._applied_before, arrival)
+                self.sim.step(torques, self.config.substeps - arrival)
+            else:
+                self.sim.step(torques, self.config.substeps)
+            self._applied_before = torques
             self.tick += 1
             self.stats["ticks"] += 1
             self._publish_due_commands()

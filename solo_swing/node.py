@@ -5,10 +5,12 @@ Inputs of tick t: ``joint_states`` of that tick, ``state_estimate`` and ``gait/p
 before (``previous`` inputs of :class:`solo_msgs_py.sync.StampSync`; on the first tick, or after a
 skipped one, those of tick t itself), carried forward to t by :mod:`solo_msgs_py.extrapolate`. The
 node thus starts on tick t as soon as the joints come, in parallel with the estimator and the gait
-node, not after them. Output: ``swing/torques`` stamped t, with the torques of the joints of the
-legs in swing only (``name`` lists just those joints; an empty message when no leg swings, so the
-stance node knows this tick's swing part is done). The stance node merges it into
-``joint_commands``.
+node, not after them. With ``latency_s`` > 0 (set by the launcher in realtime) it computes the
+torques for the moment they reach the motors (:mod:`solo_swing.preview`).
+
+Output: ``swing/torques`` stamped t, with the torques of the joints of the legs in swing only
+(``name`` lists just those joints; an empty message when no leg swings, so the stance node knows
+this tick's swing part is done). The stance node merges it into ``joint_commands``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,6 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from solo_msgs_py import convert, topics
-from solo_msgs_py.extrapolate import estimate_at, plan_at
 from solo_msgs_py.gait_plan import gait_plan_from_msg
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
@@ -35,6 +36,7 @@ from solo_msgs_py.spinning import make_executor, spin_until
 from solo_msgs_py.sync import StampSync, previous_window
 from solo_swing.adaptive import AdaptiveConfig
 from solo_swing.controller import SwingController, SwingControllerConfig, foot_positions_world
+from solo_swing.preview import check_latency, swing_inputs
 from solo_swing.touchdown import EarlyTouchdown, SwingReferences, TouchdownConfig
 
 DEFAULT_DT = 0.002  # s, used for the first tick (no previous stamp yet) and after a gap
@@ -82,6 +84,10 @@ class SwingNode(Node):
         if not self.get_parameter("adapt").value:
             base = replace(base, adapt_in_swing=False)
         self.controller = SwingController(base)
+        # Dead time from a tick's joints to its torque at the motors (solo_swing.preview); 0 in
+        # lockstep, the launcher sets it in realtime.
+        self.declare_parameter("latency_s", 0.0)
+        self.latency_s = check_latency(self.get_parameter("latency_s").value)
         self.declare_parameter("early_touchdown", True)
         touchdown = declare_config(self, TouchdownConfig, prefix="touchdown.")
         self.touchdown = (
@@ -121,31 +127,31 @@ class SwingNode(Node):
             self._pub.publish(self._last_output)
 
     def _control(self, stamp_ns: int, inputs: dict) -> None:
-        joints = inputs["joints"]
-        estimate = estimate_at(inputs["estimate"], stamp_ns)
-        plan = plan_at(inputs["plan"], stamp_ns)
+        now = swing_inputs(
+            inputs["joints"], inputs["estimate"], inputs["plan"], stamp_ns, self.latency_s
+        )
+        joints, estimate, swing = now.joints, now.estimate, now.in_swing
         t = convert.seconds(stamp_ns)
         dt, after_gap = adaptation_step(self._last_t, t)
         if after_gap:
             self.controller.restart_filters()  # a velocity difference over the gap is no rate
         self._last_t = t
-        swing = ~np.asarray(plan.in_stance, dtype=bool)
         mask = np.repeat(swing, JOINTS_PER_LEG)
         torques = np.zeros(mask.size)
         if swing.any():
             R = quat_xyzw_to_matrix(estimate.orientation_xyzw)
             references = SwingReferences(
-                plan.foot_position_ref, plan.foot_velocity_ref, plan.foot_acceleration_ref
+                now.foot_position_ref, now.foot_velocity_ref, now.foot_acceleration_ref
             )
             try:
                 if self.touchdown is not None:
                     feet = (
                         foot_positions_world(joints.position, estimate.position, R)
-                        if self.touchdown.wants_feet(swing, plan.swing_progress)
+                        if self.touchdown.wants_feet(swing, now.swing_progress)
                         else None
                     )
                     references = self.touchdown.update(
-                        swing, plan.swing_progress, feet, plan.foothold, references
+                        swing, now.swing_progress, feet, now.foothold, references
                     )
                 command = self.controller.step(
                     dt,

@@ -14,6 +14,9 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from rclpy.parameter import Parameter
+
+from solo_sim_bridge.node import SimBridgeNode
 
 PERIOD_NS = 2_000_000
 
@@ -80,3 +83,25 @@ def test_late_commands_arrive_up_to_max_ticks_late_and_never_out_of_order(tmp_pa
     assert all(b >= a for a, b in zip(sources, sources[1:], strict=False)), "out of order"
     on_time = lags.count(0) / len(lags)
     assert 0.3 < on_time < 0.7, f"{on_time:.0%} on time, half expected"
+
+
+def test_a_mid_tick_arrival_holds_the_previous_command_until_then(ros_context):
+    """``command_arrival_s``: each tick's physics steps run the command before for that long,
+    then the tick's own (the realtime graph's timing, reproduced in lockstep)."""
+    bridge = SimBridgeNode(
+        context=ros_context,
+        parameter_overrides=[
+            Parameter("control_period", value=0.006),
+            Parameter("command_arrival_s", value=0.004),
+        ],
+    )
+    try:
+        calls = []
+        real_step = bridge.sim.step
+        bridge.sim.step = lambda torques, n: (calls.append((torques[0], n)), real_step(torques, n))
+        for value in (0.1, 0.2, 0.3):
+            bridge._accept(np.full(12, value))
+            bridge._step_and_publish()
+        assert calls == [(0.1, 6), (0.1, 4), (0.2, 2), (0.2, 4), (0.3, 2)]
+    finally:
+        bridge.destroy_node()

@@ -1,5 +1,6 @@
 """Carrying the previous tick's plan and estimate forward, checked against the planner itself:
-the plan of tick k-1 carried to tick k must match the plan the gait planner computes for tick k."""
+the plan of tick k-1 carried to tick k must match the plan the gait planner computes for tick k
+(the ``trot`` fixture of tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -7,65 +8,13 @@ import dataclasses
 import math
 
 import numpy as np
-import pytest
 
-from solo_gait.footstep import DEFAULT_HIP_OFFSETS
-from solo_gait.planner import GaitPlanner
-from solo_msgs_py.convert import OdometryArrays
-from solo_msgs_py.extrapolate import estimate_at, plan_at
-from solo_msgs_py.gait_plan import GaitPlanData
-from solo_msgs_py.robot import FOOT_RADIUS
+from solo_msgs_py.convert import JointArrays, OdometryArrays
+from solo_msgs_py.extrapolate import estimate_at, joints_at, plan_at
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 
 DT = 0.002  # s, one control tick
 DT_NS = 2_000_000
-HEIGHT = 0.24  # m
-
-
-def _data(plan, stamp_ns: int, duty_factor: float) -> GaitPlanData:
-    """GaitPlan -> the message's GaitPlanData, as the gait node builds it."""
-    state = plan.state
-    return GaitPlanData(
-        stamp_ns=stamp_ns,
-        phase=state.phase,
-        in_stance=state.in_stance,
-        stance_progress=state.stance_progress,
-        swing_progress=state.swing_progress,
-        time_to_switch=np.where(np.isfinite(state.time_to_switch), state.time_to_switch, -1.0),
-        contact_schedule=plan.contact_schedule,
-        horizon_dt=0.02,
-        foot_position_ref=plan.foot_position_ref,
-        foot_velocity_ref=plan.foot_velocity_ref,
-        foot_acceleration_ref=plan.foot_acceleration_ref,
-        foothold=plan.footholds,
-        command=np.zeros(3),
-        body_height=HEIGHT,
-        step_period=state.step_period,
-        duty_factor=duty_factor,
-        swing_height=0.06,
-    )
-
-
-def _trot(seconds: float, cmd=(0.3, 0.0, 0.0)) -> list[GaitPlanData]:
-    """An ideal robot: the base moves at the command, swing feet follow their references."""
-    planner = GaitPlanner()
-    feet = np.array([[x, y, FOOT_RADIUS] for x, y in DEFAULT_HIP_OFFSETS])
-    p, yaw, plans = np.array([0.0, 0.0, HEIGHT]), 0.0, []
-    for k in range(int(round(seconds / DT))):
-        v = np.array(
-            [math.cos(yaw) * cmd[0] - math.sin(yaw) * cmd[1],
-             math.sin(yaw) * cmd[0] + math.cos(yaw) * cmd[1], 0.0]
-        )  # fmt: skip
-        plan = planner.step(k * DT, p, yaw, v, np.array(cmd), feet)
-        feet = np.where(plan.state.in_stance[:, None], feet, plan.foot_position_ref)
-        plans.append(_data(plan, k * DT_NS, planner.config.duty_factor))
-        p, yaw = p + v * DT, yaw + cmd[2] * DT
-    return plans
-
-
-@pytest.fixture(scope="module")
-def trot() -> list[GaitPlanData]:
-    return _trot(1.5)
 
 
 def test_the_carried_plan_matches_the_planners_next_one(trot) -> None:
@@ -124,8 +73,8 @@ def test_a_plan_of_this_tick_or_later_is_returned_as_it_is(trot) -> None:
     assert plan_at(plan, plan.stamp_ns - DT_NS) is plan
 
 
-def test_a_held_standing_leg_stays_in_stance() -> None:
-    standing = _trot(0.1, cmd=(0.0, 0.0, 0.0))[-1]
+def test_a_held_standing_leg_stays_in_stance(make_trot) -> None:
+    standing = make_trot(0.1, cmd=(0.0, 0.0, 0.0))[-1]
     held = dataclasses.replace(standing, time_to_switch=np.full(4, -1.0))
     carried = plan_at(held, held.stamp_ns + DT_NS)
     np.testing.assert_array_equal(carried.in_stance, held.in_stance)
@@ -148,3 +97,16 @@ def test_the_estimate_moves_with_its_velocity() -> None:
     assert carried.stamp_ns == 12 * DT_NS
     np.testing.assert_array_equal(carried.orientation_xyzw, q)
     assert estimate_at(estimate, estimate.stamp_ns) is estimate
+
+
+def test_the_joints_move_with_their_velocities() -> None:
+    rng = np.random.default_rng(3)
+    joints = JointArrays(10 * DT_NS, rng.normal(size=12), rng.normal(size=12) * 5, np.ones(12))
+    carried = joints_at(joints, 13 * DT_NS)
+    np.testing.assert_allclose(
+        carried.position, joints.position + joints.velocity * 3 * DT, rtol=0, atol=1e-15
+    )
+    assert carried.stamp_ns == 13 * DT_NS
+    assert carried.velocity is joints.velocity and carried.effort is joints.effort
+    assert joints_at(joints, joints.stamp_ns) is joints
+    assert joints_at(joints, joints.stamp_ns - DT_NS) is joints

@@ -132,3 +132,14 @@ def test_late_command_defaults_are_off() -> None:
     config = BridgeConfig(late_command_fraction=1.0, late_command_max_ticks=50)
     assert (config.late_command_fraction, config.late_command_max_ticks) == (1.0, 50)
     assert BridgeConfig().late_command_fraction == 0.0
+
+
+@pytest.mark.parametrize("arrival", [-0.001, 0.002, 0.0015, True, "0.001", float("nan")])
+def test_command_arrival_must_be_whole_physics_steps_inside_the_tick(arrival: object) -> None:
+    with pytest.raises(ValueError, match="command_arrival_s"):
+        BridgeConfig(command_arrival_s=arrival)
+
+
+def test_command_arrival_in_physics_steps() -> None:
+    assert BridgeConfig().arrival_steps == 0
+    assert BridgeConfig(control_period=0.006, command_arrival_s=0.005).arrival_steps == 5

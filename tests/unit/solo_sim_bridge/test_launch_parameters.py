@@ -13,6 +13,7 @@ from solo_sim_bridge.launch import (
     LOCKSTEP_OBSERVER_NICENESS,
     REALTIME_CONTROL_PERIOD_S,
     REALTIME_LATENCY_S,
+    REALTIME_SOLVE_EVERY_TICKS,
     _parser,
     node_parameters,
     observer_niceness,
@@ -33,21 +34,30 @@ def test_realtime_defaults_to_its_own_period_and_latency_unless_the_user_sets_th
     assert params[topics.SIM_BRIDGE_NODE]["control_period"] == REALTIME_CONTROL_PERIOD_S
     assert params[topics.ESTIMATOR_NODE]["control_period"] == REALTIME_CONTROL_PERIOD_S
     assert params[topics.STANCE_NODE]["stance.latency_s"] == REALTIME_LATENCY_S
+    assert params[topics.SWING_NODE]["latency_s"] == REALTIME_LATENCY_S
     assert params[topics.SWING_NODE]["adapt"] is False
+    assert params[topics.STANCE_NODE]["stance.solve_every_ticks"] == REALTIME_SOLVE_EVERY_TICKS
+    assert params[topics.STANCE_NODE]["stance.control_dt"] == REALTIME_CONTROL_PERIOD_S
     user = {
         topics.SIM_BRIDGE_NODE: {"control_period": 0.002},
         topics.STANCE_NODE: {"stance.latency_s": 0.0},
+        topics.SWING_NODE: {"latency_s": 0.0},
     }
     params = node_parameters("walk", SCENARIO, "realtime", SUMMARY, user, "trot")
     assert params[topics.SIM_BRIDGE_NODE]["control_period"] == 0.002
     assert params[topics.ESTIMATOR_NODE]["control_period"] == 0.002
     assert params[topics.STANCE_NODE]["stance.latency_s"] == 0.0
+    assert params[topics.SWING_NODE]["latency_s"] == 0.0
+    assert params[topics.STANCE_NODE]["stance.control_dt"] == 0.002  # follows the user's period
     stand = node_parameters("stand", SCENARIO, "realtime", SUMMARY, {}, "stand")
     assert "stance.latency_s" not in stand[topics.STANCE_NODE]  # no MPC in that graph
     lockstep = node_parameters("walk", SCENARIO, "lockstep", SUMMARY, {}, "trot")
     assert "control_period" not in lockstep[topics.SIM_BRIDGE_NODE]
     assert "stance.latency_s" not in lockstep[topics.STANCE_NODE]
     assert "adapt" not in lockstep[topics.SWING_NODE]
+    assert "latency_s" not in lockstep[topics.SWING_NODE]
+    assert "stance.solve_every_ticks" not in lockstep[topics.STANCE_NODE]
+    assert "stance.control_dt" not in lockstep[topics.STANCE_NODE]
 
 
 def test_the_bridge_control_period_reaches_the_estimator_unless_set_there():
