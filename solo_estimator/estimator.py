@@ -42,6 +42,7 @@ from solo_estimator.orientation import OrientationFilter, OrientationFilterConfi
 from solo_msgs_py.robot import GRAVITY, JOINT_VELOCITY_LIMIT, N_JOINTS
 
 GRAVITY_WORLD = np.array([0.0, 0.0, -GRAVITY])  # m/s², world frame
+_NO_ACCELERATION = np.zeros(3)  # m/s², world: the velocity is carried over a gap's remainder
 DEFAULT_TRUST_WINDOW = 0.2  # fraction of the stance phase over which trust ramps 0 ↔ 1
 MIN_STANCE_TRUST = 0.5  # trust above which a foot counts as a stance foot for ``status``
 
@@ -87,6 +88,16 @@ class StateEstimatorConfig:
     the legs) or a foot lands late, trusting a lifted foot's "on the floor" measurement would
     pull the base estimate down by the foot's height (seen: 5 cm in one tick, 0.2 m within
     0.3 s after a stance-node kill while trotting).
+
+    ``accel_hold_s`` s: the longest a specific-force sample is integrated for. An IMU sample is
+    the mean over its own tick (a delta-velocity output), so over a longer step (a realtime
+    estimator that fell behind and skipped ticks) the prediction integrates it for this long
+    and carries the velocity unchanged for the rest, with the process noise of the whole step,
+    so the leg kinematics correct what the skipped ticks did. Holding one sample over a whole
+    90 ms stall put the velocity estimate 1.5 m/s off vertically in a realtime soak, and the
+    outlier gate then refused the legs: the height estimate sank 7 cm in 90 ms, the gait node
+    stood the robot up from a "sitting" base and the MPC threw it into the air. The default
+    is above every control period used (2-8 ms), so a step of one tick is not changed.
     """
 
     base: BaseKalmanFilterConfig = field(default_factory=BaseKalmanFilterConfig)
@@ -100,6 +111,7 @@ class StateEstimatorConfig:
     max_joint_velocity_rad_s: float = 2.0 * JOINT_VELOCITY_LIMIT
     max_quat_norm_error: float = 0.1
     lifted_foot_height: float = 0.025
+    accel_hold_s: float = 0.01
 
     def __post_init__(self) -> None:
         for name, kind in (
@@ -121,6 +133,7 @@ class StateEstimatorConfig:
                 "max_joint_velocity_rad_s",
                 "max_quat_norm_error",
                 "lifted_foot_height",
+                "accel_hold_s",
             ),
             nonneg=(),
         )
@@ -260,7 +273,12 @@ class StateEstimator:
         trust, trust_values = self._lifted_feet_untrusted(orientation.rotation, feet, trust)
         accel_world = orientation.rotation @ accel + GRAVITY_WORLD
         # Every input was validated above: use the base filter's unchecked entry points.
-        self._base._predict(dt, accel_world)
+        hold = self.config.accel_hold_s
+        if dt <= hold:
+            self._base._predict(dt, accel_world)
+        else:  # skipped ticks: the sample covers its own tick, not the whole step
+            self._base._predict(hold, accel_world)
+            self._base._predict(dt - hold, _NO_ACCELERATION)
         self._base._update(
             orientation.rotation,
             feet.positions,

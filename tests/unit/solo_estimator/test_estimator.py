@@ -319,6 +319,8 @@ def test_contact_trust_rejects_bad_input(args, name):
         ({"max_dt_s": 0.0}, "max_dt_s"),
         ({"max_accel_m_s2": float("nan")}, "max_accel_m_s2"),
         ({"max_quat_norm_error": 1.0}, "max_quat_norm_error"),
+        ({"accel_hold_s": 0.0}, "accel_hold_s"),
+        ({"accel_hold_s": float("inf")}, "accel_hold_s"),
         ({"use_joint_filter": 1}, "use_joint_filter"),
         ({"base": BaseKalmanFilterConfig().__dict__}, "base"),
     ],
@@ -326,3 +328,33 @@ def test_contact_trust_rejects_bad_input(args, name):
 def test_config_rejects_bad_values(kwargs, name):
     with pytest.raises(ValueError, match=name):
         StateEstimatorConfig(**kwargs)
+
+
+@pytest.mark.parametrize(("hold", "expect_off"), [(0.01, False), (0.1, True)])
+def test_a_spiky_sample_after_skipped_ticks_is_not_held_over_the_whole_gap(hold, expect_off):
+    """An estimator that fell behind sees one 2 ms mean of the accelerometer (here a foot
+    impact, 10 m/s^2 up) for a 90 ms step. Integrated over the whole step it would put the
+    vertical velocity 0.9 m/s off, too far for the outlier gate to let the standing legs
+    correct it (the control, ``hold`` = 0.1 s); held for ``accel_hold_s`` only, the legs
+    correct what the prediction missed."""
+    stream = make_stream(0.3)
+    est = StateEstimator(StateEstimatorConfig(accel_hold_s=hold))
+    for k in range(50):
+        est.step(**sample(stream, k))
+    spike = sample(stream, 95)  # 90 ms after the last step
+    spike["accel_body"] = spike["accel_body"] + [0.0, 0.0, 10.0]
+    after = est.step(**spike)
+    for k in range(96, 100):  # a few ordinary ticks
+        after = est.step(**sample(stream, k))
+    vz, z = after.linear_velocity_world[2], after.position[2]
+    if expect_off:
+        assert abs(vz) > 0.3 or abs(z - STANDING_BASE_HEIGHT) > 0.01
+    else:
+        assert abs(vz) < 0.05 and abs(z - STANDING_BASE_HEIGHT) < 0.003
+
+
+def test_a_step_of_one_tick_is_unchanged_by_the_hold():
+    stream = make_stream(0.2, VELOCITY, noise=NOISE, seed=5)
+    a = run(StateEstimator(), stream)
+    b = run(StateEstimator(StateEstimatorConfig(accel_hold_s=0.05)), stream)
+    np.testing.assert_array_equal(arrays(a, "position"), arrays(b, "position"))
