@@ -94,7 +94,7 @@ class StateEstimatorConfig:
     estimator that fell behind and skipped ticks) the prediction integrates it for this long
     and carries the velocity unchanged for the rest, with the process noise of the whole step,
     so the leg kinematics correct what the skipped ticks did. Holding one sample over a whole
-    90 ms stall put the velocity estimate 1.5 m/s off vertically in a realtime soak, and the
+    90 ms stall put the velocity estimate 1.3 m/s off vertically in a realtime soak, and the
     outlier gate then refused the legs: the height estimate sank 7 cm in 90 ms, the gait node
     stood the robot up from a "sitting" base and the MPC threw it into the air. The default
     is above every control period used (2-8 ms), so a step of one tick is not changed.
