@@ -11,7 +11,7 @@ Two modes:
   stamped with tick k's time (bounded by ``lockstep_timeout``), then steps. A slow machine changes
   only the wall time, never the result: two runs of one scenario give identical recordings.
 - **realtime**: a wall-clock timer steps the sim every control period with the newest valid
-  command, like hardware would (a late timer catches up; more than ``MAX_CATCH_UP_TICKS``
+  command, like hardware would (a late timer catches up; more than ``MAX_CATCH_UP_S`` (50 ms)
   behind, the ticks are given up and counted). The summary's ``realtime`` section counts
   deadline misses (ticks stepped before the command of the state just published came in) and
   the command latency per 30 s window (:mod:`solo_sim_bridge.realtime_stats`). The first
@@ -92,7 +92,11 @@ LOSS_SEED_OFFSET = 7919  # the loss generator's seed is seed + this (independent
 LOG_THROTTLE_S = 1.0  # s: repeated rejections are logged at most this often
 BEHIND_WINDOW_S = 1.0  # s wall: realtime deadline misses are judged per window this long
 BEHIND_WARN_FRACTION = 0.5  # more misses than this in a window -> a warning
-MAX_CATCH_UP_TICKS = 25  # realtime: a bridge further behind than this (50 ms) drops ticks
+# realtime: a bridge further behind the wall clock than this drops ticks. It was 25 ticks, 50 ms
+# at 2 ms but 150 ms at the realtime default of 6 ms, where soaks on this VM saw the bridge up to
+# 74-146 ms behind: that much physics on a stale command (its last part under the watchdog's
+# damping) before the controllers see a sensor again.
+MAX_CATCH_UP_S = 0.05
 
 
 def _parameter_msg(name: str, value: object) -> ParameterMsg:
@@ -516,7 +520,7 @@ class SimBridgeNode(Node):
         period = self.config.control_period
         now = time.monotonic()
         due = int((now - self._realtime_origin) / period) - self.tick
-        if due > MAX_CATCH_UP_TICKS:
+        if due * period > MAX_CATCH_UP_S + 1e-9:
             # Too far behind to catch up: give those ticks up, so sim time follows the wall
             # clock again instead of running fast for a while. Counted in the summary.
             skipped = due - 1

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -103,5 +104,33 @@ def test_a_mid_tick_arrival_holds_the_previous_command_until_then(ros_context):
             bridge._accept(np.full(12, value))
             bridge._step_and_publish()
         assert calls == [(0.1, 6), (0.1, 4), (0.2, 2), (0.2, 4), (0.3, 2)]
+    finally:
+        bridge.destroy_node()
+
+
+@pytest.mark.parametrize(("behind_ticks", "stepped", "skipped"), [(8, 8, 0), (9, 1, 8)])
+def test_a_realtime_bridge_catches_up_at_most_50_ms(ros_context, behind_ticks, stepped, skipped):
+    """At 6 ms ticks: 8 ticks (48 ms) behind are caught up, 9 (54 ms) are given up, counted."""
+    bridge = SimBridgeNode(
+        context=ros_context,
+        parameter_overrides=[
+            Parameter("mode", value="realtime"),
+            Parameter("control_period", value=0.006),
+        ],
+    )
+    try:
+        steps = []
+
+        def step() -> None:
+            steps.append(bridge.tick)
+            bridge.tick += 1
+
+        bridge._step_and_publish = step
+        bridge._send_gait_changes = lambda: None
+        bridge.phase = "running"
+        bridge._realtime_origin = time.monotonic() - (behind_ticks + 0.5) * 0.006
+        bridge._realtime_tick()
+        assert len(steps) == stepped
+        assert bridge.realtime_stats.skipped_ticks == skipped
     finally:
         bridge.destroy_node()
