@@ -77,23 +77,25 @@ LOCKSTEP_OBSERVER_NICENESS = 19
 # Niceness of node processes in realtime with one process per node. On two cores the graph uses
 # about 1.7 of them, and around a touchdown every process has more to do at once: the stance
 # node, last on the path to the motors, then missed 4-7 ticks in a row while the motors held a
-# stale command (seen before two realtime falls). The recorder can lag (it drains its backlog
-# in the idle part of each tick), and the estimator and the gait node work a tick ahead (the
-# swing and stance nodes use their outputs of the tick before), so those three yield to the
-# sim bridge, swing and stance nodes. 60 s soaks in the same half hour: 23 % of the commands
-# late and a fall at 40.7 s without, 18 % late and no fall with; the recording complete.
-REALTIME_NICENESS = {
-    topics.RECORDER_NODE: 10,
-    topics.ESTIMATOR_NODE: 4,
-    topics.GAIT_NODE: 4,
-}
+# stale command (seen before two realtime falls). The recorder can lag (its queues hold 30 s;
+# it catches up in the idle part of the ticks), and the estimator and the gait node work a tick
+# ahead (the swing and stance nodes use their outputs of the tick before), so those three yield
+# to the sim bridge, swing and stance nodes. 60 s soaks in one half hour: every node at 0, 23 %
+# and 24 % of the commands late, falls at 40.7 and 45.8 s; all three niced, 18 %, 9 % and 10 %
+# late, two passed and one fell at 31.0 s; only the estimator and gait niced, 29 % and 23 %,
+# falls at 34.6 and 56.4 s. The recordings were complete.
+REALTIME_NICENESS = {topics.RECORDER_NODE: 10, topics.ESTIMATOR_NODE: 4, topics.GAIT_NODE: 4}
 # A recorder process whose status shows the clock more than DEAF_SIM_LAG_S of sim time behind
 # the launcher's monitor, DEAF_GRACE_S after it started, is restarted into the next numbered
 # file. Fast DDS 2.14 now and then never matches a restarted recorder's participant with the
 # sim bridge's (the graph does not even list the publishers, so re-subscribing cannot help);
-# a new process gets a new participant.
+# a new process gets a new participant. A recorder that is behind but still hears the clock
+# advance (DEAF_STALL_S wall of no progress counts as not hearing) is busy, not deaf: a
+# restart would lose its backlog (seen: 2.5 s of a recording, a recorder starved by CPU in a
+# slow stretch of a realtime soak, lagging more than 1 s).
 DEAF_SIM_LAG_S = 1.0
 DEAF_GRACE_S = 3.0
+DEAF_STALL_S = 2.0
 DEAF_CHECK_PERIOD_S = 0.5  # s wall: a recorder rewrites its status once per flush (0.1 s)
 # The same Fast DDS fault can leave a restarted *controller* without a match (most likely what
 # CI saw once: after an estimator restart the gait never resumed, and the robot stood for the
@@ -887,6 +889,8 @@ class Supervisor:
         self.faults: list[dict[str, Any]] = []
         self._restarts: dict[str, int] = {spec.name: 0 for spec in specs}
         self._deaf: dict[int, str] = {}  # pid -> why it was stopped
+        # recorder pid -> (the clock stamp its status showed, time.monotonic() it first did)
+        self._recorder_progress: dict[int, tuple[int, float]] = {}
         self._next_deaf_check = 0.0  # s monotonic: status files change once per flush only
         self._next_mute_check = 0.0
         self._kill_at: dict[int, float] = {}  # pid -> when a stopped one gets SIGKILL
@@ -925,6 +929,14 @@ class Supervisor:
             lag_s = (monitor_ns - reference) / 1e9
             if lag_s <= DEAF_SIM_LAG_S:
                 continue
+            if heard is not None:
+                pid = child.process.pid
+                seen, since = self._recorder_progress.get(pid, (None, now))
+                if heard != seen:
+                    self._recorder_progress[pid] = (heard, now)
+                    continue  # behind, but its clock still moves: busy, not deaf
+                if now - since < DEAF_STALL_S:
+                    continue
             reason = (
                 f"heard no clock for {lag_s:.1f} s of sim time while the launcher did "
                 "(DDS never matched it with the sim bridge): restarted"

@@ -82,3 +82,32 @@ def test_a_recorder_that_keeps_up_is_left_alone(tmp_path, recorder_process):
         supervisor.stop_deaf_recorder()
     assert recorder_process.poll() is None
     assert supervisor.faults == []
+
+
+def test_a_recorder_behind_whose_clock_still_moves_is_left_alone(tmp_path, recorder_process):
+    """Starved of CPU, not deaf: restarting it would throw its backlog away."""
+    monitor = SimpleNamespace(latest_stamp_ns=10 * S)
+    supervisor, _ = _supervisor_with(recorder_process, tmp_path, monitor)
+    for k in range(4):  # 2-3.5 s behind, a little further on at every look
+        monitor.latest_stamp_ns = (10 + k) * S
+        _status(tmp_path, int((8 + 0.5 * k) * S))
+        supervisor.stop_deaf_recorder()
+    assert recorder_process.poll() is None
+    assert supervisor.faults == []
+
+
+def test_a_recorder_whose_clock_stopped_is_stopped_after_the_stall_time(
+    tmp_path, recorder_process, monkeypatch
+):
+    monitor = SimpleNamespace(latest_stamp_ns=10 * S)
+    supervisor, _ = _supervisor_with(recorder_process, tmp_path, monitor)
+    _status(tmp_path, 8 * S)
+    supervisor.stop_deaf_recorder()  # first look at its clock
+    monitor.latest_stamp_ns = 12 * S
+    supervisor.stop_deaf_recorder()  # unchanged, but not for DEAF_STALL_S yet
+    assert recorder_process.poll() is None
+    monkeypatch.setattr(launch, "DEAF_STALL_S", 0.0)
+    supervisor.stop_deaf_recorder()
+    assert recorder_process.wait(timeout=10.0) != 0  # SIGINT
+    supervisor.check()
+    assert "heard no clock" in supervisor.faults[0]["reason"]

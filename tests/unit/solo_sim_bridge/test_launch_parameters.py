@@ -118,7 +118,7 @@ def test_observer_nice_outside_0_19_is_refused(capsys):
 def test_node_processes_are_niced_in_realtime_only(argv, expected):
     args = _parser().parse_args(["--scenario", "s.yaml", *argv])
     assert node_niceness(args) == expected
-    if expected:  # the control path keeps its priority
+    if expected:  # the path to the motors keeps its priority
         assert set(expected) == {topics.RECORDER_NODE, topics.ESTIMATOR_NODE, topics.GAIT_NODE}
 
 
