@@ -38,8 +38,11 @@ class BridgeConfig:
     fall_height: float = 0.05  # m: a base below this counts as a fall (damped sitting: ~0.067)
     fall_tilt: float = 1.0  # rad: a base tilted more than this counts as a fall
     # realtime: the first this many s of sim time are stepped in lockstep (each tick waits for
-    # its command), so every node has paid its first-call costs before the wall clock paces it
-    realtime_warmup: float = 0.5
+    # its command), so every node has paid its first-call costs, and the seven processes' DDS
+    # discovery has settled, before the wall clock paces it. With 0.5 s, 7 of 25 realtime soaks
+    # of one day fell within 1.3-2.6 s (in one, stance compute at a median 7 ms and 15 MPC
+    # fallbacks in the first 0.75 s paced); with 3 s the next ones did not fall early
+    realtime_warmup: float = 3.0
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

@@ -15,9 +15,9 @@ Two modes:
   behind, the ticks are given up and counted). The summary's ``realtime`` section counts
   deadline misses (ticks stepped before the command of the state just published came in) and
   the command latency per 30 s window (:mod:`solo_sim_bridge.realtime_stats`). The first
-  ``realtime_warmup`` s of sim time (0.5 s) are stepped as in lockstep and not counted: the
-  nodes' first ticks cost far more than later ones (first solves, first calls), and paced by
-  the wall clock they left the trot in place without half its commands in its first steps.
+  ``realtime_warmup`` s of sim time (3 s) are stepped as in lockstep and not counted: the
+  nodes' first ticks cost far more than later ones (first solves, first calls, discovery still
+  settling), and paced by the wall clock from 0.5 s on the trot often fell in its first seconds.
 
 The bridge also plays the scenario (it is the clock master, so it is the one place where events
 happen at exact sim times): ``cmd_vel`` set points are published and gait changes are sent to the
