@@ -74,17 +74,6 @@ DRAIN_QUIET_S = 0.5  # s wall without a new message that counts as settled
 # two cores. In realtime it keeps 0. The recorder process is never lowered: at niceness 19 it
 # fell seconds behind the graph on two cores, and a SIGKILL then lost all of that backlog.
 LOCKSTEP_OBSERVER_NICENESS = 19
-# Niceness of node processes in realtime with one process per node. On two cores the graph uses
-# about 1.7 of them, and around a touchdown every process has more to do at once: the stance
-# node, last on the path to the motors, then missed 4-7 ticks in a row while the motors held a
-# stale command (seen before two realtime falls). The recorder can lag (its queues hold 30 s;
-# it catches up in the idle part of the ticks), and the estimator and the gait node work a tick
-# ahead (the swing and stance nodes use their outputs of the tick before), so those three yield
-# to the sim bridge, swing and stance nodes. 60 s soaks in one half hour: every node at 0, 23 %
-# and 24 % of the commands late, falls at 40.7 and 45.8 s; all three niced, 18 %, 9 % and 10 %
-# late, two passed and one fell at 31.0 s; only the estimator and gait niced, 29 % and 23 %,
-# falls at 34.6 and 56.4 s. The recordings were complete.
-REALTIME_NICENESS = {topics.RECORDER_NODE: 10, topics.ESTIMATOR_NODE: 4, topics.GAIT_NODE: 4}
 # A recorder process whose status shows the clock more than DEAF_SIM_LAG_S of sim time behind
 # the launcher's monitor, DEAF_GRACE_S after it started, is restarted into the next numbered
 # file. Fast DDS 2.14 now and then never matches a restarted recorder's participant with the
@@ -271,13 +260,6 @@ def _die_with_parent() -> None:
         libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
 
 
-def _child_setup(niceness: int) -> None:
-    """In the child, before exec: die with the parent, then lower the priority by ``niceness``."""
-    _die_with_parent()
-    if niceness:
-        os.nice(niceness)
-
-
 class Child:
     """A node process; its output goes to a log file, warnings and errors also to stderr."""
 
@@ -288,7 +270,6 @@ class Child:
         log_dir: Path,
         incarnation: int = 0,
         extra_ros_args: tuple[str, ...] = (),
-        niceness: int = 0,
     ) -> None:
         self.spec = spec
         self.incarnation = incarnation
@@ -306,7 +287,7 @@ class Child:
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
-            preexec_fn=functools.partial(_child_setup, niceness),
+            preexec_fn=_die_with_parent,
             text=True,
             bufsize=1,
         )
@@ -467,13 +448,6 @@ def _parser() -> argparse.ArgumentParser:
         help="niceness 0..19 of the launcher's counting monitor with one process per node; it "
         "only listens, so a high value lets the control chain go first "
         f"(default: {LOCKSTEP_OBSERVER_NICENESS} in lockstep, 0 in realtime)",
-    )
-    parser.add_argument(
-        "--no-node-nice",
-        action="store_true",
-        help="in realtime with one process per node, keep every node process at niceness 0 "
-        "(default: the recorder at 10, the estimator and the gait node at 4, so the sim "
-        "bridge, swing and stance nodes go first)",
     )
     parser.add_argument(
         "--rss-settle",
@@ -688,9 +662,7 @@ def _run_multi(
                 f"status_path:={recorder_status_path(log_dir, incarnation)}",
             )
 
-        supervisor = Supervisor(
-            specs, params_file, log_dir, monitor_node, extra_args, node_niceness(args)
-        )
+        supervisor = Supervisor(specs, params_file, log_dir, monitor_node, extra_args)
         bridge = Child(BRIDGE, params_file, log_dir)
         children = supervisor.children
         while rclpy.ok():
@@ -791,14 +763,6 @@ def observer_niceness(args: argparse.Namespace) -> int:
     return LOCKSTEP_OBSERVER_NICENESS if args.mode == "lockstep" else 0
 
 
-def node_niceness(args: argparse.Namespace) -> dict[str, int]:
-    """Niceness per node process with one process per node: REALTIME_NICENESS in realtime
-    (unless ``--no-node-nice``), none in lockstep."""
-    if args.mode != "realtime" or args.no_node_nice:
-        return {}
-    return dict(REALTIME_NICENESS)
-
-
 class MonitorThread:
     """Makes and spins the launcher's counting monitor in a thread of its own, at ``niceness``.
 
@@ -879,11 +843,9 @@ class Supervisor:
         log_dir: Path,
         recorder: Any,
         extra_args: Callable[[NodeSpec, int], tuple[str, ...]] = lambda spec, n: (),
-        niceness: dict[str, int] | None = None,
     ) -> None:
         self._params_file, self._log_dir, self._recorder = params_file, log_dir, recorder
         self._extra_args = extra_args
-        self._niceness = niceness or {}  # node name -> niceness of its process (restarts too)
         self.children: list[Child] = [self._start(spec, 0) for spec in specs]
         self.retired: list[Child] = []
         self.faults: list[dict[str, Any]] = []
@@ -903,7 +865,6 @@ class Supervisor:
             self._log_dir,
             incarnation,
             self._extra_args(spec, incarnation),
-            self._niceness.get(spec.name, 0),
         )
 
     def stop_deaf_recorder(self) -> None:

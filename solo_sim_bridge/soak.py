@@ -110,11 +110,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--params", type=Path, help="ROS 2 params YAML for solo-launch (e.g. a control_period)"
     )
-    parser.add_argument(
-        "--no-node-nice",
-        action="store_true",
-        help="solo-launch --no-node-nice: every node process at niceness 0",
-    )
     parser.add_argument("--settle", type=float, default=30.0, help="s before RSS must be flat")
     parser.add_argument("--max-rss-growth", type=float, default=10.0, help="%% after settle")
     parser.add_argument("--max-latency-growth", type=float, default=1.5, help="last/first")
@@ -138,8 +133,6 @@ def main(argv: list[str] | None = None) -> int:
             cmd += ["--record", str(args.record)]
         if args.params:
             cmd += ["--params", str(args.params)]
-        if args.no_node_nice:
-            cmd.append("--no-node-nice")
         proc = subprocess.run(
             cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL,
             timeout=args.duration * 3 + 120,

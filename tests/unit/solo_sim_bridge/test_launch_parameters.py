@@ -1,12 +1,8 @@
-"""The launcher's wiring of node parameters and process priorities (nothing of the graph is
+"""The launcher's wiring of node parameters and observer priority (nothing of the graph is
 started)."""
 
 from __future__ import annotations
 
-import functools
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,11 +13,8 @@ from solo_sim_bridge.launch import (
     LOCKSTEP_OBSERVER_NICENESS,
     REALTIME_CONTROL_PERIOD_S,
     REALTIME_LATENCY_S,
-    REALTIME_NICENESS,
     REALTIME_SOLVE_EVERY_TICKS,
-    _child_setup,
     _parser,
-    node_niceness,
     node_parameters,
     observer_niceness,
 )
@@ -105,28 +98,3 @@ def test_observer_nice_outside_0_19_is_refused(capsys):
     with pytest.raises(SystemExit):
         _parser().parse_args(["--scenario", "s.yaml", "--observer-nice", "20"])
     assert "--observer-nice" in capsys.readouterr().err
-
-
-@pytest.mark.parametrize(
-    ("argv", "expected"),
-    [
-        ([], {}),
-        (["--mode", "realtime"], REALTIME_NICENESS),
-        (["--mode", "realtime", "--no-node-nice"], {}),
-    ],
-)
-def test_node_processes_are_niced_in_realtime_only(argv, expected):
-    args = _parser().parse_args(["--scenario", "s.yaml", *argv])
-    assert node_niceness(args) == expected
-    if expected:  # the path to the motors keeps its priority
-        assert set(expected) == {topics.RECORDER_NODE, topics.ESTIMATOR_NODE, topics.GAIT_NODE}
-
-
-def test_a_child_process_starts_at_its_niceness():
-    """What ``Child`` runs before exec: the process comes up that much nicer than its parent."""
-    code = "import os; print(os.nice(0))"
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True,
-        preexec_fn=functools.partial(_child_setup, 4),
-    )  # fmt: skip
-    assert int(out.stdout) == min(os.nice(0) + 4, 19)
