@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solo_mpc._checks import joint_torques_and
 from solo_msgs_py.robot import JOINTS_PER_LEG, N_JOINTS, STANDING_JOINT_POSITIONS
 
 KNEES = np.arange(JOINTS_PER_LEG - 1, N_JOINTS, JOINTS_PER_LEG)  # KFE of FL, FR, HL, HR
@@ -48,14 +49,7 @@ def guard_knee_branch(
     """The torques (12,) Nm with every knee bent less than ``config.min_bend`` on its side
     pushed back by at least ``stiffness · (min_bend − bend)`` (a stronger push of the
     controller's own is kept). ``joint_positions`` (12,) rad. Returns a new array."""
-    tau = np.asarray(torques, dtype=float)
-    q = np.asarray(joint_positions, dtype=float)
-    if tau.shape != (N_JOINTS,) or q.shape != (N_JOINTS,):
-        raise ValueError(
-            f"torques and joint_positions: expected ({N_JOINTS},), got {tau.shape}, {q.shape}"
-        )
-    if not (np.isfinite(tau).all() and np.isfinite(q).all()):
-        raise ValueError("torques and joint_positions: must be finite")
+    tau, q = joint_torques_and(torques, joint_positions, "joint_positions")
     out = tau.copy()
     if config.min_bend == 0.0:
         return out  # off (a flipped knee stays unguarded too)

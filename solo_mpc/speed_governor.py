@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solo_msgs_py.robot import JOINT_VELOCITY_LIMIT, N_JOINTS
+from solo_mpc._checks import joint_torques_and
+from solo_msgs_py.robot import JOINT_VELOCITY_LIMIT
 
 
 @dataclass(frozen=True)
@@ -48,14 +49,7 @@ def govern_joint_speeds(
     """The torques (12,) Nm with every joint faster than ``config.speed_limit`` braked: its
     torque along its motion is at most ``−damping · (|q̇| − limit)`` (the controller's own
     braking is kept when stronger). ``joint_velocities`` (12,) rad/s. Returns a new array."""
-    tau = np.asarray(torques, dtype=float)
-    dq = np.asarray(joint_velocities, dtype=float)
-    if tau.shape != (N_JOINTS,) or dq.shape != (N_JOINTS,):
-        raise ValueError(
-            f"torques and joint_velocities: expected ({N_JOINTS},), got {tau.shape}, {dq.shape}"
-        )
-    if not (np.isfinite(tau).all() and np.isfinite(dq).all()):
-        raise ValueError("torques and joint_velocities: must be finite")
+    tau, dq = joint_torques_and(torques, joint_velocities, "joint_velocities")
     out = tau.copy()
     over = np.abs(dq) - config.speed_limit
     fast = over > 0.0

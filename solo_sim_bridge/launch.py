@@ -80,8 +80,8 @@ LOCKSTEP_OBSERVER_NICENESS = 19
 # sim bridge's (the graph does not even list the publishers, so re-subscribing cannot help);
 # a new process gets a new participant. A recorder that is behind but still hears the clock
 # advance (DEAF_STALL_S wall of no progress counts as not hearing) is busy, not deaf: a
-# restart would lose its backlog (seen: 2.5 s of a recording, a recorder starved by CPU in a
-# slow stretch of a realtime soak, lagging more than 1 s).
+# restart would lose its backlog (seen: 2.5 s of a recording lost, a recorder run at niceness
+# 10 in a trial, starved by CPU in a slow stretch of a realtime soak and more than 1 s behind).
 DEAF_SIM_LAG_S = 1.0
 DEAF_GRACE_S = 3.0
 DEAF_STALL_S = 2.0
