@@ -41,6 +41,7 @@ from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_msgs_py.spinning import SPINNING_MESSAGE
 from solo_sim_bridge.bag import absolute_topic
+from solo_sim_bridge.cpu_wakeup import cpu_wakeup_latency, parse_latency_us
 from solo_sim_bridge.resources import SETTLE_S, ResourceMonitor
 from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 
@@ -63,6 +64,11 @@ REALTIME_LATENCY_S = 0.006
 # path to the command: realtime 60 s soaks in one hour had 17 % of commands late solving every
 # 20 ms, 35 % every 2 ticks and 50 % every tick, so every 2 ticks.
 REALTIME_SOLVE_EVERY_TICKS = 2
+# µs of CPU wake-up latency held in realtime (cpu_wakeup.py): 0 keeps idle cores polling, so a
+# node's code is still in cache at the next tick. 40 s realtime soaks, same hour: 59 % of the
+# commands late and a fall at 5.4 s without it, 10.6 % late and no fall with it.
+REALTIME_WAKEUP_LATENCY_US = 0
+AUTO_WAKEUP_LATENCY = object()  # --cpu-wakeup-latency not given: decided by --mode
 RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
 RESPAWN_BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # s wall before restart n (launch_ros-like respawn)
 STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a child
@@ -366,6 +372,10 @@ def format_summary(summary: dict[str, Any]) -> str:
                 f"{realtime['steps']} ticks; command latency median {latency.get('median')} ms, "
                 f"p99 {latency.get('p99')} ms; {realtime['skipped_ticks']} ticks skipped"
             )
+    wakeup = summary.get("cpu_wakeup_latency") or {}
+    if wakeup.get("requested_us") is not None:
+        held = "held" if wakeup.get("held") else f"NOT held: {wakeup.get('detail')}"
+        lines.append(f"  CPU wake-up latency <= {wakeup['requested_us']} µs: {held}")
     growth = [
         (r["growth_after_settle_pct"], name)
         for name, r in summary.get("resources", {}).items()
@@ -450,6 +460,16 @@ def _parser() -> argparse.ArgumentParser:
         f"(default: {LOCKSTEP_OBSERVER_NICENESS} in lockstep, 0 in realtime)",
     )
     parser.add_argument(
+        "--cpu-wakeup-latency",
+        type=_wakeup_latency_arg,
+        default=AUTO_WAKEUP_LATENCY,
+        metavar="US|off",
+        help="hold a PM QoS request (/dev/cpu_dma_latency, needs root) for at most US µs of CPU "
+        "wake-up latency while the run lasts, so idle cores poll instead of sleeping and the "
+        f"nodes' code stays in cache (default: {REALTIME_WAKEUP_LATENCY_US} in realtime, off in "
+        "lockstep; see solo_sim_bridge/cpu_wakeup.py)",
+    )
+    parser.add_argument(
         "--rss-settle",
         type=float,
         default=SETTLE_S,
@@ -457,6 +477,21 @@ def _parser() -> argparse.ArgumentParser:
         "growth is measured from then (default: %(default)s)",
     )
     return parser
+
+
+def _wakeup_latency_arg(text: str) -> int | None:
+    try:
+        return parse_latency_us(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def wakeup_latency_request(args: argparse.Namespace) -> int | None:
+    """µs of CPU wake-up latency to hold for this run, or None: ``--cpu-wakeup-latency``, or by
+    default :data:`REALTIME_WAKEUP_LATENCY_US` in realtime and nothing in lockstep."""
+    if args.cpu_wakeup_latency is AUTO_WAKEUP_LATENCY:
+        return REALTIME_WAKEUP_LATENCY_US if args.mode == "realtime" else None
+    return args.cpu_wakeup_latency
 
 
 def run(argv: list[str] | None = None) -> int:
@@ -495,7 +530,10 @@ def run(argv: list[str] | None = None) -> int:
         args.record.parent.mkdir(parents=True, exist_ok=True)
     runner = _run_single if args.single_process else _run_multi
     resources = ResourceMonitor(settle_s=args.rss_settle)
-    status, node_info, counts = runner(args, scenario, params, params_file, log_dir, resources)
+    with cpu_wakeup_latency(wakeup_latency_request(args)) as wakeup:
+        if wakeup.requested_us is not None and not wakeup.held:
+            print(f"solo-launch: CPU wake-up latency not held ({wakeup.detail})", file=sys.stderr)
+        status, node_info, counts = runner(args, scenario, params, params_file, log_dir, resources)
     bridge = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     if status == "completed" and not bridge:
         status = "error: the sim bridge ended without a summary"
@@ -514,6 +552,7 @@ def run(argv: list[str] | None = None) -> int:
         "topic_counts": counts,
         "nodes": node_info,
         "resources": resources.summary(),
+        "cpu_wakeup_latency": wakeup.as_dict(),
     }
     print(format_summary(summary))
     if args.summary_json:

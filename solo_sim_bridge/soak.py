@@ -154,6 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         "verdicts": {name: {"passed": ok, "figure": text} for name, (ok, text) in verdicts.items()},
         "realtime": (summary.get("bridge") or {}).get("realtime"),
         "resources": summary.get("resources"),
+        "cpu_wakeup_latency": summary.get("cpu_wakeup_latency"),
     }
     print(json.dumps(report))
     return 0 if report["passed"] else 1

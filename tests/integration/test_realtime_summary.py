@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
 from solo_sim_bridge.config import BridgeConfig
-from solo_sim_bridge.launch import REALTIME_CONTROL_PERIOD_S
+from solo_sim_bridge.cpu_wakeup import PM_QOS_DEVICE
+from solo_sim_bridge.launch import REALTIME_CONTROL_PERIOD_S, REALTIME_WAKEUP_LATENCY_US
 
 
 def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_id):
@@ -40,6 +42,10 @@ def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_
     for figures in resources.values():
         assert figures["rss_mb_end"] > 10.0
     assert resources["sim_bridge"]["growth_after_settle_pct"] is not None
+    wakeup = result["cpu_wakeup_latency"]  # realtime holds the PM QoS request by default
+    assert wakeup["requested_us"] == REALTIME_WAKEUP_LATENCY_US
+    assert wakeup["held"] == os.access(PM_QOS_DEVICE, os.W_OK), wakeup
+    assert f"CPU wake-up latency <= {REALTIME_WAKEUP_LATENCY_US} µs" in proc.stdout
 
 
 def test_rclpy_floor_benchmark_runs():
