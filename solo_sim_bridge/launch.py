@@ -64,6 +64,13 @@ REALTIME_LATENCY_S = 0.006
 # path to the command: realtime 60 s soaks in one hour had 17 % of commands late solving every
 # 20 ms, 35 % every 2 ticks and 50 % every tick, so every 2 ticks.
 REALTIME_SOLVE_EVERY_TICKS = 2
+# The MPC horizon in realtime: 10 steps of 30 ms, 0.3 s (one trot period; lockstep: 16 x 20 ms,
+# 0.32 s) in 5/8 of the unknowns. MPC bench: median solve 0.54 against 0.79 ms, p99 1.19
+# against 1.92 ms. Lockstep fault model (as above; seeds 0, 1, 3, 5): no fall with either,
+# stance-leg ticks off the floor 11.7-13.3 % against 12.8-16.1 %, the soak cycle's sideways
+# 0.2 m/s tracked at 0.197 against 0.132 m/s (seed 0); the demo under the same faults 0.183
+# against 0.119 m/s sideways, the rest within 0.01. The gait node's contact schedule follows.
+REALTIME_MPC_HORIZON = (10, 0.03)  # (steps, s per step)
 # µs of CPU wake-up latency held in realtime (cpu_wakeup.py): 0 keeps idle cores polling, so a
 # node's code is still in cache at the next tick. 40 s realtime soaks, same hour: 59 % of the
 # commands late and a fall at 5.4 s without it, 10.6 % late and no fall with it.
@@ -181,6 +188,34 @@ def graph_nodes(graph: str) -> tuple[NodeSpec, ...]:
     return GRAPHS[graph]
 
 
+# Process layouts: one process per node, the walking graph's four controllers in one process
+# (solo_sim_bridge/controllers.py), or everything in the launcher's process.
+LAYOUTS = ("nodes", "controllers", "single")
+CONTROLLERS = NodeSpec(
+    "controllers", "solo_sim_bridge.controllers", lambda **kw: None,
+    output=topics.JOINT_COMMANDS, inputs=(topics.JOINT_STATES,),
+)  # fmt: skip
+
+
+def resolve_layout(args: argparse.Namespace) -> str:
+    """``--layout``, or by default: ``single`` with ``--single-process``, ``controllers`` for
+    the walking graph in realtime (see controllers.py), else ``nodes``. ``ValueError`` when
+    ``--single-process`` contradicts ``--layout``."""
+    if args.single_process:
+        if args.layout not in (None, "single"):
+            raise ValueError(f"--single-process contradicts --layout {args.layout}")
+        return "single"
+    if args.layout is not None:
+        return args.layout
+    return "controllers" if args.mode == "realtime" and args.graph == "walk" else "nodes"
+
+
+def process_specs(graph: str, layout: str) -> tuple[NodeSpec, ...]:
+    """The controller processes the launcher starts and supervises for ``graph``."""
+    nodes = graph_nodes(graph)
+    return (CONTROLLERS,) if layout == "controllers" and len(nodes) > 1 else nodes
+
+
 # --------------------------------------------------------------------------- parameters
 def node_parameters(
     graph: str,
@@ -219,6 +254,12 @@ def node_parameters(
             # The MPC solves every REALTIME_SOLVE_EVERY_TICKS ticks (its control_dt is the
             # bridge's period, set below), not every 20 ms as in lockstep: see the constant.
             params[topics.STANCE_NODE]["stance.solve_every_ticks"] = REALTIME_SOLVE_EVERY_TICKS
+            steps, step_dt = REALTIME_MPC_HORIZON
+            for mpc in ("mpc", "mpc_stand"):
+                params[topics.STANCE_NODE][f"{mpc}.horizon_steps"] = steps
+                params[topics.STANCE_NODE][f"{mpc}.dt"] = step_dt
+            params[topics.GAIT_NODE]["horizon_steps"] = steps
+            params[topics.GAIT_NODE]["horizon_dt"] = step_dt
             # The adaptation law assumes a torque acts when it is computed; late commands bias
             # it (lockstep, 4 ms ticks, one tick of delay: swing-foot error 8.4 mm RMS adapting,
             # 5.7 mm with the URDF model held).
@@ -336,11 +377,18 @@ class Child:
 
 
 # --------------------------------------------------------------------------- summary
+LAYOUT_TEXT = {
+    "nodes": "one process per node",
+    "controllers": "controllers in one process",
+    "single": "single process",
+}
+
+
 def format_summary(summary: dict[str, Any]) -> str:
     run = summary.get("bridge", {})
     lines = [
         f"solo-launch: {summary['scenario']} ({summary['mode']}, "
-        f"{'single process' if summary['single_process'] else 'one process per node'})",
+        f"{LAYOUT_TEXT[summary.get('layout', 'nodes')]})",
     ]
     if not run:
         lines.append("  the sim bridge wrote no summary (it failed to start or was killed)")
@@ -440,6 +488,14 @@ def _parser() -> argparse.ArgumentParser:
         "--single-process", action="store_true", help="run every node in this one process"
     )
     parser.add_argument(
+        "--layout",
+        choices=LAYOUTS,
+        help="processes: nodes = one per node; controllers = the sim bridge and the recorder "
+        "each in their own, the four walking controllers together in one (fewest DDS "
+        "deliveries; a crash restarts all four); single = --single-process (default: "
+        "controllers for the walking graph in realtime, else nodes)",
+    )
+    parser.add_argument(
         "--graph",
         choices=sorted(GRAPHS),
         default="walk",
@@ -500,6 +556,11 @@ def run(argv: list[str] | None = None) -> int:
     if not 0 <= args.rss_settle < float("inf"):
         parser.error(f"--rss-settle must be a finite number >= 0, got {args.rss_settle}")
     try:
+        args.layout = resolve_layout(args)
+    except ValueError as exc:
+        parser.error(str(exc))
+    args.single_process = args.layout == "single"
+    try:
         scenario = load_scenario(args.scenario)
         user_params = load_user_params(args.params)
     except (ScenarioError, ValueError, OSError) as exc:
@@ -543,6 +604,7 @@ def run(argv: list[str] | None = None) -> int:
         "scenario": str(args.scenario),
         "mode": args.mode,
         "single_process": bool(args.single_process),
+        "layout": args.layout,
         "graph": args.graph,
         "domain_id": int(os.environ["ROS_DOMAIN_ID"]),
         "record": _recordings(args.record) if args.record else None,
@@ -689,7 +751,7 @@ def _run_multi(
             observer_niceness(args),
         )
         monitor_node = monitor.node
-        specs = graph_nodes(args.graph) + ((RECORDER,) if args.record else ())
+        specs = process_specs(args.graph, args.layout) + ((RECORDER,) if args.record else ())
 
         def extra_args(spec: NodeSpec, incarnation: int) -> tuple[str, ...]:
             if spec is not RECORDER:

@@ -89,6 +89,9 @@ SUPERVISION_PERIOD_S = 0.01  # s wall: how often timeouts are checked
 PARAMETER_CALL_TIMEOUT_S = 2.0  # s wall: longest wait for the gait node to accept a change
 LATE_SEED_OFFSET = 104729  # the late-command generator's: seed + this
 LOSS_SEED_OFFSET = 7919  # the loss generator's seed is seed + this (independent of sensor noise)
+# s of sim time: the scenario's cmd_vel set point in force is sent again this often (10 Hz,
+# a teleop node's usual rate). A user driving with solo-cmd uses a scenario without commands.
+CMD_VEL_REPEAT_S = 0.1
 LOG_THROTTLE_S = 1.0  # s: repeated rejections are logged at most this often
 BEHIND_WINDOW_S = 1.0  # s wall: realtime deadline misses are judged per window this long
 BEHIND_WARN_FRACTION = 0.5  # more misses than this in a window -> a warning
@@ -179,6 +182,7 @@ class SimBridgeNode(Node):
         self._pending_parameter_call = None
         self._pending_since = 0.0
         self._next_command = 0
+        self._cmd_vel_sent_at = -math.inf  # sim time of the last cmd_vel sent
         self._next_gait_change = 0
         self._next_push = 0
         self._last_log: dict[str, float] = {}
@@ -448,15 +452,25 @@ class SimBridgeNode(Node):
             self._between_ticks()
 
     def _publish_due_commands(self) -> None:
+        """The scenario's ``cmd_vel`` set points: each at its time, and the one in force again
+        every ``CMD_VEL_REPEAT_S`` of sim time, as a joystick's teleop node keeps sending, so a
+        restarted gait node (alone, or with the other controllers in one process) takes up the
+        scenario's command instead of standing. The same value again changes nothing."""
         if self.scenario is None:
             return
         commands = self.scenario.commands
-        while self._next_command < len(commands) and commands[self._next_command].t <= (
-            self.sim_time + 1e-9
-        ):
-            c = commands[self._next_command]
+        due = self._next_command
+        while due < len(commands) and commands[due].t <= self.sim_time + 1e-9:
+            due += 1
+        repeat = (
+            self._next_command > 0
+            and self.sim_time + 1e-9 >= self._cmd_vel_sent_at + CMD_VEL_REPEAT_S
+        )
+        if due > self._next_command or repeat:
+            self._next_command = due
+            c = commands[due - 1]
             self._pub_cmd_vel.publish(convert.twist_to_msg(c.vx, c.vy, c.wz))
-            self._next_command += 1
+            self._cmd_vel_sent_at = self.sim_time
 
     def _apply_due_pushes(self) -> None:
         if self.scenario is None:

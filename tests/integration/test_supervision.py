@@ -65,15 +65,18 @@ def _log_tails(logs: Path, lines: int = 6) -> str:
 
 
 @pytest.mark.parametrize(
-    ("gait", "module", "node"),
+    ("gait", "module", "node", "layout"),
     [
-        ("stand", "solo_mpc.node", "stance_controller"),
-        ("trot", "solo_mpc.node", "stance_controller"),
-        ("trot", "solo_estimator.node", "state_estimator"),
-        ("trot", "solo_swing.node", "swing_controller"),
+        ("stand", "solo_mpc.node", "stance_controller", "nodes"),
+        ("trot", "solo_mpc.node", "stance_controller", "nodes"),
+        ("trot", "solo_estimator.node", "state_estimator", "nodes"),
+        ("trot", "solo_swing.node", "swing_controller", "nodes"),
+        # The four controllers in one process (the realtime default) go down and come back
+        # together.
+        ("trot", "solo_sim_bridge.controllers", "controllers", "controllers"),
     ],
 )
-def test_killed_node_is_restarted_and_the_robot_recovers(tmp_path, gait, module, node):
+def test_killed_node_is_restarted_and_the_robot_recovers(tmp_path, gait, module, node, layout):
     scenario = tmp_path / f"{gait}.yaml"
     scenario.write_text(SCENARIOS[gait])
     logs, bag, summary = tmp_path / "logs", tmp_path / "run.mcap", tmp_path / "summary.json"
@@ -81,6 +84,7 @@ def test_killed_node_is_restarted_and_the_robot_recovers(tmp_path, gait, module,
         [
             sys.executable, "-m", "solo_sim_bridge.launch", "--scenario", str(scenario),
             "--record", str(bag), "--summary-json", str(summary), "--log-dir", str(logs),
+            "--layout", layout,
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,

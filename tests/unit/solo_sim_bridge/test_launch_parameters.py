@@ -10,13 +10,18 @@ import pytest
 from solo_msgs_py import topics
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_sim_bridge.launch import (
+    CONTROLLERS,
     LOCKSTEP_OBSERVER_NICENESS,
     REALTIME_CONTROL_PERIOD_S,
     REALTIME_LATENCY_S,
+    REALTIME_MPC_HORIZON,
     REALTIME_SOLVE_EVERY_TICKS,
     _parser,
+    graph_nodes,
     node_parameters,
     observer_niceness,
+    process_specs,
+    resolve_layout,
 )
 
 SCENARIO, SUMMARY = Path("/tmp/s.yaml"), Path("/tmp/summary.json")
@@ -60,6 +65,19 @@ def test_realtime_defaults_to_its_own_period_and_latency_unless_the_user_sets_th
     assert "stance.control_dt" not in lockstep[topics.STANCE_NODE]
 
 
+def test_realtime_gives_the_gait_schedule_and_both_mpcs_one_shorter_horizon():
+    steps, step_dt = REALTIME_MPC_HORIZON
+    assert abs(steps * step_dt - 16 * 0.02) <= step_dt  # lockstep's 0.32 s, within one step
+    params = node_parameters("walk", SCENARIO, "realtime", SUMMARY, {}, "trot")
+    gait, stance = params[topics.GAIT_NODE], params[topics.STANCE_NODE]
+    assert (gait["horizon_steps"], gait["horizon_dt"]) == (steps, step_dt)
+    for mpc in ("mpc", "mpc_stand"):
+        assert (stance[f"{mpc}.horizon_steps"], stance[f"{mpc}.dt"]) == (steps, step_dt)
+    lockstep = node_parameters("walk", SCENARIO, "lockstep", SUMMARY, {}, "trot")
+    assert "horizon_steps" not in lockstep[topics.GAIT_NODE]
+    assert "mpc.horizon_steps" not in lockstep[topics.STANCE_NODE]
+
+
 def test_the_bridge_control_period_reaches_the_estimator_unless_set_there():
     user = {topics.SIM_BRIDGE_NODE: {"control_period": 0.004}}
     params = node_parameters("walk", SCENARIO, "lockstep", SUMMARY, user, "trot")
@@ -98,3 +116,34 @@ def test_observer_nice_outside_0_19_is_refused(capsys):
     with pytest.raises(SystemExit):
         _parser().parse_args(["--scenario", "s.yaml", "--observer-nice", "20"])
     assert "--observer-nice" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "layout"),
+    [
+        ([], "nodes"),
+        (["--mode", "realtime"], "controllers"),
+        (["--mode", "realtime", "--graph", "stand"], "nodes"),
+        (["--mode", "realtime", "--single-process"], "single"),
+        (["--single-process"], "single"),
+        (["--single-process", "--layout", "single"], "single"),
+        (["--layout", "controllers"], "controllers"),
+        (["--mode", "realtime", "--layout", "nodes"], "nodes"),
+    ],
+)
+def test_the_layout_defaults_to_controllers_in_realtime_walking_only(argv, layout):
+    args = _parser().parse_args(["--scenario", "s.yaml", *argv])
+    assert resolve_layout(args) == layout
+
+
+def test_single_process_contradicting_the_layout_is_an_error():
+    args = _parser().parse_args(["--scenario", "s.yaml", "--single-process", "--layout", "nodes"])
+    with pytest.raises(ValueError, match="--single-process contradicts --layout nodes"):
+        resolve_layout(args)
+
+
+def test_the_controllers_layout_runs_the_walking_controllers_as_one_process():
+    assert process_specs("walk", "nodes") == graph_nodes("walk")
+    (group,) = process_specs("walk", "controllers")
+    assert group is CONTROLLERS and group.output == topics.JOINT_COMMANDS
+    assert process_specs("stand", "controllers") == graph_nodes("stand")  # one node anyway
