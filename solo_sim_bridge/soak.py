@@ -1,6 +1,6 @@
 """Soak test: a long realtime trot with turns, judged on falls, memory, latency and deadlines.
 
-``python -m solo_sim_bridge.soak [--duration 300] [--single-process] [--record PATH]``
+``python -m solo_sim_bridge.soak [--duration 300] [--single-process | --layout L] [--record PATH]``
 
 Runs ``solo-launch --mode realtime`` on a generated scenario that trots and turns for the whole
 ``--duration`` (a 20 s cycle: forward, left turn, forward, right turn, sideways, stop), then
@@ -106,6 +106,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--duration", type=float, default=300.0, help="sim = wall seconds")
     parser.add_argument("--single-process", action="store_true", help="every node in one process")
+    parser.add_argument(
+        "--layout",
+        choices=("nodes", "controllers", "single"),
+        help="solo-launch --layout (default: solo-launch's realtime default, controllers)",
+    )
     parser.add_argument("--record", type=Path, help="keep the recording here (default: none)")
     parser.add_argument(
         "--params", type=Path, help="ROS 2 params YAML for solo-launch (e.g. a control_period)"
@@ -129,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
         ]  # fmt: skip
         if args.single_process:
             cmd.append("--single-process")
+        if args.layout:
+            cmd += ["--layout", args.layout]
         if args.record:
             cmd += ["--record", str(args.record)]
         if args.params:
@@ -150,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     report = {
         "duration_s": args.duration,
         "single_process": args.single_process,
+        "layout": summary.get("layout"),
         "passed": all(ok for ok, _ in verdicts.values()),
         "verdicts": {name: {"passed": ok, "figure": text} for name, (ok, text) in verdicts.items()},
         "realtime": (summary.get("bridge") or {}).get("realtime"),
