@@ -326,6 +326,11 @@ class ReplayNode(Node):
                 delay = start + item.wall_offset_s - time.monotonic()
                 if delay > 0.0:
                     time.sleep(delay)
+                if not self.context.ok():
+                    # rclpy's signal handler shut the context down (SIGINT, SIGTERM) without a
+                    # KeyboardInterrupt: so it does when SIGINT was ignored at start-up, as in a
+                    # shell's background job. Publishing now would raise "context is invalid".
+                    raise ExternalShutdownException()
                 self._raw_publishers[item.topic].publish(item.data)
                 stats.counts[item.topic] = stats.counts.get(item.topic, 0) + 1
             stats.passes += 1

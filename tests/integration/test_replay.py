@@ -343,13 +343,26 @@ def test_cli_replays_readable_part_of_truncated_file(
     _assert_same_values(listener, {t: [m.data for m in readable.messages([t])] for t in expected})
 
 
-def test_cli_ctrl_c_stops_cleanly(ros_context: Context, recording: Fixture, ros_spin_until) -> None:
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# SIGINT ignored at start-up, as for a background job of a non-interactive shell: Python then
+# raises no KeyboardInterrupt and only rclpy's own handler sees the signal.
+@pytest.mark.parametrize("start", [None, _ignore_sigint], ids=["foreground", "sigint_ignored"])
+def test_cli_ctrl_c_stops_cleanly(
+    ros_context: Context, recording: Fixture, ros_spin_until, start
+) -> None:
     listener = Listener(ros_context)
     executor = EventsExecutor(context=ros_context)
     executor.add_node(listener)
     args = [str(recording.path), "--loop", "--topics", "clock", "--wait-subscribers", "1"]
     proc = subprocess.Popen(
-        [*REPLAY_CMD, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [*REPLAY_CMD, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=start,
     )
     try:
         started = ros_spin_until(
