@@ -1,10 +1,13 @@
 """``solo-launch``: bring up the whole graph for one scenario, record it, print a summary.
 
-The sim bridge and every control node run as their own process by default (the layout of a real
-robot, where a crashed controller does not take the driver down), or all in this one process with
-``--single-process`` (one ``EventsExecutor``; fastest). With one process per node the recorder
-is a supervised process of its own too: if it dies, the file written so far stays readable up to
-its last chunk and a restarted recorder continues the run in ``NAME.1.mcap``, ``NAME.2.mcap``...
+In lockstep the sim bridge and every control node run as their own process by default (the
+layout of a real robot, where a crashed controller does not take the driver down). In realtime
+the four walking controllers share one process by default (``--layout controllers``,
+:mod:`solo_sim_bridge.controllers`: one DDS participant, far fewer deliveries), beside the sim
+bridge's. ``--single-process`` runs everything in this one process (one ``EventsExecutor``).
+Outside that layout the recorder is a supervised process of its own too: if it dies, the file
+written so far stays readable up to its last chunk and a restarted recorder continues the run in
+``NAME.1.mcap``, ``NAME.2.mcap``...
 The launcher itself always runs a monitor: it counts every topic for the summary when nothing
 records, and only reads the clock when a recorder process does (its status file gives the
 counts). The sim bridge waits for the recorder before the first tick, so the recording starts
