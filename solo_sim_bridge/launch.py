@@ -979,6 +979,9 @@ class Supervisor:
         if monitor_ns is None or now < self._next_deaf_check:
             return
         self._next_deaf_check = now + DEAF_CHECK_PERIOD_S
+        live = {child.process.pid for child in self.children}
+        for gone in [pid for pid in self._recorder_progress if pid not in live]:
+            del self._recorder_progress[gone]  # a recorder that ended: nothing left to judge
         for child in self.children:
             if child.spec is not RECORDER or child.process.pid in self._deaf:
                 continue

@@ -107,6 +107,18 @@ def test_a_recorder_behind_whose_clock_still_moves_is_left_alone(tmp_path, recor
     assert supervisor.faults == []
 
 
+def test_the_progress_of_a_recorder_that_ended_is_forgotten(tmp_path, recorder_process):
+    monitor = SimpleNamespace(latest_stamp_ns=10 * S)
+    supervisor, _ = _supervisor_with(recorder_process, tmp_path, monitor)
+    _status(tmp_path, 8 * S)
+    supervisor.stop_deaf_recorder()  # behind: its progress is noted
+    assert set(supervisor._recorder_progress) == {recorder_process.pid}
+    supervisor.children.clear()  # it ended and was replaced (by nothing here)
+    monitor.latest_stamp_ns = 11 * S
+    supervisor.stop_deaf_recorder()
+    assert supervisor._recorder_progress == {}
+
+
 def test_a_recorder_whose_clock_stopped_is_stopped_after_the_stall_time(
     tmp_path, recorder_process, monkeypatch
 ):
