@@ -24,6 +24,7 @@ from rclpy.executors import ExternalShutdownException
 
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.spinning import make_executor, spin_until
+from solo_sim_bridge.launch import graph_nodes
 
 # The order the nodes are built in, which is the order in which the one DDS participant hands a
 # sample to their readers and so the order of their callbacks: the nodes on the path from the
@@ -36,8 +37,6 @@ PATH_FIRST = ("stance_controller", "swing_controller", "state_estimator", "gait_
 
 
 def main(args: list[str] | None = None) -> None:
-    from solo_sim_bridge.launch import graph_nodes
-
     configure_local_dds()
     rclpy.init(args=args)
     nodes = []

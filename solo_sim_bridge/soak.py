@@ -30,6 +30,7 @@ import tempfile
 from pathlib import Path
 
 from solo_msgs_py.local_dds import pick_domain_id
+from solo_sim_bridge.launch import LAYOUTS
 from solo_sim_bridge.realtime_stats import WINDOW_S
 
 CYCLE = (  # (duration s, vx m/s, vy m/s, wz rad/s): one 20 s cycle of the soak
@@ -108,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--single-process", action="store_true", help="every node in one process")
     parser.add_argument(
         "--layout",
-        choices=("nodes", "controllers", "single"),
+        choices=LAYOUTS,
         help="solo-launch --layout (default: solo-launch's realtime default, controllers)",
     )
     parser.add_argument("--record", type=Path, help="keep the recording here (default: none)")

@@ -37,23 +37,9 @@ def every_call_checks(monkeypatch):
     monkeypatch.setattr(launch, "DEAF_CHECK_PERIOD_S", 0.0)
 
 
-# A stand-in node that SIGINT stops, as rclpy's handler stops a real one, even when the suite
-# runs with SIGINT ignored (a background job of a non-interactive shell passes that on).
-SIGINT_STOPS_IT = (
-    "import signal, time; signal.signal(signal.SIGINT, signal.default_int_handler); "
-    "print('ready', flush=True); time.sleep(60)"
-)
-
-
 @pytest.fixture
-def node_process():
-    process = subprocess.Popen(
-        [sys.executable, "-c", SIGINT_STOPS_IT], stdout=subprocess.PIPE, text=True
-    )
-    assert process.stdout.readline().strip() == "ready"  # its SIGINT handler is in place
-    yield process
-    process.kill()
-    process.wait()
+def node_process(stand_in_process):
+    return stand_in_process  # conftest.py: stopped by SIGINT like a real node
 
 
 def _child(spec, process, tmp_path, *, incarnation=1, up_for_s=MUTE_GRACE_S + 1.0):
