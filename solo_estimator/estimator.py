@@ -11,6 +11,9 @@ One call per sensor sample, ``StateEstimator.step``, runs
    position, velocity and foot positions, driven by the IMU acceleration and corrected by
    stance-leg kinematics weighted with the contact trust.
 
+``StateEstimator.propagate`` runs stages 2 and 4's prediction alone, for the IMU sample of a
+tick whose joint sample is missing (a realtime node that fell behind).
+
 Frames: ``odom`` starts equal to ``world`` (z up, floor at z = 0), so the position's z is the
 base height above the floor; ``base_link`` x forward, y left, z up. SI units.
 
@@ -93,7 +96,9 @@ class StateEstimatorConfig:
     the mean over its own tick (a delta-velocity output), so over a longer step (a realtime
     estimator that fell behind and skipped ticks) the prediction integrates it for this long
     and carries the velocity unchanged for the rest, with the process noise of the whole step,
-    so the leg kinematics correct what the skipped ticks did. Holding one sample over a whole
+    so the leg kinematics correct what the skipped ticks did. (A realtime node now integrates
+    the IMU samples of the ticks it skipped, ``propagate``; the hold is for IMU samples that
+    never came.) Holding one sample over a whole
     90 ms stall put the velocity estimate 1.3 m/s off vertically in a realtime soak, and the
     outlier gate then refused the legs: the height estimate sank 7 cm in 90 ms, the gait node
     stood the robot up from a "sitting" base and the MPC threw it into the air. The default
@@ -181,7 +186,8 @@ class StateEstimator:
         self._orientation = OrientationFilter(self.config.orientation)
         self._base = BaseKalmanFilter(self.config.base)
         self._joints = JointKalmanFilter(self.config.joint_filter)
-        self._t: float | None = None
+        self._t: float | None = None  # s, the last IMU sample fused
+        self._t_joints: float | None = None  # s, the last joint sample fused (step or reset)
         self._last: Estimate | None = None
 
     @property
@@ -223,6 +229,7 @@ class StateEstimator:
         base_position = np.array([xy[0], xy[1], height])
         self._base.reset(base_position, base_position + rel_world)
         self._t = t
+        self._t_joints = t
         self._last = self._make_estimate(t, q, dq, orientation, EstimateStatus.INITIALISED)
         return self._last
 
@@ -264,21 +271,21 @@ class StateEstimator:
             return self.reset(t, q, dq, quat, gyro)
         dt = t - self._t
         self._check_plausible(dt, quat, gyro, accel, dq)
+        joint_dt = t - self._t_joints
+        if not 0.0 < joint_dt <= self.config.max_dt_s:
+            raise SensorRejected(
+                "t",
+                f"{joint_dt:.6g} s since the last joint sample, outside "
+                f"(0, {self.config.max_dt_s}] s; call reset() after a gap",
+            )
 
         # Every check has passed: from here on the filters change.
         if self.config.use_joint_filter:
-            q, dq = self._joints.step(dt, q, dq)
-        orientation = self._orientation.update(dt, quat, gyro)
+            q, dq = self._joints.step(joint_dt, q, dq)
+        orientation = self._predict(dt, quat, gyro, accel)
         feet = self._kinematics.feet(q, dq)
         trust, trust_values = self._lifted_feet_untrusted(orientation.rotation, feet, trust)
-        accel_world = orientation.rotation @ accel + GRAVITY_WORLD
-        # Every input was validated above: use the base filter's unchecked entry points.
-        hold = self.config.accel_hold_s
-        if dt <= hold:
-            self._base._predict(dt, accel_world)
-        else:  # skipped ticks: the sample covers its own tick, not the whole step
-            self._base._predict(hold, accel_world)
-            self._base._predict(dt - hold, _NO_ACCELERATION)
+        # Every input was validated above: use the base filter's unchecked entry point.
         self._base._update(
             orientation.rotation,
             feet.positions,
@@ -288,11 +295,59 @@ class StateEstimator:
             feet.angular_velocities if self.config.rolling_feet else None,
         )
         self._t = t
+        self._t_joints = t
         status = (
             EstimateStatus.OK if max(trust_values) > MIN_STANCE_TRUST else EstimateStatus.NO_CONTACT
         )
         self._last = self._make_estimate(t, q, dq, orientation, status)
         return self._last
+
+    def propagate(
+        self,
+        t: float,
+        imu_quat_xyzw: np.ndarray,
+        gyro_body: np.ndarray,
+        accel_body: np.ndarray,
+    ) -> None:
+        """Fuse the IMU sample of a tick whose joint sample is missing: the orientation filter
+        and the base filter's prediction run, the leg kinematics do not (no estimate is made).
+
+        A realtime estimator that fell behind reads only the newest joint sample but every IMU
+        sample (``solo_estimator.node``): integrating each tick's IMU sample over its own tick
+        keeps the velocity and height through the skipped ticks, where one sample held over
+        the whole gap cannot (a realtime soak fell after the height estimate rose 16 cm over
+        gaps of up to 24 ms). The next ``step`` then makes the leg update for the newest tick.
+        Arguments as for ``step``; the same ``ValueError`` / ``SensorRejected`` (state
+        unchanged). Before the first ``step`` or ``reset`` there is nothing to propagate:
+        ``SensorRejected`` on ``t``.
+        """
+        t = as_finite_float(t, "t")
+        quat, gyro, accel = as_finite_arrays(
+            (
+                (imu_quat_xyzw, "imu_quat_xyzw", (4,)),
+                (gyro_body, "gyro_body", (3,)),
+                (accel_body, "accel_body", (3,)),
+            )
+        )
+        if self._t is None:
+            raise SensorRejected("t", "no estimate to propagate yet: step() or reset() first")
+        dt = t - self._t
+        self._check_plausible(dt, quat, gyro, accel, None)
+        self._predict(dt, quat, gyro, accel)
+        self._t = t
+
+    def _predict(self, dt: float, quat: np.ndarray, gyro: np.ndarray, accel: np.ndarray):
+        """Orientation update and base prediction over ``dt`` s with one validated IMU sample;
+        returns the orientation."""
+        orientation = self._orientation.update(dt, quat, gyro)
+        accel_world = orientation.rotation @ accel + GRAVITY_WORLD
+        hold = self.config.accel_hold_s
+        if dt <= hold:
+            self._base._predict(dt, accel_world)
+        else:  # skipped ticks: the sample covers its own tick, not the whole step
+            self._base._predict(hold, accel_world)
+            self._base._predict(dt - hold, _NO_ACCELERATION)
+        return orientation
 
     def _lifted_feet_untrusted(
         self, rotation: np.ndarray, feet, trust: np.ndarray
@@ -313,7 +368,7 @@ class StateEstimator:
         quat: np.ndarray,
         gyro: np.ndarray,
         accel: np.ndarray,
-        dq: np.ndarray,
+        dq: np.ndarray | None,
     ) -> None:
         cfg = self.config
         if dt is not None and not (0.0 < dt <= cfg.max_dt_s):
@@ -338,6 +393,8 @@ class StateEstimator:
             raise SensorRejected(
                 "gyro_body", f"|ω| = {gyro_norm:.4g} rad/s > {cfg.max_gyro_rad_s} rad/s"
             )
+        if dq is None:  # an IMU-only sample (propagate)
+            return
         fastest = max(map(abs, dq.tolist()))
         if fastest > cfg.max_joint_velocity_rad_s:
             raise SensorRejected(

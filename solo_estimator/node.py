@@ -6,6 +6,11 @@ t − period (the plan of tick t is computed *from* this estimate). In lockstep 
 that plan once it has seen the gait node's first one, so the estimate does not depend on message
 timing. Before any plan arrives (start-up, ``stand``) every foot is trusted.
 
+In realtime (``latest_inputs_only``) the node reads the newest joint sample but every IMU
+sample (:data:`~solo_msgs_py.qos.RECENT_IMU_QOS`): when it falls behind and skips ticks, the IMU
+samples of the skipped ticks are integrated (``StateEstimator.propagate``) before the newest
+tick's full step. In lockstep no tick is skipped, so there is nothing to propagate.
+
 Bad input is rejected with a logged reason and the last estimate stands: NaN or wrong-length data
 in the converters, implausible samples (:class:`~solo_estimator.estimator.SensorRejected`) in the
 core. A reset re-initialises the filter from the current sensors: the ``reset`` parameter (set
@@ -37,9 +42,9 @@ from solo_estimator.estimator import (
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_msg
 from solo_msgs_py.local_dds import configure_local_dds
-from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
+from solo_msgs_py.qos import CONTROL_QOS, RECENT_IMU_QOS, declare_input_qos
 from solo_msgs_py.spinning import make_executor, spin_until
-from solo_msgs_py.sync import StampSync
+from solo_msgs_py.sync import DEFAULT_KEEP, StampSync, drop_oldest
 
 FULL_TRUST = np.ones(4)
 PLAN_MEMORY = 32  # plans kept, keyed by stamp
@@ -65,6 +70,7 @@ class EstimatorNode(Node):
         self.estimator = StateEstimator(config)
         self._pub = self.create_publisher(Odometry, topics.STATE_ESTIMATE.name, control_qos)
         self._sync = StampSync(("joints", "imu"))
+        self._recent_imu: dict[int, convert.ImuArrays] = {}  # stamp -> sample not yet fused
         self._plans: dict[int, GaitPlanData] = {}
         self._seen_plan = False
         self._pending: tuple[int, dict] | None = None
@@ -84,7 +90,8 @@ class EstimatorNode(Node):
             self.create_subscription(
                 JointState, topics.JOINT_STATES.name, self._on_joints, input_qos
             )
-            self.create_subscription(Imu, topics.IMU.name, self._on_imu, input_qos)
+            imu_qos = RECENT_IMU_QOS if input_qos is not control_qos else control_qos
+            self.create_subscription(Imu, topics.IMU.name, self._on_imu, imu_qos)
             self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos)
         self.create_service(Trigger, "~/reset", self._on_reset_service)
         self.add_on_set_parameters_callback(self._on_parameters)
@@ -106,6 +113,9 @@ class EstimatorNode(Node):
             imu = convert.imu_from_msg(msg)
         except ValueError as exc:
             return self._warn(f"imu rejected: {exc}")
+        if imu.stamp_ns > self._last_estimated_ns:
+            self._recent_imu[imu.stamp_ns] = imu
+            drop_oldest(self._recent_imu, DEFAULT_KEEP)
         self._offer("imu", imu.stamp_ns, imu)
 
     def _on_plan(self, msg: JointState) -> None:
@@ -158,6 +168,7 @@ class EstimatorNode(Node):
         )
         t = convert.seconds(stamp_ns)
         args = (joints.position, joints.velocity, imu.orientation_xyzw, imu.angular_velocity)
+        self._propagate_skipped_ticks(stamp_ns)
         try:
             if self._reset_requested:
                 self._reset_requested = False
@@ -197,6 +208,25 @@ class EstimatorNode(Node):
             twist_covariance_diag=np.concatenate([estimate.covariance_diag[3:6], [1e-4] * 3]),
         )
         self._pub.publish(self._last_output)
+
+    def _propagate_skipped_ticks(self, stamp_ns: int) -> None:
+        """Integrate the IMU samples older than ``stamp_ns`` that no estimate used (ticks this
+        node skipped), oldest first, and forget every sample up to ``stamp_ns``."""
+        skipped = sorted(s for s in self._recent_imu if s < stamp_ns)
+        for stamp in skipped:
+            imu = self._recent_imu.pop(stamp)
+            if self._reset_requested or self.estimator.last_estimate is None:
+                continue  # the next estimate starts from the sensors anyway
+            try:
+                self.estimator.propagate(
+                    convert.seconds(stamp),
+                    imu.orientation_xyzw,
+                    imu.angular_velocity,
+                    imu.linear_acceleration,
+                )
+            except ValueError as exc:  # SensorRejected included; a gap is handled by the step
+                self._warn(f"imu sample at t = {convert.seconds(stamp):.3f} s not fused: {exc}")
+        self._recent_imu.pop(stamp_ns, None)
 
     # ------------------------------------------------------------------ reset
     def _on_reset_service(self, request: Trigger.Request, response: Trigger.Response):

@@ -40,6 +40,18 @@ from the newest state. Its pairing by stamp (``solo_msgs_py.sync``) keeps workin
 samples it did read stay in its own short history.
 """
 
+RECENT_IMU_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=64,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""The estimator's IMU input in realtime mode: every recent sample (0.38 s at 6 ms ticks).
+
+The estimator reads the newest joint sample only (:data:`LATEST_CONTROL_QOS`) but integrates
+every IMU sample, also those of the ticks it skipped (``solo_estimator.node``): an IMU callback
+costs tens of microseconds, and dead reckoning over a skipped tick needs its own sample.
+"""
 
 LATEST_INPUTS_PARAMETER = "latest_inputs_only"
 

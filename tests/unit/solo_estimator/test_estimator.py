@@ -358,3 +358,100 @@ def test_a_step_of_one_tick_is_unchanged_by_the_hold():
     a = run(StateEstimator(), stream)
     b = run(StateEstimator(StateEstimatorConfig(accel_hold_s=0.05)), stream)
     np.testing.assert_array_equal(arrays(a, "position"), arrays(b, "position"))
+
+
+# --------------------------------------------------------------------------- propagate
+def imu_sample(stream, k):
+    return dict(
+        t=stream.t[k],
+        imu_quat_xyzw=stream.quat[k],
+        gyro_body=stream.gyro[k],
+        accel_body=stream.accel[k],
+    )
+
+
+def test_propagate_before_any_estimate_is_rejected():
+    stream = make_stream(0.01)
+    with pytest.raises(SensorRejected, match="step") as info:
+        StateEstimator().propagate(**imu_sample(stream, 0))
+    assert info.value.field == "t"
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("imu_quat_xyzw", np.zeros(5)),
+        ("gyro_body", [0.0, np.nan, 0.0]),
+        ("accel_body", [0.0, 0.0, np.inf]),
+        ("t", float("inf")),
+    ],
+)
+def test_propagate_bad_input_raises_value_error_naming_the_field(primed, field, value):
+    est, stream = primed
+    args = imu_sample(stream, 10)
+    args[field] = value
+    with pytest.raises(ValueError, match=field) as info:
+        est.propagate(**args)
+    assert not isinstance(info.value, SensorRejected)
+
+
+@pytest.mark.parametrize(
+    ("field", "change", "reason"),
+    [
+        ("accel_body", lambda a: a + [250.0, 0.0, 0.0], "m/s²"),
+        ("gyro_body", lambda g: g + [0.0, 0.0, 80.0], "rad/s"),
+        ("t", lambda t: t - 0.009, "time step"),
+        ("t", lambda t: t + 0.5, "reset"),
+    ],
+)
+def test_propagate_rejects_an_implausible_sample_and_changes_nothing(primed, field, change, reason):
+    est, stream = primed
+    args = imu_sample(stream, 10)
+    args[field] = change(np.asarray(args[field], dtype=float))
+    with pytest.raises(SensorRejected, match=reason) as info:
+        est.propagate(**args)
+    assert info.value.field == field
+    reference = StateEstimator()
+    for k in range(11):
+        expected = reference.step(**sample(stream, k))
+    got = est.step(**sample(stream, 10))
+    for f in dataclasses.fields(Estimate):
+        np.testing.assert_array_equal(getattr(got, f.name), getattr(expected, f.name))
+
+
+def test_a_step_after_propagating_uses_each_clock_for_its_own_filter():
+    """The base filter steps from the last IMU sample, the joint filter from the last joint
+    sample; a gap in the joint samples longer than ``max_dt_s`` asks for a reset even when
+    the IMU samples kept coming."""
+    stream = make_stream(0.2)
+    est = StateEstimator(StateEstimatorConfig(use_joint_filter=True, max_dt_s=0.02))
+    est.step(**sample(stream, 0))
+    for k in range(1, 10):
+        est.propagate(**imu_sample(stream, k))
+    est.step(**sample(stream, 10))  # 10 ms since the last joint sample: fine
+    for k in range(11, 40):
+        est.propagate(**imu_sample(stream, k))
+    before = est.last_estimate
+    with pytest.raises(SensorRejected, match="joint sample") as info:
+        est.step(**sample(stream, 40))  # 30 ms since the last joint sample
+    assert info.value.field == "t"
+    assert est.last_estimate is before
+
+
+def test_propagating_skipped_ticks_keeps_the_roll_the_every_tick_estimate_has():
+    """A fast roll (0.1 rad at 10 Hz) with nine ticks in ten skipped: integrating the gyro of
+    every skipped tick keeps the orientation where the every-tick estimator has it; one gyro
+    sample held over the whole gap does not."""
+    stream = make_stream(0.3, roll_amplitude=0.1, roll_frequency_hz=10.0)
+    every_tick = run(StateEstimator(), stream)
+    propagated, skipped = StateEstimator(), StateEstimator()
+    error = {"propagated": [], "skipped": []}
+    for k in range(len(stream.t)):
+        if k % 10:
+            propagated.propagate(**imu_sample(stream, k))
+            continue
+        for name, est in (("propagated", propagated), ("skipped", skipped)):
+            got = est.step(**sample(stream, k))
+            error[name].append(np.abs(got.quaternion_xyzw - every_tick[k].quaternion_xyzw).max())
+    assert max(error["propagated"]) < 1e-9
+    assert max(error["skipped"]) > 1e-3
