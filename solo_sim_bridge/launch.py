@@ -45,6 +45,11 @@ from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_msgs_py.spinning import SPINNING_MESSAGE
 from solo_sim_bridge.bag import absolute_topic
 from solo_sim_bridge.cpu_wakeup import cpu_wakeup_latency, parse_latency_us
+from solo_sim_bridge.realtime_priority import (
+    REALTIME_FIFO_PRIORITY,
+    FifoScheduling,
+    parse_priority,
+)
 from solo_sim_bridge.resources import SETTLE_S, ResourceMonitor
 from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 
@@ -79,6 +84,7 @@ REALTIME_MPC_HORIZON = (10, 0.03)  # (steps, s per step)
 # commands late and a fall at 5.4 s without it, 10.6 % late and no fall with it.
 REALTIME_WAKEUP_LATENCY_US = 0
 AUTO_WAKEUP_LATENCY = object()  # --cpu-wakeup-latency not given: decided by --mode
+AUTO_PRIORITY = object()  # --realtime-priority not given: decided by --mode
 RESPAWN_LIMIT = 5  # restarts of one node before the run gives up on it
 RESPAWN_BACKOFF_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # s wall before restart n (launch_ros-like respawn)
 STOP_GRACE_S = 3.0  # s: SIGINT -> SIGTERM -> SIGKILL steps when stopping a child
@@ -427,6 +433,13 @@ def format_summary(summary: dict[str, Any]) -> str:
     if wakeup.get("requested_us") is not None:
         held = "held" if wakeup.get("held") else f"NOT held: {wakeup.get('detail')}"
         lines.append(f"  CPU wake-up latency <= {wakeup['requested_us']} µs: {held}")
+    priority = summary.get("realtime_priority") or {}
+    if priority.get("requested") is not None:
+        if priority.get("held"):
+            threads = ", ".join(f"{n} {k}" for n, k in priority.get("threads", {}).items())
+            lines.append(f"  {priority['detail']}: {threads} threads")
+        else:
+            lines.append(f"  realtime priority NOT held: {priority.get('detail')}")
     growth = [
         (r["growth_after_settle_pct"], name)
         for name, r in summary.get("resources", {}).items()
@@ -529,6 +542,17 @@ def _parser() -> argparse.ArgumentParser:
         "lockstep; see solo_sim_bridge/cpu_wakeup.py)",
     )
     parser.add_argument(
+        "--realtime-priority",
+        type=_priority_arg,
+        default=AUTO_PRIORITY,
+        metavar="PRIO|off",
+        help="run every thread of the sim bridge's and the controllers' processes under "
+        "SCHED_FIFO at this priority (1-99, needs root or CAP_SYS_NICE), so a controller that "
+        "wakes for its tick never waits behind the recorder or the launcher (default: "
+        f"{REALTIME_FIFO_PRIORITY} in realtime, off in lockstep; see "
+        "solo_sim_bridge/realtime_priority.py)",
+    )
+    parser.add_argument(
         "--rss-settle",
         type=float,
         default=SETTLE_S,
@@ -543,6 +567,22 @@ def _wakeup_latency_arg(text: str) -> int | None:
         return parse_latency_us(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _priority_arg(text: str) -> int | None:
+    try:
+        return parse_priority(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def priority_request(args: argparse.Namespace) -> int | None:
+    """``SCHED_FIFO`` priority of the control loop's processes for this run, or None:
+    ``--realtime-priority``, or by default :data:`REALTIME_FIFO_PRIORITY` in realtime and
+    nothing in lockstep (whose results never depend on timing)."""
+    if args.realtime_priority is AUTO_PRIORITY:
+        return REALTIME_FIFO_PRIORITY if args.mode == "realtime" else None
+    return args.realtime_priority
 
 
 def wakeup_latency_request(args: argparse.Namespace) -> int | None:
@@ -594,10 +634,16 @@ def run(argv: list[str] | None = None) -> int:
         args.record.parent.mkdir(parents=True, exist_ok=True)
     runner = _run_single if args.single_process else _run_multi
     resources = ResourceMonitor(settle_s=args.rss_settle)
+    fifo = FifoScheduling(priority_request(args))
     with cpu_wakeup_latency(wakeup_latency_request(args)) as wakeup:
         if wakeup.requested_us is not None and not wakeup.held:
             print(f"solo-launch: CPU wake-up latency not held ({wakeup.detail})", file=sys.stderr)
-        status, node_info, counts = runner(args, scenario, params, params_file, log_dir, resources)
+        status, node_info, counts = runner(
+            args, scenario, params, params_file, log_dir, resources, fifo
+        )
+    priority = fifo.summary()
+    if priority["requested"] is not None and not priority["held"]:
+        print(f"solo-launch: realtime priority not held ({priority['detail']})", file=sys.stderr)
     bridge = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     if status == "completed" and not bridge:
         status = "error: the sim bridge ended without a summary"
@@ -618,6 +664,7 @@ def run(argv: list[str] | None = None) -> int:
         "nodes": node_info,
         "resources": resources.summary(),
         "cpu_wakeup_latency": wakeup.as_dict(),
+        "realtime_priority": priority,
     }
     print(format_summary(summary))
     if args.summary_json:
@@ -677,6 +724,7 @@ def _run_single(
     params_file: Path,
     log_dir: Path,
     resources: ResourceMonitor,
+    fifo: FifoScheduling,
 ) -> tuple[str, dict, dict]:
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -703,6 +751,7 @@ def _run_single(
         while rclpy.ok() and not bridge.done:
             executor.spin_once(timeout_sec=POLL_S)
             resources.poll(me)
+            fifo.apply(me)  # the whole graph is in this process
         if not bridge.done:
             status = "interrupted"
         _spin_for(executor, DRAIN_S)
@@ -729,6 +778,7 @@ def _run_multi(
     params_file: Path,
     log_dir: Path,
     resources: ResourceMonitor,
+    fifo: FifoScheduling,
 ) -> tuple[str, dict, dict]:
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -776,6 +826,14 @@ def _run_multi(
             resources.poll(
                 {"launcher": os.getpid(), BRIDGE.name: bridge.process.pid}
                 | {child.spec.name: child.process.pid for child in supervisor.children}
+            )
+            fifo.apply(
+                {BRIDGE.name: bridge.process.pid}
+                | {
+                    child.spec.name: child.process.pid
+                    for child in supervisor.children
+                    if child.spec is not RECORDER
+                }
             )
             if args.record:
                 supervisor.stop_deaf_recorder()

@@ -164,6 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         "realtime": (summary.get("bridge") or {}).get("realtime"),
         "resources": summary.get("resources"),
         "cpu_wakeup_latency": summary.get("cpu_wakeup_latency"),
+        "realtime_priority": summary.get("realtime_priority"),
     }
     print(json.dumps(report))
     return 0 if report["passed"] else 1

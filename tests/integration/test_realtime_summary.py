@@ -9,7 +9,16 @@ import sys
 
 from solo_sim_bridge.config import BridgeConfig
 from solo_sim_bridge.cpu_wakeup import PM_QOS_DEVICE
-from solo_sim_bridge.launch import REALTIME_CONTROL_PERIOD_S, REALTIME_WAKEUP_LATENCY_US
+from solo_sim_bridge.launch import (
+    REALTIME_CONTROL_PERIOD_S,
+    REALTIME_FIFO_PRIORITY,
+    REALTIME_WAKEUP_LATENCY_US,
+)
+
+
+def can_set_fifo() -> bool:
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    return subprocess.run([sys.executable, "-c", probe], check=False).returncode == 0
 
 
 def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_id):
@@ -46,6 +55,13 @@ def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_
     assert wakeup["requested_us"] == REALTIME_WAKEUP_LATENCY_US
     assert wakeup["held"] == os.access(PM_QOS_DEVICE, os.W_OK), wakeup
     assert f"CPU wake-up latency <= {REALTIME_WAKEUP_LATENCY_US} µs" in proc.stdout
+    priority = result["realtime_priority"]  # SCHED_FIFO for the bridge and the controller
+    assert priority["requested"] == REALTIME_FIFO_PRIORITY
+    assert priority["held"] == can_set_fifo(), priority
+    if priority["held"]:
+        assert set(priority["threads"]) == {"sim_bridge", "stance_controller"}
+        assert min(priority["threads"].values()) >= 2  # the DDS threads too
+        assert f"SCHED_FIFO {REALTIME_FIFO_PRIORITY}:" in proc.stdout
 
 
 def test_rclpy_floor_benchmark_runs():
