@@ -3,8 +3,10 @@
 
 Tick t's estimate uses the sensors of tick t and the contact trust of the gait plan of tick
 t − period (the plan of tick t is computed *from* this estimate). In lockstep the node waits for
-that plan once it has seen the gait node's first one, so the estimate does not depend on message
-timing. Before any plan arrives (start-up, ``stand``) every foot is trusted.
+that plan once it has seen the gait node's first one, or from the second tick on with the
+``gait_plan_expected`` parameter (``solo-launch`` sets it in the walking graph), so the
+estimate does not depend on message timing (see ``_estimate_waiting_ticks``). Before any plan
+arrives (start-up, ``stand``) every foot is trusted.
 
 In realtime (``latest_inputs_only``) the node reads the newest joint sample but every IMU
 sample (:data:`~solo_msgs_py.qos.RECENT_IMU_QOS`): when it falls behind and skips ticks, the IMU
@@ -24,10 +26,8 @@ controllers can be tested on perfect state.
 from __future__ import annotations
 
 import numpy as np
-import rclpy
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
@@ -41,13 +41,13 @@ from solo_estimator.estimator import (
 )
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_msg
-from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import CONTROL_QOS, RECENT_IMU_QOS, declare_input_qos
-from solo_msgs_py.spinning import make_executor, spin_until
+from solo_msgs_py.spinning import run_node_process
 from solo_msgs_py.sync import DEFAULT_KEEP, StampSync, drop_oldest
 
 FULL_TRUST = np.ones(4)
 PLAN_MEMORY = 32  # plans kept, keyed by stamp
+PLAN_WAIT_TICKS = 3  # newer complete ticks after which a tick stops waiting for its plan
 
 
 class EstimatorNode(Node):
@@ -65,6 +65,8 @@ class EstimatorNode(Node):
         self.declare_parameter("control_period", 0.002)
         self.declare_parameter("reset", False)
         self.declare_parameter("ground_truth_passthrough", False)
+        self.declare_parameter("gait_plan_expected", False)
+        self._plan_expected = bool(self.get_parameter("gait_plan_expected").value)
         self.passthrough = bool(self.get_parameter("ground_truth_passthrough").value)
         self._period_ns = convert.seconds_to_ns(self.get_parameter("control_period").value)
         self.estimator = StateEstimator(config)
@@ -73,7 +75,10 @@ class EstimatorNode(Node):
         self._recent_imu: dict[int, convert.ImuArrays] = {}  # stamp -> sample not yet fused
         self._plans: dict[int, GaitPlanData] = {}
         self._seen_plan = False
-        self._pending: tuple[int, dict] | None = None
+        # Complete ticks waiting for the plan of the tick before, by stamp (lockstep: see
+        # _estimate_waiting_ticks; realtime: at most the newest).
+        self._pending: dict[int, dict] = {}
+        self._latest_inputs_only = input_qos is not control_qos
         self._reset_requested = False
         self._last_output: Odometry | None = None
         self._last_estimated_ns = -1
@@ -90,7 +95,7 @@ class EstimatorNode(Node):
             self.create_subscription(
                 JointState, topics.JOINT_STATES.name, self._on_joints, input_qos
             )
-            imu_qos = RECENT_IMU_QOS if input_qos is not control_qos else control_qos
+            imu_qos = RECENT_IMU_QOS if self._latest_inputs_only else control_qos
             self.create_subscription(Imu, topics.IMU.name, self._on_imu, imu_qos)
             self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos)
         self.create_service(Trigger, "~/reset", self._on_reset_service)
@@ -127,10 +132,7 @@ class EstimatorNode(Node):
         self._plans[plan.stamp_ns] = plan
         while len(self._plans) > PLAN_MEMORY:
             del self._plans[min(self._plans)]
-        if self._pending is not None and self._pending[0] - self._period_ns == plan.stamp_ns:
-            stamp, inputs = self._pending
-            self._pending = None
-            self._estimate(stamp, inputs, plan)
+        self._estimate_waiting_ticks()
 
     def _offer(self, key: str, stamp_ns: int, value: object) -> None:
         ready = self._sync.add(key, stamp_ns, value)
@@ -138,18 +140,41 @@ class EstimatorNode(Node):
             if self._sync.is_repeat(key, stamp_ns) and self._last_output is not None:
                 self._pub.publish(self._last_output)
             return
-        if self._pending is not None:
-            # A newer tick came while one waited for its plan (a lost plan): use what we have.
-            old_stamp, old_inputs = self._pending
-            self._pending = None
-            self._estimate(old_stamp, old_inputs, self._latest_plan())
-        plan = self._plans.get(stamp_ns - self._period_ns)
-        previous_tick_done = self._last_estimated_ns == stamp_ns - self._period_ns
-        if plan is None and self._seen_plan and previous_tick_done:
-            # The gait node answers every tick we answered: wait for that plan.
-            self._pending = (stamp_ns, ready)
-            return
-        self._estimate(stamp_ns, ready, plan if plan is not None else self._latest_plan())
+        if self._latest_inputs_only and self._pending:
+            # Realtime: a newer tick came while one waited for its plan; go on from the newest.
+            for old_stamp, old_inputs in sorted(self._pending.items()):
+                self._estimate(old_stamp, old_inputs, self._latest_plan())
+            self._pending.clear()
+        self._pending[stamp_ns] = ready
+        self._estimate_waiting_ticks()
+
+    def _estimate_waiting_ticks(self) -> None:
+        """Estimate the complete ticks, oldest first, each with the plan of the tick before,
+        while that plan is here or can no longer come.
+
+        The gait node answers every tick this node answered, so after tick k-1 the plan of
+        tick k-1 will come, unless a newer plan came first (it was lost) or the gait node is
+        not keeping up: in lockstep the sim waits for the stance node, which needs plan k-1
+        for tick k, so by the time tick k + PLAN_WAIT_TICKS is here plan k-1 was sent long ago
+        (the gait node is down). Until then a tick waits, even when newer ticks come: the
+        sensors of tick k+1 can overtake plan k-1 under load, and going on with an older plan
+        then made two lockstep runs differ.
+        """
+        while self._pending:
+            stamp_ns = min(self._pending)
+            plan = self._plans.get(stamp_ns - self._period_ns)
+            if plan is None:
+                newest_plan = max(self._plans, default=-1)
+                can_come = (
+                    (self._seen_plan or self._plan_expected)
+                    and self._last_estimated_ns == stamp_ns - self._period_ns
+                    and newest_plan < stamp_ns - self._period_ns
+                    and max(self._pending) - stamp_ns < PLAN_WAIT_TICKS * self._period_ns
+                )
+                if can_come:
+                    return
+                plan = self._latest_plan()
+            self._estimate(stamp_ns, self._pending.pop(stamp_ns), plan)
 
     def _latest_plan(self) -> GaitPlanData | None:
         return self._plans[max(self._plans)] if self._plans else None
@@ -250,20 +275,7 @@ class EstimatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    configure_local_dds()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = EstimatorNode()
-        executor = make_executor()
-        executor.add_node(node)
-        spin_until(executor, announce=node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node_process([EstimatorNode], args)
 
 
 if __name__ == "__main__":

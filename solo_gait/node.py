@@ -42,11 +42,9 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -58,10 +56,9 @@ from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
 from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_msg
-from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
-from solo_msgs_py.spinning import make_executor, spin_until
+from solo_msgs_py.spinning import run_node_process
 from solo_msgs_py.sync import StampSync, previous_window
 from solo_swing.kinematics import all_foot_positions
 
@@ -357,20 +354,7 @@ class GaitNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    configure_local_dds()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = GaitNode()
-        executor = make_executor()
-        executor.add_node(node)
-        spin_until(executor, announce=node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node_process([GaitNode], args)
 
 
 if __name__ == "__main__":

@@ -42,9 +42,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
@@ -63,12 +61,11 @@ from solo_msgs_py.gait_plan import (
     gait_plan_from_msg,
     stance_forces_to_msg,
 )
-from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
-from solo_msgs_py.spinning import make_executor, spin_until
+from solo_msgs_py.spinning import run_node_process
 from solo_msgs_py.sync import StampSync, drop_oldest, previous_window
 
 CONTROLLERS = ("stand", "mpc")
@@ -379,20 +376,7 @@ class StanceNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    configure_local_dds()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = StanceNode()
-        executor = make_executor()
-        executor.add_node(node)
-        spin_until(executor, announce=node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node_process([StanceNode], args)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ afford an idle executor burning one, so nothing here calls ``spin()``.
 from __future__ import annotations
 
 import gc
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 SPIN_TIMEOUT_S = 0.1  # s: longest idle wait before the loop re-checks its stop condition
@@ -54,3 +54,46 @@ def spin_until(
         announce.get_logger().info(SPINNING_MESSAGE)
     while rclpy.ok(context=context) and not stop():
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+
+
+def run_node_process(
+    factories: Sequence[Callable[[], Any]],
+    args: list[str] | None = None,
+    *,
+    stop: Callable[[Sequence[Any]], bool] | None = None,
+    announce: bool = True,
+    close: Callable[[Any], None] | None = None,
+) -> None:
+    """The whole life of a node process, what every ``main()`` does: DDS kept on this machine
+    (``configure_local_dds``), ``rclpy.init(args)``, the nodes built in ``factories`` order
+    and spun in one executor (:func:`spin_until`) until ``stop(nodes)`` or a shutdown (Ctrl-C,
+    SIGTERM); then ``close(node)`` and ``destroy_node()`` for each node built, even after an
+    error, and ``rclpy.try_shutdown()``. ``announce`` logs :data:`SPINNING_MESSAGE` from the
+    last node (the supervisor reads it)."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from solo_msgs_py.local_dds import configure_local_dds
+
+    configure_local_dds()
+    rclpy.init(args=args)
+    nodes: list[Any] = []
+    try:
+        for factory in factories:
+            nodes.append(factory())
+        executor = make_executor()
+        for node in nodes:
+            executor.add_node(node)
+        spin_until(
+            executor,
+            (lambda: stop(nodes)) if stop is not None else (lambda: False),
+            announce=nodes[-1] if announce and nodes else None,
+        )
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            if close is not None:
+                close(node)
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -52,7 +52,11 @@ class StampSync:
     parallel with the estimator and the gait node (which work on tick k), instead of one after
     the other, which takes two process-to-process hops off every tick's path through the graph.
     A writer's samples arrive in order, so in lockstep the choice never depends on the arrival
-    order between topics: runs stay deterministic.
+    order between topics: runs stay deterministic. Every tick that waits keeps waiting until its
+    sample comes, oldest first: a node off the path to the motors (the gait node plans tick k for
+    the stance node's tick k+1) can see tick k+1's joints before tick k-1's estimate, and if the
+    newer tick took the place of the older one, the older would never fire (seen under load: a
+    plan missing from one run of two, and the runs differed from there).
 
     With ``previous_window_ns`` (realtime, where every node reads only the newest samples and
     skips ticks when it falls behind, each node different ones) a ``previous`` input is instead
@@ -76,7 +80,9 @@ class StampSync:
             raise ValueError(f"previous: {self.previous} overlaps required {self.required}")
         self._keep = _checked_keep(keep)
         self._samples: dict[str, dict[int, Any]] = {k: {} for k in self.required + self.previous}
-        self._waiting: int | None = None  # newest tick complete but for a previous input
+        # Ticks complete but for a previous input, oldest first. In lockstep every one of them
+        # waits (see the class docstring); with a window only the newest.
+        self._waiting: list[int] = []
         self._primary_seen: list[int] = []  # recent stamps of required[0], for "the tick before"
         self.last_fired_ns = -1
 
@@ -91,7 +97,7 @@ class StampSync:
                 return None  # older than any tick still to come can use
             samples[stamp_ns] = value
             drop_oldest(samples, self._keep)
-            return None if self._waiting is None else self._try_fire(self._waiting)
+            return self._fire_waiting()
         if stamp_ns <= self.last_fired_ns:
             return None
         samples[stamp_ns] = value
@@ -115,20 +121,32 @@ class StampSync:
             return max(earlier)
         return stamp_ns if stamp_ns in samples else None
 
+    def _fire_waiting(self) -> dict[str, Any] | None:
+        """Fire the oldest waiting tick that a new previous sample completed, if any."""
+        for stamp_ns in list(self._waiting):
+            result = self._try_fire(stamp_ns)
+            if result is not None:
+                return result
+        return None
+
     def _try_fire(self, stamp_ns: int) -> dict[str, Any] | None:
         if not all(stamp_ns in self._samples[k] for k in self.required):
-            self._waiting = None  # trimmed away meanwhile (``keep`` newer ticks came)
+            # trimmed away meanwhile (``keep`` newer ticks came)
+            self._waiting = [s for s in self._waiting if s != stamp_ns]
             return None
         chosen = {k: self._previous_for(k, stamp_ns) for k in self.previous}
         if any(s is None for s in chosen.values()):
-            if self._waiting is None or stamp_ns > self._waiting:
-                self._waiting = stamp_ns
+            if stamp_ns not in self._waiting:
+                if self.previous_window_ns is not None:
+                    self._waiting = [max([stamp_ns, *self._waiting])]  # the newest only
+                else:
+                    self._waiting = sorted([*self._waiting, stamp_ns])[-self._keep :]
             return None
         result = {k: self._samples[k][stamp_ns] for k in self.required}
         result.update((k, self._samples[k][s]) for k, s in chosen.items())
         self.last_fired_ns = stamp_ns
-        if self._waiting is not None and self._waiting <= stamp_ns:
-            self._waiting = None
+        # Older waiting ticks can never fire now (a tick never fires after a newer one).
+        self._waiting = [s for s in self._waiting if s > stamp_ns]
         for k in self.required:
             for old in [s for s in self._samples[k] if s <= stamp_ns]:
                 del self._samples[k][old]
@@ -156,6 +174,6 @@ class StampSync:
     def reset(self) -> None:
         for samples in self._samples.values():
             samples.clear()
-        self._waiting = None
+        self._waiting.clear()
         self._primary_seen.clear()
         self.last_fired_ns = -1

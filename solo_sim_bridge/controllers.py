@@ -19,11 +19,7 @@ the controllers.
 
 from __future__ import annotations
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
-
-from solo_msgs_py.local_dds import configure_local_dds
-from solo_msgs_py.spinning import make_executor, spin_until
+from solo_msgs_py.spinning import run_node_process
 from solo_sim_bridge.launch import graph_nodes
 
 # The order the nodes are built in, which is the order in which the one DDS participant hands a
@@ -37,24 +33,10 @@ PATH_FIRST = ("stance_controller", "swing_controller", "state_estimator", "gait_
 
 
 def main(args: list[str] | None = None) -> None:
-    configure_local_dds()
-    rclpy.init(args=args)
-    nodes = []
-    try:
-        # Each node takes its own section of the launcher's --params-file (rclpy's global args).
-        # Built in PATH_FIRST order: see there.
-        specs = sorted(graph_nodes("walk"), key=lambda spec: PATH_FIRST.index(spec.name))
-        nodes = [spec.factory() for spec in specs]
-        executor = make_executor()
-        for node in nodes:
-            executor.add_node(node)
-        spin_until(executor, announce=nodes[-1])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    # Each node takes its own section of the launcher's --params-file (rclpy's global args).
+    # Built in PATH_FIRST order: see there.
+    specs = sorted(graph_nodes("walk"), key=lambda spec: PATH_FIRST.index(spec.name))
+    run_node_process([spec.factory for spec in specs], args)
 
 
 if __name__ == "__main__":

@@ -244,6 +244,8 @@ def node_parameters(
         params[topics.STANCE_NODE]["controller"] = "stand" if graph == "stand" else "mpc"
     if any(s.name == topics.GAIT_NODE for s in controllers):
         params[topics.GAIT_NODE]["gait"] = scenario_gait
+        if topics.ESTIMATOR_NODE in params:  # the estimator waits for the plan from tick 1 on
+            params[topics.ESTIMATOR_NODE]["gait_plan_expected"] = True
     expected = [s.name for s in controllers] + list(observers)
     params[topics.SIM_BRIDGE_NODE] = {
         "use_sim_time": False,

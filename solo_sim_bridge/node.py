@@ -58,22 +58,19 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from solo_msgs_py import convert, topics
-from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import TORQUE_LIMIT_NM
-from solo_msgs_py.spinning import make_executor, spin_until
+from solo_msgs_py.spinning import run_node_process
 from solo_sim_bridge.config import SENSOR_NOISE, BridgeConfig
 from solo_sim_bridge.mjcf import SimConfig
 from solo_sim_bridge.realtime_stats import RealtimeStats
@@ -671,21 +668,13 @@ class SimBridgeNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    configure_local_dds()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimBridgeNode()
-        executor = make_executor()
-        executor.add_node(node)
-        spin_until(executor, lambda: node.done)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node._finish()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node_process(
+        [SimBridgeNode],
+        args,
+        stop=lambda nodes: nodes[0].done,
+        announce=False,
+        close=lambda node: node._finish(),  # writes the summary even when interrupted
+    )
 
 
 if __name__ == "__main__":

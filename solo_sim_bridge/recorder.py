@@ -31,18 +31,15 @@ import os
 import time
 from pathlib import Path
 
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 
 from solo_msgs_py import topics
 from solo_msgs_py.definitions import message_class
-from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.qos import RECORDER_QOS
-from solo_msgs_py.spinning import make_executor, spin_until
+from solo_msgs_py.spinning import run_node_process
 from solo_sim_bridge.bag import (
     DEFAULT_FLUSH_INTERVAL_S,
     BagWriter,
@@ -163,21 +160,7 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``python -m solo_sim_bridge.recorder --ros-args -p path:=run.mcap``."""
-    configure_local_dds()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RecorderNode()
-        executor = make_executor()
-        executor.add_node(node)
-        spin_until(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node_process([RecorderNode], args, announce=False, close=lambda node: node.close())
 
 
 if __name__ == "__main__":

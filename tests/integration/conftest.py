@@ -99,7 +99,11 @@ def _run_walk_graph(
     controllers = [
         EstimatorNode(
             context=context,
-            parameter_overrides=[Parameter("use_sim_time", value=True), *estimator_overrides],
+            parameter_overrides=[
+                Parameter("use_sim_time", value=True),
+                Parameter("gait_plan_expected", value=True),  # as solo-launch sets it
+                *estimator_overrides,
+            ],
         ),
         GaitNode(
             context=context,

@@ -40,9 +40,20 @@ def _run(tmp_path, layout: str, domain_id: int) -> tuple[dict, list[tuple[int, b
     )  # fmt: skip
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     with open(bag, "rb") as f:
+        # Decoded, not the CDR bytes: the serializer leaves its alignment padding uninitialised,
+        # so two identical messages can differ there (seen under load, at the first command).
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
         commands = [
-            (msg.log_time, msg.data)
-            for _, _, msg in make_reader(f).iter_messages(topics=["/joint_commands"])
+            (
+                msg.log_time,
+                cmd.header.stamp.sec,
+                cmd.header.stamp.nanosec,
+                tuple(cmd.name),
+                tuple(cmd.position),
+                tuple(cmd.velocity),
+                tuple(cmd.effort),
+            )
+            for _, _, msg, cmd in reader.iter_decoded_messages(topics=["/joint_commands"])
         ]
     return json.loads(summary.read_text()), commands
 
@@ -58,7 +69,7 @@ def test_controllers_in_one_process_command_what_one_process_per_node_does(
     assert "controllers" in grouped["resources"]
     assert not per_node["bridge"]["fell"] and not grouped["bridge"]["fell"]
     assert len(per_node_commands) >= TICKS and len(grouped_commands) >= TICKS
-    assert grouped_commands[:TICKS] == per_node_commands[:TICKS]  # stamps and CDR bytes
+    assert grouped_commands[:TICKS] == per_node_commands[:TICKS]  # stamps and every value
 
     sent = _cmd_vel(tmp_path / "nodes.mcap")  # (receive time, vx): 0.0 from t 0, 0.3 from 0.3
     assert 1.5 / CMD_VEL_REPEAT_S - 2 <= len(sent) <= 1.5 / CMD_VEL_REPEAT_S + 2

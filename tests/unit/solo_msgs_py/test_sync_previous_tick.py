@@ -130,3 +130,36 @@ def test_with_a_window_the_newest_recent_sample_serves_any_tick():
     assert sync.add("joints", 8 * MS, "j8") == {"joints": "j8", "estimate": "e5"}
     assert sync.add("joints", 20 * MS, "j20") is None  # e5 is 15 ms old: wait
     assert sync.add("estimate", 20 * MS, "e20") == {"joints": "j20", "estimate": "e20"}
+
+
+def test_a_tick_overtaken_by_the_next_ticks_joints_still_fires_in_order():
+    """Lockstep, a node off the path to the motors (the gait node): tick 2's joints come before
+    tick 1's estimate. Both ticks wait, and fire in order as their estimates come; before, tick
+    2 took tick 1's place and tick 1 never fired."""
+    sync = _gait_sync()
+    sync.add("joints", T0, "j0")
+    assert sync.add("estimate", T0, "e0") == {"joints": "j0", "estimate": "e0"}
+    assert sync.add("joints", T1, "j1") == {"joints": "j1", "estimate": "e0"}
+    assert sync.add("joints", T2, "j2") is None  # waits for e1
+    assert sync.add("joints", T3, "j3") is None  # overtaken: waits for e2
+    assert sync.add("estimate", T1, "e1") == {"joints": "j2", "estimate": "e1"}
+    assert sync.add("estimate", T2, "e2") == {"joints": "j3", "estimate": "e2"}
+
+
+def test_with_a_window_only_the_newest_waiting_tick_waits():
+    sync = _gait_sync(previous_window_ns=3 * MS)
+    sync.add("joints", T0, "j0")
+    sync.add("joints", T3, "j3")  # T0 is overtaken: realtime goes on from the newest
+    assert sync.add("estimate", T0, "e0") is None  # outside T3's window
+    assert sync.add("estimate", T3, "e3") == {"joints": "j3", "estimate": "e3"}
+
+
+def test_waiting_ticks_are_bounded_by_keep():
+    sync = _gait_sync(keep=4)
+    sync.add("joints", T0, "j0")
+    sync.add("estimate", T0, "e0")
+    for k in range(1, 20):  # the estimator is down: every tick waits
+        sync.add("joints", k * 2 * MS, f"j{k}")
+    assert len(sync._waiting) <= 4
+    # the estimator is back with tick 19's estimate: tick 19 fires with its own
+    assert sync.add("estimate", 19 * 2 * MS, "e19") == {"joints": "j19", "estimate": "e19"}
