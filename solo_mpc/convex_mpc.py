@@ -127,6 +127,7 @@ SOLVER_STATUS_UPDATE_FAILED = "update failed"
 # Index offsets inside a 12-state.
 _ROT = slice(0, 3)
 _POS = slice(3, 6)
+_XY = slice(3, 5)  # horizontal position: the problem is solved relative to x0's (see solve)
 _OMEGA = slice(6, 9)
 _VEL = slice(9, 12)
 _YAW = 2
@@ -588,6 +589,7 @@ class ConvexMpc:
         self._prev_forces = None
         self._prev_contact = None
         self._warm_x: np.ndarray | None = None  # (n,) shifted primal warm start
+        self._warm_origin = np.zeros(2)  # m, the horizontal origin the warm start is in
         self._warm_y: np.ndarray | None = None  # (m,) shifted dual warm start
 
     def solve(
@@ -610,6 +612,16 @@ class ConvexMpc:
         if checked is None:
             checked = self._solve_inputs(x0, x_ref, foot_positions, contact)
         x0, x_ref, feet, contact_arr = checked
+        # Solved with the horizontal position relative to x0's: the dynamics do not depend on
+        # it, but OSQP's relative tolerances scale with the size of the bounds and the cost's
+        # linear term, so absolute odom positions far from the start loosened the solution
+        # (forces 2.4 N off of 12 N at 72 m, meaningless at 360 m; a 5-minute realtime soak
+        # walked ever slower: 0.29 -> 0.25 m/s forward, 0.17 -> 0.08 m/s sideways).
+        origin = x0[_XY].copy()
+        x0 = x0.copy()
+        x0[_XY] = 0.0
+        x_ref = x_ref.copy()
+        x_ref[:, _XY] -= origin
 
         start = time.perf_counter()
         if self._solver_broken:  # a refused update earlier: start from a fresh problem
@@ -637,6 +649,9 @@ class ConvexMpc:
             solver_status, iterations = update_error, 0
         else:
             if self._warm_x is not None:
+                warm_states = self._warm_x[: self._n_x].reshape(k, N_STATE)
+                warm_states[:, _XY] += self._warm_origin - origin  # into this solve's frame
+                self._warm_origin = origin
                 self._solver.warm_start(x=self._warm_x, y=self._warm_y)
             res = self._solver.solve(raise_error=False)
             info = res.info
@@ -648,6 +663,7 @@ class ConvexMpc:
         ):
             forces_h = res.x[self._n_x :].reshape(k, N_FEET, 3)
             states_h = res.x[: self._n_x].reshape(k, N_STATE).copy()  # own the memory
+            states_h[:, _XY] += origin
             if status_val == osqp.SolverStatus.OSQP_SOLVED:
                 status = STATUS_SOLVED
             elif force_constraint_violation(forces_h, contact_arr, cfg) <= cfg.inaccurate_tolerance:
@@ -660,6 +676,7 @@ class ConvexMpc:
             self._warm_x = self._warm_y = None  # OSQP keeps its last iterate instead
         else:
             self._warm_x = res.x[self._shift_primal]
+            self._warm_origin = origin
             self._warm_y = res.y[self._shift_dual]
             # Clean the solver tolerance off the swing feet (exact zero, as the bounds say).
             forces_h = np.where(contact_arr[:, :, None], forces_h, 0.0)

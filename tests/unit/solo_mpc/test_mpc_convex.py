@@ -183,6 +183,28 @@ def test_solution_is_yaw_equivariant():
     np.testing.assert_allclose(turned.forces_horizon, base.forces_horizon @ rot.T, atol=1e-3)
 
 
+@pytest.mark.parametrize("offset", [(60.0, -40.0), (300.0, 200.0)])
+def test_the_solution_does_not_depend_on_how_far_the_robot_walked(offset):
+    """Moving the whole problem horizontally moves the predicted states and leaves the forces,
+    at the default tolerances too: OSQP's relative tolerances scale with the bounds and the
+    cost, so absolute odom positions tens of metres from the start used to loosen the solution
+    (2.4 N off of 12 N at 72 m, meaningless at 360 m), warm-started solves included."""
+    x0 = standing_state()
+    x0[9] = 0.3
+    shift = np.zeros(12)
+    shift[3:5] = offset
+    near, far = ConvexMpc(UNTIMED), ConvexMpc(UNTIMED)
+    for step in range(4):  # cold, then warm-started as the robot walks on
+        contact = trot_schedule(0.05 + step * DT, K, DT)
+        x_ref = reference_trajectory(x0, (0.3, 0.1), 0.2, K, DT, BODY_HEIGHT)
+        a = near.solve(x0, x_ref, FEET, contact)
+        b = far.solve(x0 + shift, x_ref + shift, FEET, contact)
+        assert a.status == b.status == "solved"
+        np.testing.assert_allclose(b.forces_horizon, a.forces_horizon, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(b.states_horizon, a.states_horizon + shift, rtol=0, atol=1e-9)
+        x0 = a.states_horizon[0]
+
+
 def test_predicted_states_match_fine_integration(tight_mpc):
     """The closed-form ZOH prediction equals a fine Euler integration of Di Carlo eq. 16."""
     mpc = tight_mpc
