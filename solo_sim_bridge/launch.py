@@ -535,7 +535,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--cpu-wakeup-latency",
-        type=_wakeup_latency_arg,
+        type=_option_type(parse_latency_us),
         default=AUTO_WAKEUP_LATENCY,
         metavar="US|off",
         help="hold a PM QoS request (/dev/cpu_dma_latency, needs root) for at most US µs of CPU "
@@ -545,7 +545,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--realtime-priority",
-        type=_priority_arg,
+        type=_option_type(parse_priority),
         default=AUTO_PRIORITY,
         metavar="PRIO|off",
         help="run every thread of the sim bridge's and the controllers' processes under "
@@ -564,18 +564,17 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _wakeup_latency_arg(text: str) -> int | None:
-    try:
-        return parse_latency_us(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+def _option_type(parse: Callable[[str], Any]) -> Callable[[str], Any]:
+    """An argparse ``type`` from a parser that raises ``ValueError`` naming the option: the
+    message becomes the usage error."""
 
+    def convert(text: str) -> Any:
+        try:
+            return parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
 
-def _priority_arg(text: str) -> int | None:
-    try:
-        return parse_priority(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    return convert
 
 
 def priority_request(args: argparse.Namespace) -> int | None:

@@ -129,8 +129,8 @@ class FifoScheduling:
                         "(needs root, CAP_SYS_NICE or an rtprio limit)"
                     )
                     return
-                except (ProcessLookupError, OSError):
-                    continue  # the thread ended
+                except OSError:
+                    continue  # the thread ended (ProcessLookupError)
             self._threads[name] = max(self._threads.get(name, 0), held)
 
     def summary(self) -> dict[str, Any]:

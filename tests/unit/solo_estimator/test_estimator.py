@@ -180,6 +180,17 @@ def sample(stream, k):
     )
 
 
+def assert_goes_on_as_if_it_never_came(est, stream):
+    """After a rejected sample 10, the good sample 10 gives exactly what an estimator that only
+    ever saw the good samples 0..10 gives."""
+    reference = StateEstimator()
+    for k in range(11):
+        expected = reference.step(**sample(stream, k))
+    got = est.step(**sample(stream, 10))
+    for f in dataclasses.fields(Estimate):
+        np.testing.assert_array_equal(getattr(got, f.name), getattr(expected, f.name))
+
+
 @pytest.fixture
 def primed():
     stream = make_stream(0.02)
@@ -232,13 +243,7 @@ def test_implausible_sample_is_rejected_and_changes_nothing(primed, field, chang
         est.step(**args)
     assert info.value.field == field
     assert est.last_estimate is before
-    # The next good sample continues exactly as if the bad one had never come.
-    reference = StateEstimator()
-    for k in range(11):
-        expected = reference.step(**sample(stream, k))
-    got = est.step(**sample(stream, 10))
-    for f in dataclasses.fields(Estimate):
-        np.testing.assert_array_equal(getattr(got, f.name), getattr(expected, f.name))
+    assert_goes_on_as_if_it_never_came(est, stream)
 
 
 def test_reset_initialises_height_from_kinematics_under_tilt():
@@ -411,12 +416,7 @@ def test_propagate_rejects_an_implausible_sample_and_changes_nothing(primed, fie
     with pytest.raises(SensorRejected, match=reason) as info:
         est.propagate(**args)
     assert info.value.field == field
-    reference = StateEstimator()
-    for k in range(11):
-        expected = reference.step(**sample(stream, k))
-    got = est.step(**sample(stream, 10))
-    for f in dataclasses.fields(Estimate):
-        np.testing.assert_array_equal(getattr(got, f.name), getattr(expected, f.name))
+    assert_goes_on_as_if_it_never_came(est, stream)
 
 
 def test_a_step_after_propagating_uses_each_clock_for_its_own_filter():
