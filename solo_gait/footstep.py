@@ -148,6 +148,7 @@ class FootstepPlanner:
 
     def __init__(self, config: FootstepConfig | None = None) -> None:
         self._config = config if config is not None else FootstepConfig()
+        self._width_scale = 1.0
         self._hips = np.array(self._config.hip_offsets)
         self._hip_offsets = self._config.hip_offsets  # the same as float tuples
         self._last: list[tuple[float, float, float] | None] = [None] * N_LEGS
@@ -155,6 +156,23 @@ class FootstepPlanner:
     @property
     def config(self) -> FootstepConfig:
         return self._config
+
+    @property
+    def width_scale(self) -> float:
+        """Factor on the lateral (y) hip offsets l_i in use (1: the configured stance width)."""
+        return self._width_scale
+
+    def set_width_scale(self, scale: float) -> None:
+        """Plan with the lateral hip offsets scaled by ``scale`` in (0, 1]: footholds closer to
+        the body's midline (a pace puts its feet under the body, see ``GaitPlanner``)."""
+        scale = finite_scalar(scale, "width_scale")
+        if not 0.0 < scale <= 1.0:
+            raise ValueError(f"width_scale must be in (0, 1], got {scale}")
+        if scale == self._width_scale:
+            return
+        self._width_scale = scale
+        self._hip_offsets = tuple((x, y * scale) for x, y in self._config.hip_offsets)
+        self._hips = np.array(self._hip_offsets)
 
     def reset(self) -> None:
         """Forget every stored (possibly locked) target."""

@@ -177,6 +177,12 @@ class GaitNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         if "step_period" in requested:
             self._requested_period = float(requested["step_period"])
+        if config.step_period != self._requested_period:
+            self.get_logger().warning(
+                f"step_period {self._requested_period:g} s lengthened to "
+                f"{config.step_period:g} s: at duty factor {config.duty_factor:g} a shorter "
+                f"cycle would swing for less than min_swing_duration ({self._min_swing:g} s)"
+            )
         self.get_logger().info(f"gait parameters now {config}")
         return SetParametersResult(successful=True)
 

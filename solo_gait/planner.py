@@ -29,6 +29,7 @@ import numpy as np
 
 from solo_gait._checks import finite_array, finite_arrays, finite_scalar
 from solo_gait.footstep import FootstepConfig, FootstepPlanner, rot_z
+from solo_gait.generator import STAND
 from solo_gait.scheduler import GaitConfig, GaitScheduler, GaitState
 from solo_gait.swing_trajectory import SwingConfig, SwingTrajectory
 
@@ -37,6 +38,12 @@ DEFAULT_HORIZON_STEPS = 16  # MPC horizon length, steps
 DEFAULT_HORIZON_DT = 0.02  # s, MPC horizon step
 _MIN_SWING = 1e-3  # s, shortest swing handed to SwingTrajectory.start
 _ZERO3 = (0.0, 0.0, 0.0)
+# Stance width per template, as a factor on the lateral hip offsets (default 1). In a pace the
+# two feet of one side carry the body for half a cycle. With the feet under the hips (0.147 m
+# to the side, base 0.24 m high) holding the roll level against gravity takes a sideways force
+# of 0.61 times the vertical one, which is the friction limit, and the roll oscillation grew
+# until the robot sat down. With the feet under the body, the same moment needs much less.
+TEMPLATE_WIDTH_SCALE = {"pace": 0.6}
 
 
 @dataclass(frozen=True)
@@ -74,6 +81,7 @@ class GaitPlanner:
         self._scheduler = GaitScheduler(config)
         self._footsteps = FootstepPlanner(footstep_config)
         self._swings = [SwingTrajectory(swing_config) for _ in range(N_LEGS)]
+        self._t: float | None = None  # s, sim time of the last step
         self._was_stance: list[bool] | None = None  # per leg, stance at the previous step
         # m, per leg the latched stance (touchdown) position, world frame
         self._stance_pos: list[tuple[float, float, float]] = [_ZERO3] * N_LEGS
@@ -89,6 +97,27 @@ class GaitPlanner:
     def set_params(self, **changes: object) -> GaitConfig:
         """Change gait parameters at run time (see ``GaitScheduler.set_params``)."""
         return self._scheduler.set_params(**changes)
+
+    def _blend_width(self, t: float, cfg: GaitConfig) -> None:
+        """Move the footstep planner's stance width toward the template's
+        (``TEMPLATE_WIDTH_SCALE``) at a bounded rate: from one width to another takes
+        ``blend_time``, as a template change does, so targets never jump. ``stand`` keeps the
+        width it has."""
+        dt = 0.0 if self._t is None else t - self._t
+        self._t = t
+        if cfg.gait == STAND:
+            return
+        target = TEMPLATE_WIDTH_SCALE.get(cfg.gait, 1.0)
+        current = self._footsteps.width_scale
+        if current == target:
+            return
+        if dt == 0.0 and self._was_stance is None:  # the first step: start at the template's
+            self._footsteps.set_width_scale(target)
+            return
+        step = dt * (1.0 - min(TEMPLATE_WIDTH_SCALE.values())) / cfg.blend_time
+        if abs(target - current) > step:
+            target = current + math.copysign(step, target - current)
+        self._footsteps.set_width_scale(target)
 
     def step(
         self,
@@ -130,6 +159,7 @@ class GaitPlanner:
         wz = float(command[2])
         height = max(float(p_base[2]) - self._footsteps.config.ground_height, 0.0)
         cfg = self._scheduler.config
+        self._blend_width(t, cfg)
 
         if self._was_stance is None:
             self._was_stance = [True] * N_LEGS

@@ -6,6 +6,7 @@ fresh rclpy context and runs a short lockstep scenario to its end, bounded by a 
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -84,21 +85,48 @@ def test_walk_is_deterministic_in_lockstep(run_walk_graph, tmp_path):
         ("gait", "walk", True),
     ],
 )
-def test_gait_parameters_through_the_parameter_service(
-    ros_context, ros_spin_until, name, value, accepted
-):
+@contextlib.contextmanager
+def _gait_node_and_setter(ros_context, ros_spin_until):
+    """A trotting gait node and ``set(name, value)``, which calls its set_parameters service
+    and returns the result."""
     gait = GaitNode(context=ros_context, parameter_overrides=[Parameter("gait", value="trot")])
     client_node = Node("param_client", context=ros_context)
     client = client_node.create_client(SetParameters, f"{topics.GAIT_NODE}/set_parameters")
     executor = make_executor(context=ros_context)
     executor.add_node(gait)
     executor.add_node(client_node)
+
+    def set_parameter(name, value):
+        request = SetParameters.Request(parameters=[_parameter_msg(name, value)])
+        future = client.call_async(request)
+        assert ros_spin_until(executor, future.done, 10.0)
+        return future.result().results[0]
+
     try:
         assert ros_spin_until(executor, client.service_is_ready, 10.0)
+        yield gait, set_parameter
+    finally:
+        for node in (gait, client_node):
+            executor.remove_node(node)
+            node.destroy_node()
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "accepted"),
+    [
+        ("duty_factor", 0.65, True),
+        ("duty_factor", 1.5, False),
+        ("step_period", 0.01, False),
+        ("gait", "gallop", False),
+        ("gait", "walk", True),
+    ],
+)
+def test_gait_parameters_through_the_parameter_service(
+    ros_context, ros_spin_until, name, value, accepted
+):
+    with _gait_node_and_setter(ros_context, ros_spin_until) as (gait, set_parameter):
         before = gait.planner.config
-        future = client.call_async(SetParameters.Request(parameters=[_parameter_msg(name, value)]))
-        assert ros_spin_until(executor, future.done, 10.0)
-        result = future.result().results[0]
+        result = set_parameter(name, value)
         assert result.successful is accepted
         if accepted:
             assert getattr(gait.planner.config, name) == value
@@ -108,10 +136,16 @@ def test_gait_parameters_through_the_parameter_service(
             assert name in result.reason
             assert gait.planner.config == before
             assert gait.get_parameter(name).value == getattr(before, name)
-    finally:
-        for node in (gait, client_node):
-            executor.remove_node(node)
-            node.destroy_node()
+
+
+def test_a_step_period_too_short_to_swing_is_lengthened(ros_context, ros_spin_until):
+    """A trot (duty factor 0.5) at 0.2 s would swing for 0.1 s, under min_swing_duration
+    (0.15 s): the request is accepted with the period lengthened to 0.3 s, and the parameter
+    reads the period in force."""
+    with _gait_node_and_setter(ros_context, ros_spin_until) as (gait, set_parameter):
+        assert set_parameter("step_period", 0.2).successful
+        assert gait.planner.config.step_period == pytest.approx(0.3)
+        assert gait.get_parameter("step_period").value == pytest.approx(0.3)
 
 
 def test_trot_degrades_gracefully_with_5_percent_message_loss(run_walk_graph, tmp_path):

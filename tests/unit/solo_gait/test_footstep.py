@@ -41,6 +41,26 @@ def test_standing_still_foot_under_hip(leg):
     assert result.status == "planned"
 
 
+@pytest.mark.parametrize("leg", range(4))
+def test_width_scale_moves_footholds_toward_the_midline(leg):
+    planner = FootstepPlanner()
+    planner.set_width_scale(0.5)
+    assert planner.width_scale == 0.5
+    x, y = DEFAULT_HIP_OFFSETS[leg]
+    np.testing.assert_allclose(plan(planner, leg=leg).position, [x, 0.5 * y, Z_FOOT], atol=1e-12)
+    np.testing.assert_allclose(planner.shoulder_point(leg, np.zeros(3), 0.0), [x, 0.5 * y])
+    planner.set_width_scale(1.0)
+    np.testing.assert_allclose(plan(planner, leg=leg).position, [x, y, Z_FOOT], atol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [0.0, -0.5, 1.5, float("nan"), float("inf"), "wide"])
+def test_width_scale_validation(scale):
+    planner = FootstepPlanner()
+    with pytest.raises(ValueError, match="width_scale"):
+        planner.set_width_scale(scale)
+    assert planner.width_scale == 1.0
+
+
 def test_straight_walking_hand_computed():
     # v = v_cmd = 0.3 m/s, stance 0.15 s, touchdown in 0.1 s:
     # x = 0.1946 (hip) + 0.3 * 0.1 (base until touchdown) + 0.15 / 2 * 0.3 (symmetry)

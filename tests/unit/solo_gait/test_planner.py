@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from solo_gait.footstep import DEFAULT_HIP_OFFSETS
-from solo_gait.planner import GaitPlan, GaitPlanner
+from solo_gait.planner import TEMPLATE_WIDTH_SCALE, GaitPlan, GaitPlanner
 from solo_gait.scheduler import GaitConfig
 from solo_msgs_py.robot import FOOT_RADIUS
 
@@ -102,6 +102,39 @@ def test_references_continuous_under_live_changes():
     v_max = np.max(np.linalg.norm(vel, axis=2))
     assert np.max(step) <= 1.05 * v_max * DT + 1e-9
     assert plans[-1].status == "standing"
+
+
+def test_pace_puts_its_feet_under_the_body():
+    planner = GaitPlanner(GaitConfig(gait="pace"))
+    plans, feet = simulate(planner, 1.5, cmd=(0.3, 0.0, 0.0))
+    scale = TEMPLATE_WIDTH_SCALE["pace"]
+    assert scale < 1.0
+    hips_y = np.array([y for _, y in DEFAULT_HIP_OFFSETS])
+    # No lateral motion is commanded, so every foothold is at the narrowed shoulder y.
+    np.testing.assert_allclose(plans[-1].footholds[:, 1], scale * hips_y, atol=1e-12)
+
+
+def test_stance_width_blends_over_blend_time_on_a_template_change():
+    blend = 0.5
+    planner = GaitPlanner(GaitConfig(blend_time=blend))
+    scale = TEMPLATE_WIDTH_SCALE["pace"]
+    widths = []
+    changes = {250: {"gait": "pace"}, 1000: {"gait": "stand"}, 1300: {"gait": "trot"}}
+    original = planner._footsteps.set_width_scale
+
+    def record(value):
+        original(value)
+        widths.append((len(widths), value))
+
+    planner._footsteps.set_width_scale = record
+    simulate(planner, 3.4, changes=changes)
+    assert planner._footsteps.width_scale == 1.0  # back to trot's width at the end
+    values = [w for _, w in widths]
+    assert min(values) == scale  # reached pace's width
+    # Bounded rate: from one width to the other takes blend_time, never less.
+    step = np.abs(np.diff([1.0, *values]))
+    assert np.max(step) <= (1.0 - scale) / blend * DT + 1e-12
+    assert len(values) >= 2 * round(blend / DT) - 2  # down and up again, tick by tick
 
 
 def test_command_rotated_into_world():
