@@ -40,7 +40,7 @@ from solo_estimator.estimator import (
     contact_trust_from_schedule,
 )
 from solo_msgs_py import convert, topics
-from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_msg
+from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_cdr
 from solo_msgs_py.qos import CONTROL_QOS, RECENT_IMU_QOS, declare_input_qos
 from solo_msgs_py.spinning import run_node_process
 from solo_msgs_py.sync import DEFAULT_KEEP, StampSync, drop_oldest
@@ -92,12 +92,15 @@ class EstimatorNode(Node):
                 Odometry, topics.GROUND_TRUTH.name, self._on_ground_truth, input_qos
             )
         else:
+            # Raw subscriptions, decoded by solo_msgs_py.cdr (see there why).
             self.create_subscription(
-                JointState, topics.JOINT_STATES.name, self._on_joints, input_qos
+                JointState, topics.JOINT_STATES.name, self._on_joints, input_qos, raw=True
             )
             imu_qos = RECENT_IMU_QOS if self._latest_inputs_only else control_qos
-            self.create_subscription(Imu, topics.IMU.name, self._on_imu, imu_qos)
-            self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos)
+            self.create_subscription(Imu, topics.IMU.name, self._on_imu, imu_qos, raw=True)
+            self.create_subscription(
+                JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos, raw=True
+            )
         self.create_service(Trigger, "~/reset", self._on_reset_service)
         self.add_on_set_parameters_callback(self._on_parameters)
 
@@ -106,16 +109,16 @@ class EstimatorNode(Node):
         msg.header.frame_id = topics.ODOM_FRAME  # odom starts equal to world
         self._pub.publish(msg)
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _on_joints(self, data: bytes) -> None:
         try:
-            joints = convert.joint_state_from_msg(msg)
+            joints = convert.joint_state_from_cdr(data)
         except ValueError as exc:
             return self._warn(f"joint_states rejected: {exc}")
         self._offer("joints", joints.stamp_ns, joints)
 
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, data: bytes) -> None:
         try:
-            imu = convert.imu_from_msg(msg)
+            imu = convert.imu_from_cdr(data)
         except ValueError as exc:
             return self._warn(f"imu rejected: {exc}")
         if imu.stamp_ns > self._last_estimated_ns:
@@ -123,9 +126,9 @@ class EstimatorNode(Node):
             drop_oldest(self._recent_imu, DEFAULT_KEEP)
         self._offer("imu", imu.stamp_ns, imu)
 
-    def _on_plan(self, msg: JointState) -> None:
+    def _on_plan(self, data: bytes) -> None:
         try:
-            plan = gait_plan_from_msg(msg)
+            plan = gait_plan_from_cdr(data)
         except ValueError as exc:
             return self._warn(f"gait/plan rejected: {exc}")
         self._seen_plan = True

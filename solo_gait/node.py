@@ -151,8 +151,13 @@ class GaitNode(Node):
             previous_window_ns=previous_window(input_qos is not control_qos),
         )
         self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, control_qos)
-        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
-        self.create_subscription(Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos)
+        # Raw subscriptions, decoded by solo_msgs_py.cdr (see there why).
+        self.create_subscription(
+            JointState, topics.JOINT_STATES.name, self._on_joints, input_qos, raw=True
+        )
+        self.create_subscription(
+            Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos, raw=True
+        )
         self.create_subscription(Twist, topics.CMD_VEL.name, self._on_cmd_vel, command_qos)
 
     # ------------------------------------------------------------------ parameters
@@ -264,9 +269,9 @@ class GaitNode(Node):
             return
         self._target_command = np.array(command, dtype=float)
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _on_joints(self, data: bytes) -> None:
         try:
-            joints = convert.joint_state_from_msg(msg)
+            joints = convert.joint_state_from_cdr(data)
         except ValueError as exc:
             self.get_logger().warning(f"joint_states rejected: {exc}", throttle_duration_sec=1.0)
             return
@@ -276,9 +281,9 @@ class GaitNode(Node):
             return
         self._fire(self._sync.add("joints", joints.stamp_ns, joints))
 
-    def _on_estimate(self, msg: Odometry) -> None:
+    def _on_estimate(self, data: bytes) -> None:
         try:
-            estimate = convert.odometry_from_msg(msg)
+            estimate = convert.odometry_from_cdr(data)
         except ValueError as exc:
             self.get_logger().warning(f"state_estimate rejected: {exc}", throttle_duration_sec=1.0)
             return

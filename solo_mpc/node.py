@@ -58,7 +58,7 @@ from solo_msgs_py.gait_plan import (
     MPC_STATUS_CODES,
     GaitPlanData,
     StanceForcesData,
-    gait_plan_from_msg,
+    gait_plan_from_cdr,
     stance_forces_to_msg,
 )
 from solo_msgs_py.params import declare_config
@@ -152,25 +152,30 @@ class StanceNode(Node):
         self._stance_parts: dict[int, _StancePart] = {}  # stamp -> computed, waiting for swing
         self._swing_parts: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # stamp -> (tau, mask)
         self._last_published_ns = -1  # the newest tick whose command went out
-        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
+        # Raw subscriptions, decoded by solo_msgs_py.cdr (see there why).
+        self.create_subscription(
+            JointState, topics.JOINT_STATES.name, self._on_joints, input_qos, raw=True
+        )
         if self.mode == "stand":
-            self.create_subscription(Imu, topics.IMU.name, self._on_imu, input_qos)
+            self.create_subscription(Imu, topics.IMU.name, self._on_imu, input_qos, raw=True)
         else:
             self.create_subscription(
-                Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos
+                Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos, raw=True
             )
-            self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos)
             self.create_subscription(
-                JointState, topics.SWING_TORQUES.name, self._on_swing, input_qos
+                JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos, raw=True
+            )
+            self.create_subscription(
+                JointState, topics.SWING_TORQUES.name, self._on_swing, input_qos, raw=True
             )
         self.mpc_failures = 0
         self.input_loss_ticks = 0  # ticks answered by the standing fallback for lost inputs
         self._last_orientation_xyzw: np.ndarray | None = None  # of the last estimate used
         self._last_command: JointState | None = None
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _on_joints(self, data: bytes) -> None:
         try:
-            joints = convert.joint_state_from_msg(msg)
+            joints = convert.joint_state_from_cdr(data)
         except ValueError as exc:
             self.get_logger().warning(f"joint_states rejected: {exc}")
             return
@@ -200,9 +205,9 @@ class StanceNode(Node):
         )
         self._publish(joints.stamp_ns, torques)
 
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, data: bytes) -> None:
         try:
-            imu = convert.imu_from_msg(msg)
+            imu = convert.imu_from_cdr(data)
         except ValueError as exc:
             self.get_logger().warning(f"imu rejected: {exc}")
             return
@@ -215,15 +220,15 @@ class StanceNode(Node):
         elif self._sync.is_repeat(key, stamp_ns) and self._last_command is not None:
             self._pub_command.publish(self._last_command)
 
-    def _on_estimate(self, msg: Odometry) -> None:
-        self._decode("estimate", convert.odometry_from_msg, msg)
+    def _on_estimate(self, data: bytes) -> None:
+        self._decode("estimate", convert.odometry_from_cdr, data)
 
-    def _on_plan(self, msg: JointState) -> None:
-        self._decode("plan", gait_plan_from_msg, msg)
+    def _on_plan(self, data: bytes) -> None:
+        self._decode("plan", gait_plan_from_cdr, data)
 
-    def _on_swing(self, msg: JointState) -> None:
+    def _on_swing(self, data: bytes) -> None:
         try:
-            stamp, torques, mask = convert.partial_torques_from_msg(msg)
+            stamp, torques, mask = convert.partial_torques_from_cdr(data)
         except ValueError as exc:
             self.get_logger().warning(f"swing/torques rejected: {exc}", throttle_duration_sec=1.0)
             return
@@ -233,9 +238,9 @@ class StanceNode(Node):
         drop_oldest(self._swing_parts, PART_MEMORY)
         self._merge(stamp)
 
-    def _decode(self, key: str, decoder, msg) -> None:
+    def _decode(self, key: str, decoder, data: bytes) -> None:
         try:
-            value = decoder(msg)
+            value = decoder(data)
         except ValueError as exc:
             self.get_logger().warning(f"{key} rejected: {exc}", throttle_duration_sec=1.0)
             return

@@ -16,9 +16,11 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
+from solo_msgs_py import cdr
 from solo_msgs_py.robot import FOOT_NAMES, JOINT_NAMES, N_JOINTS
 
 NS_PER_S = 1_000_000_000
@@ -379,11 +381,27 @@ def imu_to_msg(
 
 def imu_from_msg(msg: Imu) -> ImuArrays:
     o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    return _imu_arrays(
+        stamp_ns_of(msg.header.stamp), [o.x, o.y, o.z, o.w], [w.x, w.y, w.z], [a.x, a.y, a.z]
+    )
+
+
+def imu_from_cdr(data: bytes) -> ImuArrays:
+    """:func:`imu_from_msg` of a serialized ``Imu`` (a raw subscription's bytes)."""
+    if not cdr.is_little_endian_cdr(data):
+        return imu_from_msg(_deserialize(data, Imu))
+    header, orientation, angular, linear = cdr.read_imu(data)
+    return _imu_arrays(stamp_ns_of(header.stamp), orientation, angular, linear)
+
+
+def _imu_arrays(
+    stamp_ns: int, orientation: Sequence, angular: Sequence, linear: Sequence
+) -> ImuArrays:
     return ImuArrays(
-        stamp_ns_of(msg.header.stamp),
-        _unit_quaternion([o.x, o.y, o.z, o.w], "imu.orientation"),
-        as_vector([w.x, w.y, w.z], 3, "imu.angular_velocity"),
-        as_vector([a.x, a.y, a.z], 3, "imu.linear_acceleration"),
+        stamp_ns,
+        _unit_quaternion(list(orientation), "imu.orientation"),
+        as_vector(list(angular), 3, "imu.angular_velocity"),
+        as_vector(list(linear), 3, "imu.linear_acceleration"),
     )
 
 
@@ -440,12 +458,29 @@ def odometry_to_msg(
 def odometry_from_msg(msg: Odometry) -> OdometryArrays:
     p, o = msg.pose.pose.position, msg.pose.pose.orientation
     t = msg.twist.twist
-    return OdometryArrays(
+    return _odometry_arrays(
         stamp_ns_of(msg.header.stamp),
-        as_vector([p.x, p.y, p.z], 3, "odometry.position"),
-        _unit_quaternion([o.x, o.y, o.z, o.w], "odometry.orientation"),
-        as_vector([t.linear.x, t.linear.y, t.linear.z], 3, "odometry.linear"),
-        as_vector([t.angular.x, t.angular.y, t.angular.z], 3, "odometry.angular"),
+        [p.x, p.y, p.z, o.x, o.y, o.z, o.w],
+        [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z],
+    )
+
+
+def odometry_from_cdr(data: bytes) -> OdometryArrays:
+    """:func:`odometry_from_msg` of a serialized ``Odometry`` (a raw subscription's bytes)."""
+    if not cdr.is_little_endian_cdr(data):
+        return odometry_from_msg(_deserialize(data, Odometry))
+    header, pose, twist = cdr.read_odometry(data)
+    return _odometry_arrays(stamp_ns_of(header.stamp), pose, twist)
+
+
+def _odometry_arrays(stamp_ns: int, pose: Sequence, twist: Sequence) -> OdometryArrays:
+    """``pose``: position xyz, orientation xyzw; ``twist``: linear xyz, angular xyz."""
+    return OdometryArrays(
+        stamp_ns,
+        as_vector(list(pose[:3]), 3, "odometry.position"),
+        _unit_quaternion(list(pose[3:]), "odometry.orientation"),
+        as_vector(list(twist[:3]), 3, "odometry.linear"),
+        as_vector(list(twist[3:]), 3, "odometry.angular"),
     )
 
 
@@ -552,3 +587,38 @@ def labelled_vector_from_msg(
     order = _reorder(tuple(msg.name), labels, f"{field}.name")
     values = _in_order(as_vector(msg.position, len(labels), f"{field}.position"), order)
     return stamp_ns_of(msg.header.stamp), values
+
+
+# --------------------------------------------------------------------------- raw (CDR) input
+# The controllers subscribe raw and decode with these: the same results and the same
+# ValueErrors as the *_from_msg converters on the deserialized message, in a fraction of the
+# time (see solo_msgs_py.cdr for why and how).
+def _deserialize(data: bytes, msg_type: type):
+    """rclpy's deserializer, for bytes :mod:`solo_msgs_py.cdr` does not read (not
+    little-endian CDR); ``ValueError`` for bytes that are no message of ``msg_type``."""
+    try:
+        return deserialize_message(data, msg_type)
+    except Exception as exc:  # rclpy raises its own error types for malformed bytes
+        raise ValueError(f"not a {msg_type.__name__}: {exc}") from None
+
+
+def joint_state_fields(data: bytes) -> cdr.JointStateFields | JointState:
+    """The fields of a serialized ``JointState`` (header, name, position, velocity, effort), as
+    every ``*_from_msg`` converter of a JointState reads them."""
+    if cdr.is_little_endian_cdr(data):
+        return cdr.read_joint_state(data)
+    return _deserialize(data, JointState)
+
+
+def joint_state_from_cdr(data: bytes) -> JointArrays:
+    return joint_state_from_msg(joint_state_fields(data))
+
+
+def joint_command_from_cdr(
+    data: bytes, torque_limit: float | None = None
+) -> tuple[int, np.ndarray]:
+    return joint_command_from_msg(joint_state_fields(data), torque_limit)
+
+
+def partial_torques_from_cdr(data: bytes) -> tuple[int, np.ndarray, np.ndarray]:
+    return partial_torques_from_msg(joint_state_fields(data))

@@ -18,6 +18,7 @@ from solo_msgs_py.convert import (
     as_flags,
     as_scalar,
     as_vector,
+    joint_state_fields,
     labelled_vector_from_msg,
     labelled_vector_to_msg,
 )
@@ -151,6 +152,11 @@ def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
         duty_factor=float(head[3]),
         swing_height=float(head[4]),
     )
+
+
+def gait_plan_from_cdr(data: bytes) -> GaitPlanData:
+    """:func:`gait_plan_from_msg` of a serialized plan (a raw subscription's bytes)."""
+    return gait_plan_from_msg(joint_state_fields(data))
 
 
 # --------------------------------------------------------------------------- stance forces

@@ -151,8 +151,9 @@ class SimBridgeNode(Node):
             JointState, topics.FOOT_CONTACTS.name, control_qos
         )
         self._pub_cmd_vel = self.create_publisher(convert.Twist, topics.CMD_VEL.name, command_qos)
+        # Raw: decoded by solo_msgs_py.cdr (see there why).
         self.create_subscription(
-            JointState, topics.JOINT_COMMANDS.name, self._on_command, input_qos
+            JointState, topics.JOINT_COMMANDS.name, self._on_command, input_qos, raw=True
         )
         self._gait_client = self.create_client(SetParameters, f"{topics.GAIT_NODE}/set_parameters")
 
@@ -306,11 +307,11 @@ class SimBridgeNode(Node):
             )
 
     # ------------------------------------------------------------------ commands
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, data: bytes) -> None:
         if self.phase == "done":
             return
         try:
-            stamp, torques = convert.joint_command_from_msg(msg)
+            stamp, torques = convert.joint_command_from_cdr(data)
         except ValueError as exc:
             self._reject(str(exc))
             return

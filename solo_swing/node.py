@@ -15,6 +15,7 @@ this tick's swing part is done). The stance node merges it into ``joint_commands
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -24,7 +25,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from solo_msgs_py import convert, topics
-from solo_msgs_py.gait_plan import gait_plan_from_msg
+from solo_msgs_py.gait_plan import gait_plan_from_cdr
 from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG
@@ -98,22 +99,19 @@ class SwingNode(Node):
         self._last_t: float | None = None
         self._last_output: JointState | None = None
         self._pub = self.create_publisher(JointState, topics.SWING_TORQUES.name, control_qos)
-        self.create_subscription(JointState, topics.JOINT_STATES.name, self._on_joints, input_qos)
-        self.create_subscription(Odometry, topics.STATE_ESTIMATE.name, self._on_estimate, input_qos)
-        self.create_subscription(JointState, topics.GAIT_PLAN.name, self._on_plan, input_qos)
+        # Raw subscriptions, decoded by solo_msgs_py.cdr (see there why).
+        for msg_type, topic, key, decoder in (
+            (JointState, topics.JOINT_STATES.name, "joints", convert.joint_state_from_cdr),
+            (Odometry, topics.STATE_ESTIMATE.name, "estimate", convert.odometry_from_cdr),
+            (JointState, topics.GAIT_PLAN.name, "plan", gait_plan_from_cdr),
+        ):
+            self.create_subscription(
+                msg_type, topic, functools.partial(self._decode, key, decoder), input_qos, raw=True
+            )
 
-    def _on_joints(self, msg: JointState) -> None:
-        self._decode("joints", convert.joint_state_from_msg, msg)
-
-    def _on_estimate(self, msg: Odometry) -> None:
-        self._decode("estimate", convert.odometry_from_msg, msg)
-
-    def _on_plan(self, msg: JointState) -> None:
-        self._decode("plan", gait_plan_from_msg, msg)
-
-    def _decode(self, key: str, decoder, msg) -> None:
+    def _decode(self, key: str, decoder, data: bytes) -> None:
         try:
-            value = decoder(msg)
+            value = decoder(data)
         except ValueError as exc:
             self.get_logger().warning(f"{key} rejected: {exc}", throttle_duration_sec=1.0)
             return

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 
 from solo_estimator.node import PLAN_WAIT_TICKS, EstimatorNode
 from solo_msgs_py import convert
@@ -43,7 +44,7 @@ def plan_msg(tick: int):
         duty_factor=0.5,
         swing_height=0.05,
     )
-    return gait_plan_to_msg(plan)
+    return serialize_message(gait_plan_to_msg(plan))
 
 
 @pytest.fixture
@@ -72,8 +73,9 @@ def node(ros_context):
 def sensors(node, tick: int) -> None:
     stamp = tick * PERIOD_NS
     zeros = np.zeros(12)
-    node._on_imu(convert.imu_to_msg(stamp, LEVEL_XYZW, np.zeros(3), AT_REST))
-    node._on_joints(convert.joint_state_to_msg(stamp, STANDING_JOINT_POSITIONS, zeros, zeros))
+    node._on_imu(serialize_message(convert.imu_to_msg(stamp, LEVEL_XYZW, np.zeros(3), AT_REST)))
+    joints = convert.joint_state_to_msg(stamp, STANDING_JOINT_POSITIONS, zeros, zeros)
+    node._on_joints(serialize_message(joints))
 
 
 def test_each_tick_waits_for_the_plan_of_the_tick_before_even_when_overtaken(node):

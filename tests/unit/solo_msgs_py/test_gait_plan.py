@@ -6,12 +6,14 @@ import dataclasses
 
 import numpy as np
 import pytest
+from rclpy.serialization import serialize_message
 
 from solo_msgs_py.gait_plan import (
     MPC_STATUS_CODES,
     STANCE_FORCE_LABELS,
     GaitPlanData,
     StanceForcesData,
+    gait_plan_from_cdr,
     gait_plan_from_msg,
     gait_plan_labels,
     gait_plan_to_msg,
@@ -64,6 +66,12 @@ def test_gait_plan_round_trip(horizon: int) -> None:
     out = gait_plan_from_msg(msg)
     assert out.horizon_steps == horizon
     _assert_plans_equal(out, plan)
+
+
+@pytest.mark.parametrize("horizon", [1, 8, 16])
+def test_gait_plan_from_cdr_equals_the_typed_decode(horizon: int) -> None:
+    msg = gait_plan_to_msg(_plan(horizon))
+    _assert_plans_equal(gait_plan_from_cdr(serialize_message(msg)), gait_plan_from_msg(msg))
 
 
 def test_gait_plan_labels_are_unique() -> None:

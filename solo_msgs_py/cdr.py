@@ -1,0 +1,222 @@
+"""Read the graph's per-tick messages straight from their serialized (CDR) bytes.
+
+Why: rclpy turns every received message into instances of the generated Python classes, whose
+field setters check each value. An ``Odometry`` (two 36-value covariances the controllers never
+read) takes 40 µs to deserialize, an ``Imu`` 20 µs, a ``JointState`` 12-20 µs, and every
+control tick delivers about 14 of them to the controllers: about 0.3 ms of a 3 ms lockstep
+tick. The controllers subscribe raw instead, and this module reads the fields they use with
+``struct``. The converters of :mod:`solo_msgs_py.convert` then check the values exactly as for
+a deserialized message (``*_from_cdr`` there), so what is accepted and rejected is the same.
+
+The bytes are the plain (XCDR1) CDR that ROS 2's Fast DDS writes: a 4-byte encapsulation header
+(``00 01 00 00`` for little-endian), then the fields in order, each aligned to its own size
+(4 for lengths and 32-bit ints, 8 for doubles) counted from the end of that header. A string
+is a uint32 length that counts its terminating NUL, then the bytes; a sequence is a uint32
+count, then the elements. Another encapsulation (a big-endian sender) is handed to rclpy's
+deserializer, so every valid message is read.
+
+Alignment padding is not initialised by the serializer (two runs differ in it), so a names
+sequence seen before is recognised by comparing its bytes outside the padding only.
+"""
+
+from __future__ import annotations
+
+import array
+import struct
+from typing import NamedTuple
+
+import numpy as np
+
+_LITTLE_ENDIAN_CDR = (b"\x00\x01", b"\x00\x03")  # CDR_LE and PL_CDR_LE encapsulation ids
+_HEADER_BYTES = 4  # encapsulation header before the payload
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
+_MAX_NAME_LAYOUTS = 64  # names sequences remembered (the graph uses about a dozen)
+
+
+class MalformedMessage(ValueError):
+    """Bytes that are not a message of the expected type (truncated, or a length beyond them)."""
+
+
+class Stamp(NamedTuple):
+    sec: int
+    nanosec: int
+
+
+class Header(NamedTuple):
+    stamp: Stamp
+    frame_id: str
+
+
+class JointStateFields(NamedTuple):
+    """The fields of a ``sensor_msgs/JointState``, as the converters read them (``name`` a tuple,
+    the values ``array('d')``, as rclpy gives them)."""
+
+    header: Header
+    name: tuple[str, ...]
+    position: array.array
+    velocity: array.array
+    effort: array.array
+
+
+def is_little_endian_cdr(data: bytes) -> bool:
+    """True when ``data`` carries the little-endian encapsulation this module reads."""
+    return data[:2] in _LITTLE_ENDIAN_CDR
+
+
+def _align(offset: int, size: int) -> int:
+    return (offset + size - 1) & -size
+
+
+def read_header(payload: memoryview) -> tuple[Header, int]:
+    """``std_msgs/Header`` at the start of ``payload`` and the offset after it."""
+    sec, nanosec = _STAMP.unpack_from(payload, 0)
+    frame_id, offset = read_string(payload, _STAMP.size)
+    return Header(Stamp(sec, nanosec), frame_id), offset
+
+
+def read_string(payload: memoryview, offset: int) -> tuple[str, int]:
+    """A CDR string at ``offset`` (aligned to 4 first) and the offset after it."""
+    offset = _align(offset, 4)
+    (length,) = _U32.unpack_from(payload, offset)
+    offset += 4
+    end = offset + length
+    if length == 0 or end > len(payload):
+        raise MalformedMessage(f"a string of {length} bytes at {offset} runs past the message")
+    return str(payload[offset : end - 1], "utf-8"), end
+
+
+def read_doubles(payload: memoryview, offset: int, count: int) -> tuple[tuple[float, ...], int]:
+    """``count`` float64 at ``offset`` (aligned to 8 first) and the offset after them."""
+    offset = _align(offset, 8)
+    return struct.unpack_from(f"<{count}d", payload, offset), offset + 8 * count
+
+
+def _read_double_sequence(payload: memoryview, offset: int) -> tuple[array.array, int]:
+    offset = _align(offset, 4)
+    (count,) = _U32.unpack_from(payload, offset)
+    offset += 4
+    values = array.array("d")
+    if count:
+        offset = _align(offset, 8)
+        end = offset + 8 * count
+        if end > len(payload):
+            raise MalformedMessage(f"{count} doubles at {offset} run past the message")
+        values.frombytes(payload[offset:end])
+        offset = end
+    return values, offset
+
+
+class _NameLayout:
+    """A names sequence serialized at a given payload offset: its bytes with the alignment
+    padding zeroed, and a mask of the bytes that are not padding."""
+
+    def __init__(self, names: tuple[str, ...], start: int) -> None:
+        self.names, self.start = names, start
+        chunks, mask = bytearray(), bytearray()
+        offset = start
+
+        def put(data: bytes, real: bool) -> None:
+            nonlocal offset
+            chunks.extend(data)
+            mask.extend(b"\x01" * len(data) if real else b"\x00" * len(data))
+            offset += len(data)
+
+        put(_U32.pack(len(names)), True)
+        for name in names:
+            put(b"\x00" * (_align(offset, 4) - offset), False)
+            encoded = name.encode("utf-8") + b"\x00"
+            put(_U32.pack(len(encoded)) + encoded, True)
+        self.length = len(chunks)
+        self._zero_padded = bytes(chunks)
+        keep = np.frombuffer(bytes(mask), dtype=bool)
+        self._mask = keep
+        self._expected = np.frombuffer(bytes(chunks), dtype=np.uint8)[keep]
+
+    def matches(self, payload: memoryview, start: int) -> bool:
+        if start != self.start or start + self.length > len(payload):
+            return False
+        if payload[start : start + self.length] == self._zero_padded:
+            return True  # the common case: padding written as zeros, one bytes comparison
+        seen = np.frombuffer(payload, dtype=np.uint8, count=self.length, offset=start)
+        return bool(np.array_equal(seen[self._mask], self._expected))
+
+
+_name_layouts: dict[tuple[int, int], list[_NameLayout]] = {}  # (start, count) -> newest first
+_n_layouts = 0
+
+
+def _read_names(payload: memoryview, start: int) -> tuple[tuple[str, ...], int]:
+    """The names sequence at ``start``; a sequence seen before is matched, not parsed."""
+    global _n_layouts
+    start = _align(start, 4)
+    (count,) = _U32.unpack_from(payload, start)
+    known = _name_layouts.get((start, count), ())
+    for layout in known:
+        if layout.matches(payload, start):
+            return layout.names, start + layout.length
+    names, offset = [], start + 4
+    for _ in range(count):
+        name, offset = read_string(payload, offset)
+        names.append(name)
+    names_tuple = tuple(names)
+    if _n_layouts >= _MAX_NAME_LAYOUTS:  # bounded: names from a misbehaving sender
+        _name_layouts.clear()
+        _n_layouts = 0
+    _name_layouts.setdefault((start, count), []).insert(0, _NameLayout(names_tuple, start))
+    _n_layouts += 1
+    return names_tuple, offset
+
+
+def read_joint_state(data: bytes) -> JointStateFields:
+    """The fields of a serialized little-endian ``sensor_msgs/JointState``;
+    :class:`MalformedMessage` when the bytes are not one."""
+    payload = memoryview(data)[_HEADER_BYTES:]
+    try:
+        header, offset = read_header(payload)
+        names, offset = _read_names(payload, offset)
+        position, offset = _read_double_sequence(payload, offset)
+        velocity, offset = _read_double_sequence(payload, offset)
+        effort, _ = _read_double_sequence(payload, offset)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise MalformedMessage(f"not a JointState: {exc}") from None
+    return JointStateFields(header, names, position, velocity, effort)
+
+
+_COVARIANCE_BYTES = 36 * 8  # a 6 x 6 float64 covariance
+_COVARIANCE3_BYTES = 9 * 8  # a 3 x 3 one
+
+
+def _check_end(payload: memoryview, offset: int, type_name: str) -> None:
+    if offset > len(payload):
+        raise MalformedMessage(f"not a {type_name}: {len(payload)} bytes, {offset} needed")
+
+
+def read_odometry(data: bytes) -> tuple[Header, tuple[float, ...], tuple[float, ...]]:
+    """(header, pose (7,) position xyz and orientation xyzw, twist (6,) linear and angular) of
+    a serialized little-endian ``nav_msgs/Odometry``; the covariances are skipped."""
+    payload = memoryview(data)[_HEADER_BYTES:]
+    try:
+        header, offset = read_header(payload)
+        _, offset = read_string(payload, offset)  # child_frame_id
+        pose, offset = read_doubles(payload, offset, 7)
+        twist, offset = read_doubles(payload, offset + _COVARIANCE_BYTES, 6)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise MalformedMessage(f"not an Odometry: {exc}") from None
+    _check_end(payload, offset + _COVARIANCE_BYTES, "Odometry")
+    return header, pose, twist
+
+
+def read_imu(data: bytes) -> tuple[Header, tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """(header, orientation xyzw, angular velocity, linear acceleration) of a serialized
+    little-endian ``sensor_msgs/Imu``; the covariances are skipped."""
+    payload = memoryview(data)[_HEADER_BYTES:]
+    try:
+        header, offset = read_header(payload)
+        orientation, offset = read_doubles(payload, offset, 4)
+        angular, offset = read_doubles(payload, offset + _COVARIANCE3_BYTES, 3)
+        linear, offset = read_doubles(payload, offset + _COVARIANCE3_BYTES, 3)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise MalformedMessage(f"not an Imu: {exc}") from None
+    _check_end(payload, offset + _COVARIANCE3_BYTES, "Imu")
+    return header, orientation, angular, linear

@@ -1,0 +1,227 @@
+"""The CDR readers against rclpy's own deserializer, and the ``*_from_cdr`` converters against
+their ``*_from_msg`` twins: the same values, the same errors."""
+
+from __future__ import annotations
+
+import array
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import Imu, JointState
+
+from solo_msgs_py import cdr, convert
+from solo_msgs_py.robot import JOINT_NAMES, STANDING_JOINT_POSITIONS
+
+ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True)
+NAMES = st.lists(st.text(max_size=12), max_size=16)
+VALUES = st.lists(ANY_FLOAT, max_size=16)
+STAMPS = st.tuples(st.integers(-(2**31), 2**31 - 1), st.integers(0, 2**32 - 1))
+
+
+def same_floats(a, b) -> bool:
+    """Equal bit for bit (NaN equal to itself)."""
+    return array.array("d", a).tobytes() == array.array("d", b).tobytes()
+
+
+def joint_state(stamp=(1, 2), frame_id="", names=(), position=(), velocity=(), effort=()):
+    msg = JointState(name=list(names), position=list(position), velocity=list(velocity))
+    msg.effort = list(effort)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def joint_states_msg(stamp_ns=2_000_000, position=STANDING_JOINT_POSITIONS):
+    zeros = np.zeros(12)
+    return convert.joint_state_to_msg(stamp_ns, position, zeros, zeros)
+
+
+@settings(max_examples=200, deadline=None)
+@given(STAMPS, st.text(max_size=10), NAMES, VALUES, VALUES, VALUES)
+def test_joint_state_reads_what_rclpy_wrote(stamp, frame_id, names, position, velocity, effort):
+    data = serialize_message(joint_state(stamp, frame_id, names, position, velocity, effort))
+    fields = cdr.read_joint_state(data)
+    reference = deserialize_message(data, JointState)  # (a C string ends at a NUL, in both)
+    assert fields.header.stamp == stamp
+    assert fields.header.frame_id == reference.header.frame_id
+    assert fields.name == tuple(reference.name)
+    for got, sent in zip(fields[2:], (position, velocity, effort), strict=True):
+        assert isinstance(got, array.array)
+        assert same_floats(got, sent)
+
+
+def test_a_names_sequence_seen_before_is_matched_not_reused_blindly():
+    # Same count and offset, different names: the second must not come back as the first.
+    first = cdr.read_joint_state(serialize_message(joint_state(names=["aa", "bb"])))
+    second = cdr.read_joint_state(serialize_message(joint_state(names=["aa", "bc"])))
+    again = cdr.read_joint_state(serialize_message(joint_state(names=["aa", "bb"])))
+    assert (first.name, second.name, again.name) == (("aa", "bb"), ("aa", "bc"), ("aa", "bb"))
+
+
+def test_padding_bytes_do_not_matter():
+    # The serializer does not initialise alignment padding: garbage there is the same message.
+    data = bytearray(serialize_message(joints := joint_states_msg()))
+    cdr.read_joint_state(bytes(data))  # the names sequence is now known
+    pad = data.index(b"FL_HAA\x00") + 7  # 4 + 7 bytes: one byte of padding follows
+    data[pad] = 0xAB
+    fields = cdr.read_joint_state(bytes(data))
+    assert fields.name == JOINT_NAMES
+    assert same_floats(fields.position, joints.position)
+
+
+@pytest.mark.parametrize("cut", [0, 1, 4, 7, 11, 20, 60, 200, -1])
+def test_truncated_bytes_are_a_value_error(cut):
+    data = serialize_message(joint_states_msg())
+    with pytest.raises(ValueError):
+        convert.joint_state_from_cdr(data[: len(data) - 1 if cut < 0 else cut])
+
+
+@pytest.mark.parametrize(
+    "decode", [convert.odometry_from_cdr, convert.imu_from_cdr, convert.joint_state_from_cdr]
+)
+def test_every_truncation_is_a_value_error(decode):
+    msg_type = {convert.odometry_from_cdr: Odometry, convert.imu_from_cdr: Imu}.get(decode)
+    data = serialize_message(msg_type() if msg_type else joint_states_msg())
+    for cut in range(len(data)):
+        with pytest.raises(ValueError):
+            decode(data[:cut])
+
+
+def test_joint_state_converter_matches_the_typed_one():
+    msg = joint_states_msg()
+    ours = convert.joint_state_from_cdr(serialize_message(msg))
+    theirs = convert.joint_state_from_msg(msg)
+    assert ours.stamp_ns == theirs.stamp_ns
+    for a, b in zip(ours[1:], theirs[1:], strict=True):
+        np.testing.assert_array_equal(a, b)
+        assert a.flags.writeable  # the caller owns the arrays, as with a deserialized message
+
+
+@pytest.mark.parametrize(
+    "broken",
+    [
+        {"names": list(reversed(JOINT_NAMES))},  # reordered by name: still valid
+        {"names": JOINT_NAMES[:11]},
+        {"position": [0.0] * 11},
+        {"velocity": [math.nan] + [0.0] * 11},
+        {"effort": [math.inf] * 12},
+    ],
+)
+def test_joint_state_converter_errors_match_the_typed_one(broken):
+    fields = {"names": JOINT_NAMES, "position": [0.1] * 12, "velocity": [0.0] * 12}
+    fields["effort"] = [0.0] * 12
+    fields.update(broken)
+    msg = joint_state(**fields)
+    try:
+        expected = convert.joint_state_from_msg(msg)
+    except ValueError as exc:
+        with pytest.raises(ValueError) as ours:
+            convert.joint_state_from_cdr(serialize_message(msg))
+        assert str(ours.value) == str(exc)
+    else:
+        got = convert.joint_state_from_cdr(serialize_message(msg))
+        np.testing.assert_array_equal(got.position, expected.position)
+
+
+def test_commands_and_partial_torques_match_the_typed_ones():
+    command = convert.joint_command_to_msg(4_000_000, np.linspace(-1, 1, 12))
+    stamp, torques = convert.joint_command_from_cdr(serialize_message(command), 2.7)
+    assert stamp == 4_000_000
+    np.testing.assert_array_equal(torques, np.linspace(-1, 1, 12))
+    mask = np.array([True, True, True] + [False] * 6 + [True] * 3)
+    partial = convert.partial_torques_to_msg(6_000_000, np.arange(12.0), mask)
+    ours = convert.partial_torques_from_cdr(serialize_message(partial))
+    theirs = convert.partial_torques_from_msg(partial)
+    assert ours[0] == theirs[0]
+    np.testing.assert_array_equal(ours[1], theirs[1])
+    np.testing.assert_array_equal(ours[2], theirs[2])
+    too_big = convert.joint_command_to_msg(0, np.full(12, 3.0))
+    with pytest.raises(ValueError, match="exceeds"):
+        convert.joint_command_from_cdr(serialize_message(too_big), 2.7)
+
+
+@settings(max_examples=200, deadline=None)
+@given(STAMPS, st.lists(ANY_FLOAT, min_size=13, max_size=13), st.text(max_size=8))
+def test_odometry_reads_what_rclpy_wrote(stamp, values, frame_id):
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    msg.header.frame_id, msg.child_frame_id = frame_id, frame_id + "_child"
+    p, o, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+    p.x, p.y, p.z, o.x, o.y, o.z, o.w = values[:7]
+    t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = values[7:]
+    msg.pose.covariance = np.full(36, 7.0)
+    data = serialize_message(msg)
+    header, pose, twist = cdr.read_odometry(data)
+    assert header == (stamp, deserialize_message(data, Odometry).header.frame_id)
+    assert same_floats(pose + twist, values)
+
+
+@settings(max_examples=200, deadline=None)
+@given(STAMPS, st.lists(ANY_FLOAT, min_size=10, max_size=10))
+def test_imu_reads_what_rclpy_wrote(stamp, values):
+    msg = Imu()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    o.x, o.y, o.z, o.w = values[:4]
+    w.x, w.y, w.z = values[4:7]
+    a.x, a.y, a.z = values[7:]
+    msg.angular_velocity_covariance = np.full(9, 3.0)
+    header, orientation, angular, linear = cdr.read_imu(serialize_message(msg))
+    assert header.stamp == stamp
+    assert same_floats(orientation + angular + linear, values)
+
+
+@pytest.mark.parametrize("bad", [None, "nan_position", "zero_quaternion", "inf_twist"])
+def test_odometry_and_imu_converters_match_the_typed_ones(bad):
+    quat = [0.0, 0.0, 0.0, 0.0] if bad == "zero_quaternion" else [0.0, 0.0, 0.6, 0.8]
+    odometry = Odometry()
+    p, o = odometry.pose.pose.position, odometry.pose.pose.orientation
+    p.x, p.y, p.z = (math.nan if bad == "nan_position" else 1.0), 2.0, 0.24
+    o.x, o.y, o.z, o.w = quat
+    odometry.twist.twist.linear.x = math.inf if bad == "inf_twist" else 0.3
+    imu = Imu()
+    o = imu.orientation
+    o.x, o.y, o.z, o.w = quat
+    imu.angular_velocity.z = math.inf if bad == "inf_twist" else 0.1
+    for msg, typed, raw in (
+        (odometry, convert.odometry_from_msg, convert.odometry_from_cdr),
+        (imu, convert.imu_from_msg, convert.imu_from_cdr),
+    ):
+        try:
+            expected = typed(msg)
+        except ValueError as exc:
+            with pytest.raises(ValueError) as ours:
+                raw(serialize_message(msg))
+            assert str(ours.value) == str(exc)
+            continue
+        got = raw(serialize_message(msg))
+        assert got.stamp_ns == expected.stamp_ns
+        for a, b in zip(got[1:], expected[1:], strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_big_endian_cdr_goes_to_rclpy():
+    """Fast DDS writes little-endian; another sender may not. Those bytes are read too."""
+    store = get_typestore(Stores.LATEST)
+    msg_type = store.types["sensor_msgs/msg/JointState"]
+    header = store.types["std_msgs/msg/Header"](
+        stamp=store.types["builtin_interfaces/msg/Time"](sec=0, nanosec=2_000_000), frame_id=""
+    )
+    values = np.asarray(STANDING_JOINT_POSITIONS, dtype=float)
+    msg = msg_type(
+        header=header, name=list(JOINT_NAMES), position=values, velocity=np.zeros(12),
+        effort=np.zeros(12),
+    )  # fmt: skip
+    data = bytes(store.serialize_cdr(msg, "sensor_msgs/msg/JointState", little_endian=False))
+    assert not cdr.is_little_endian_cdr(data)
+    joints = convert.joint_state_from_cdr(data)
+    assert joints.stamp_ns == 2_000_000
+    np.testing.assert_array_equal(joints.position, values)
+    with pytest.raises(ValueError, match="not a JointState"):
+        convert.joint_state_from_cdr(data[:30])
