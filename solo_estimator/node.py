@@ -80,7 +80,7 @@ class EstimatorNode(Node):
         self._pending: dict[int, dict] = {}
         self._latest_inputs_only = input_qos is not control_qos
         self._reset_requested = False
-        self._last_output: Odometry | None = None
+        self._last_output: bytes | None = None  # serialized, republished for a repeat
         self._last_estimated_ns = -1
         self.rejected = 0
         if self.passthrough:
@@ -225,7 +225,7 @@ class EstimatorNode(Node):
         except ValueError as exc:
             self.rejected += 1
             return self._warn(f"sensor sample at t = {t:.3f} s rejected: {exc}")
-        self._last_output = convert.odometry_to_msg(
+        self._last_output = convert.odometry_to_cdr(
             stamp_ns,
             topics.ODOM_FRAME,
             estimate.position,

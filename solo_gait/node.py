@@ -55,7 +55,7 @@ from solo_gait.planner import GaitPlanner
 from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
 from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at
-from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_msg
+from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_cdr
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
 from solo_msgs_py.spinning import run_node_process
@@ -144,7 +144,7 @@ class GaitNode(Node):
         self._target_command = np.zeros(3)  # vx, vy [m/s], wz [rad/s], heading frame
         self._command = np.zeros(3)  # rate-limited command in use
         self._last_t: float | None = None
-        self._last_output: JointState | None = None
+        self._last_output: bytes | None = None  # serialized, republished for a repeat
         self._sync = StampSync(
             ("joints",),
             previous=("estimate",),
@@ -338,7 +338,7 @@ class GaitNode(Node):
             self.get_logger().warning(f"no plan at t = {t:.3f} s: {exc}", throttle_duration_sec=1.0)
             return
         state, config = plan.state, self.planner.config
-        self._last_output = gait_plan_to_msg(
+        self._last_output = gait_plan_to_cdr(
             GaitPlanData(
                 stamp_ns=stamp_ns,
                 phase=state.phase,

@@ -59,7 +59,7 @@ from solo_msgs_py.gait_plan import (
     GaitPlanData,
     StanceForcesData,
     gait_plan_from_cdr,
-    stance_forces_to_msg,
+    stance_forces_to_cdr,
 )
 from solo_msgs_py.params import declare_config
 from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
@@ -171,7 +171,7 @@ class StanceNode(Node):
         self.mpc_failures = 0
         self.input_loss_ticks = 0  # ticks answered by the standing fallback for lost inputs
         self._last_orientation_xyzw: np.ndarray | None = None  # of the last estimate used
-        self._last_command: JointState | None = None
+        self._last_command: bytes | None = None  # serialized, republished for a repeat
 
     def _on_joints(self, data: bytes) -> None:
         try:
@@ -346,7 +346,7 @@ class StanceNode(Node):
         )
         mpc = part.update.mpc
         self._pub_forces.publish(
-            stance_forces_to_msg(
+            stance_forces_to_cdr(
                 StanceForcesData(
                     stamp_ns=stamp_ns,
                     forces=part.update.forces,
@@ -376,7 +376,7 @@ class StanceNode(Node):
         )
 
     def _publish(self, stamp_ns: int, torques: np.ndarray) -> None:
-        self._last_command = convert.joint_command_to_msg(stamp_ns, torques)
+        self._last_command = convert.joint_command_to_cdr(stamp_ns, torques)
         self._pub_command.publish(self._last_command)
 
 

@@ -1,4 +1,4 @@
-"""Read the graph's per-tick messages straight from their serialized (CDR) bytes.
+"""Read and write the graph's per-tick messages straight as serialized (CDR) bytes.
 
 Why: rclpy turns every received message into instances of the generated Python classes, whose
 field setters check each value. An ``Odometry`` (two 36-value covariances the controllers never
@@ -17,6 +17,12 @@ deserializer, so every valid message is read.
 
 Alignment padding is not initialised by the serializer (two runs differ in it), so a names
 sequence seen before is recognised by comparing its bytes outside the padding only.
+
+Publishing is the same story the other way: building an ``Odometry`` object costs 10 µs before
+rclpy converts and serializes it. The nodes publish the bytes of :func:`write_joint_state`,
+:func:`write_odometry` and :func:`write_imu` instead (``Publisher.publish`` takes bytes), built
+by the ``*_to_cdr`` converters after the same checks as their ``*_to_msg`` twins. The writers
+zero their padding, so equal messages are equal bytes.
 """
 
 from __future__ import annotations
@@ -220,3 +226,117 @@ def read_imu(data: bytes) -> tuple[Header, tuple[float, ...], tuple[float, ...],
         raise MalformedMessage(f"not an Imu: {exc}") from None
     _check_end(payload, offset + _COVARIANCE3_BYTES, "Imu")
     return header, orientation, angular, linear
+
+
+# --------------------------------------------------------------------------- writing
+_LITTLE_ENDIAN_HEADER = b"\x00\x01\x00\x00"
+_ZERO_COVARIANCE = bytes(_COVARIANCE_BYTES)
+_ZERO_COVARIANCE3 = bytes(_COVARIANCE3_BYTES)
+_names_written: dict[tuple[tuple[str, ...], int], bytes] = {}  # (names, start % 4) -> bytes
+
+
+def _pad(buffer: bytearray, size: int) -> None:
+    """Zero bytes up to the next multiple of ``size`` of the payload (after the header)."""
+    buffer.extend(bytes(-(len(buffer) - _HEADER_BYTES) % size))
+
+
+def _put_string(buffer: bytearray, text: str) -> None:
+    _pad(buffer, 4)
+    encoded = text.encode("utf-8")
+    buffer.extend(_U32.pack(len(encoded) + 1))
+    buffer.extend(encoded)
+    buffer.append(0)
+
+
+def _put_header(buffer: bytearray, sec: int, nanosec: int, frame_id: str) -> None:
+    buffer.extend(_STAMP.pack(sec, nanosec))
+    _put_string(buffer, frame_id)
+
+
+def _put_names(buffer: bytearray, names: tuple[str, ...]) -> None:
+    """A names sequence; the bytes of one written before are reused (the plan has 140)."""
+    _pad(buffer, 4)
+    key = (names, (len(buffer) - _HEADER_BYTES) % 8)
+    block = _names_written.get(key)
+    if block is None:
+        scratch = bytearray(_LITTLE_ENDIAN_HEADER + bytes(key[1]))  # the same alignment
+        scratch.extend(_U32.pack(len(names)))
+        for name in names:
+            _put_string(scratch, name)
+        block = bytes(scratch[_HEADER_BYTES + key[1] :])
+        if len(_names_written) >= _MAX_NAME_LAYOUTS:
+            _names_written.clear()
+        _names_written[key] = block
+    buffer.extend(block)
+
+
+def _put_double_sequence(buffer: bytearray, values: np.ndarray | None) -> None:
+    _pad(buffer, 4)
+    count = 0 if values is None else len(values)
+    buffer.extend(_U32.pack(count))
+    if count:
+        _pad(buffer, 8)
+        buffer.extend(values.tobytes())
+
+
+def write_joint_state(
+    sec: int,
+    nanosec: int,
+    frame_id: str,
+    names: tuple[str, ...],
+    position: np.ndarray | None = None,
+    velocity: np.ndarray | None = None,
+    effort: np.ndarray | None = None,
+) -> bytes:
+    """A serialized ``sensor_msgs/JointState``; the values are float64 arrays (``None``: an
+    empty sequence). The caller has checked them (the ``*_to_cdr`` converters)."""
+    buffer = bytearray(_LITTLE_ENDIAN_HEADER)
+    _put_header(buffer, sec, nanosec, frame_id)
+    _put_names(buffer, names)
+    for values in (position, velocity, effort):
+        _put_double_sequence(buffer, values)
+    return bytes(buffer)
+
+
+def write_odometry(
+    sec: int,
+    nanosec: int,
+    frame_id: str,
+    child_frame_id: str,
+    pose: tuple[float, ...],
+    twist: tuple[float, ...],
+    pose_covariance: np.ndarray | None = None,
+    twist_covariance: np.ndarray | None = None,
+) -> bytes:
+    """A serialized ``nav_msgs/Odometry``: ``pose`` position xyz and orientation xyzw,
+    ``twist`` linear and angular xyz, covariances (36,) float64 (``None``: zeros)."""
+    buffer = bytearray(_LITTLE_ENDIAN_HEADER)
+    _put_header(buffer, sec, nanosec, frame_id)
+    _put_string(buffer, child_frame_id)
+    _pad(buffer, 8)
+    buffer.extend(struct.pack("<7d", *pose))
+    buffer.extend(_ZERO_COVARIANCE if pose_covariance is None else pose_covariance.tobytes())
+    buffer.extend(struct.pack("<6d", *twist))
+    buffer.extend(_ZERO_COVARIANCE if twist_covariance is None else twist_covariance.tobytes())
+    return bytes(buffer)
+
+
+def write_imu(
+    sec: int,
+    nanosec: int,
+    frame_id: str,
+    orientation: tuple[float, ...],
+    angular_velocity: tuple[float, ...],
+    linear_acceleration: tuple[float, ...],
+) -> bytes:
+    """A serialized ``sensor_msgs/Imu`` with zero covariances."""
+    buffer = bytearray(_LITTLE_ENDIAN_HEADER)
+    _put_header(buffer, sec, nanosec, frame_id)
+    _pad(buffer, 8)
+    buffer.extend(struct.pack("<4d", *orientation))
+    buffer.extend(_ZERO_COVARIANCE3)
+    buffer.extend(struct.pack("<3d", *angular_velocity))
+    buffer.extend(_ZERO_COVARIANCE3)
+    buffer.extend(struct.pack("<3d", *linear_acceleration))
+    buffer.extend(_ZERO_COVARIANCE3)
+    return bytes(buffer)

@@ -256,17 +256,58 @@ class JointArrays(NamedTuple):
     effort: np.ndarray
 
 
+class _JointStateContent(NamedTuple):
+    """A checked JointState-shaped message, ready to build as a message or as CDR bytes:
+    ``stamp`` (sec, nanosec); float64 value arrays, ``None`` for an empty sequence."""
+
+    stamp: tuple[int, int]
+    names: tuple[str, ...]
+    position: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    effort: np.ndarray | None = None
+
+
+def _joint_state_msg(content: _JointStateContent) -> JointState:
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = content.stamp
+    msg.name = list(content.names)
+    for field in ("position", "velocity", "effort"):
+        values = getattr(content, field)
+        if values is not None:
+            setattr(msg, field, _doubles(values))
+    return msg
+
+
+def _joint_state_cdr(content: _JointStateContent) -> bytes:
+    return cdr.write_joint_state(*content.stamp, "", *content[1:])
+
+
+def _stamp(stamp_ns: int) -> tuple[int, int]:
+    """(sec, nanosec) of a stamp checked as by :func:`time_msg`."""
+    return divmod(_check_stamp(stamp_ns), NS_PER_S)
+
+
+def _joint_states(stamp_ns: int, position: object, velocity: object, effort: object):
+    stamp = _stamp(stamp_ns)
+    return _JointStateContent(
+        stamp,
+        JOINT_NAMES,
+        as_vector(position, N_JOINTS, "position"),
+        as_vector(velocity, N_JOINTS, "velocity"),
+        as_vector(effort, N_JOINTS, "effort"),
+    )
+
+
 def joint_state_to_msg(
     stamp_ns: int, position: object, velocity: object, effort: object
 ) -> JointState:
     """A ``joint_states`` message: 12 names in joint order, q [rad], q̇ [rad/s], τ [Nm]."""
-    msg = JointState()
-    _set_stamp(msg.header.stamp, stamp_ns)
-    msg.name = list(JOINT_NAMES)
-    msg.position = _doubles(as_vector(position, N_JOINTS, "position"))
-    msg.velocity = _doubles(as_vector(velocity, N_JOINTS, "velocity"))
-    msg.effort = _doubles(as_vector(effort, N_JOINTS, "effort"))
-    return msg
+    return _joint_state_msg(_joint_states(stamp_ns, position, velocity, effort))
+
+
+def joint_state_to_cdr(stamp_ns: int, position: object, velocity: object, effort: object) -> bytes:
+    """:func:`joint_state_to_msg`, serialized (see :mod:`solo_msgs_py.cdr`)."""
+    return _joint_state_cdr(_joint_states(stamp_ns, position, velocity, effort))
 
 
 def joint_state_from_msg(msg: JointState) -> JointArrays:
@@ -282,13 +323,19 @@ def joint_state_from_msg(msg: JointState) -> JointArrays:
     return JointArrays(stamp_ns_of(msg.header.stamp), pos, vel, eff)
 
 
+def _joint_command(stamp_ns: int, effort: object) -> _JointStateContent:
+    stamp = _stamp(stamp_ns)
+    return _JointStateContent(stamp, JOINT_NAMES, effort=as_vector(effort, N_JOINTS, "effort"))
+
+
 def joint_command_to_msg(stamp_ns: int, effort: object) -> JointState:
     """A ``joint_commands`` message: 12 names in joint order, torques [Nm] in ``effort``."""
-    msg = JointState()
-    _set_stamp(msg.header.stamp, stamp_ns)
-    msg.name = list(JOINT_NAMES)
-    msg.effort = _doubles(as_vector(effort, N_JOINTS, "effort"))
-    return msg
+    return _joint_state_msg(_joint_command(stamp_ns, effort))
+
+
+def joint_command_to_cdr(stamp_ns: int, effort: object) -> bytes:
+    """:func:`joint_command_to_msg`, serialized."""
+    return _joint_state_cdr(_joint_command(stamp_ns, effort))
 
 
 def joint_command_from_msg(
@@ -313,17 +360,23 @@ def joint_command_from_msg(
 _JOINT_INDEX = {name: i for i, name in enumerate(JOINT_NAMES)}
 
 
-def partial_torques_to_msg(stamp_ns: int, effort: object, joint_mask: object) -> JointState:
-    """Torques of a subset of joints (``joint_mask`` (12,) bool): only those names are sent."""
+def _partial_torques(stamp_ns: int, effort: object, joint_mask: object) -> _JointStateContent:
     eff = as_vector(effort, N_JOINTS, "effort")
     mask = as_flags(joint_mask, "joint_mask")
     if mask.shape != (N_JOINTS,):
         raise ValueError(f"joint_mask: expected 12 flags, got shape {mask.shape}")
-    msg = JointState()
-    _set_stamp(msg.header.stamp, stamp_ns)
-    msg.name = [n for n, m in zip(JOINT_NAMES, mask.tolist(), strict=True) if m]
-    msg.effort = _doubles(eff[mask])
-    return msg
+    names = tuple(n for n, m in zip(JOINT_NAMES, mask.tolist(), strict=True) if m)
+    return _JointStateContent(_stamp(stamp_ns), names, effort=eff[mask] if names else None)
+
+
+def partial_torques_to_msg(stamp_ns: int, effort: object, joint_mask: object) -> JointState:
+    """Torques of a subset of joints (``joint_mask`` (12,) bool): only those names are sent."""
+    return _joint_state_msg(_partial_torques(stamp_ns, effort, joint_mask))
+
+
+def partial_torques_to_cdr(stamp_ns: int, effort: object, joint_mask: object) -> bytes:
+    """:func:`partial_torques_to_msg`, serialized."""
+    return _joint_state_cdr(_partial_torques(stamp_ns, effort, joint_mask))
 
 
 def partial_torques_from_msg(msg: JointState) -> tuple[int, np.ndarray, np.ndarray]:
@@ -366,17 +419,41 @@ def imu_to_msg(
     linear_acceleration: object,
     frame_id: str = "base_link",
 ) -> Imu:
+    stamp, frame_id, quat, gyro, acc = _imu_content(
+        stamp_ns, orientation_xyzw, angular_velocity, linear_acceleration, frame_id
+    )
+    msg = Imu()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    msg.header.frame_id = frame_id
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    o.x, o.y, o.z, o.w = quat
+    w.x, w.y, w.z = gyro
+    a.x, a.y, a.z = acc
+    return msg
+
+
+def imu_to_cdr(
+    stamp_ns: int,
+    orientation_xyzw: object,
+    angular_velocity: object,
+    linear_acceleration: object,
+    frame_id: str = "base_link",
+) -> bytes:
+    """:func:`imu_to_msg`, serialized (see :mod:`solo_msgs_py.cdr`)."""
+    (sec, nanosec), frame_id, quat, gyro, acc = _imu_content(
+        stamp_ns, orientation_xyzw, angular_velocity, linear_acceleration, frame_id
+    )
+    return cdr.write_imu(sec, nanosec, frame_id, quat, gyro, acc)
+
+
+def _imu_content(stamp_ns, orientation_xyzw, angular_velocity, linear_acceleration, frame_id):
+    """The checked fields of an IMU message: (stamp, frame_id, quat, gyro, acc), lists."""
     quat = _unit_quaternion(orientation_xyzw, "orientation")
     gyro = as_vector(angular_velocity, 3, "angular_velocity")
     acc = as_vector(linear_acceleration, 3, "linear_acceleration")
-    msg = Imu()
-    _set_stamp(msg.header.stamp, stamp_ns)
-    msg.header.frame_id = _check_text(frame_id, "frame_id")
-    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-    o.x, o.y, o.z, o.w = quat.tolist()
-    w.x, w.y, w.z = gyro.tolist()
-    a.x, a.y, a.z = acc.tolist()
-    return msg
+    stamp = _stamp(stamp_ns)
+    frame_id = _check_text(frame_id, "frame_id")
+    return stamp, frame_id, quat.tolist(), gyro.tolist(), acc.tolist()
 
 
 def imu_from_msg(msg: Imu) -> ImuArrays:
@@ -417,7 +494,42 @@ class OdometryArrays(NamedTuple):
     angular_velocity_body: np.ndarray
 
 
-def odometry_to_msg(
+def odometry_to_msg(*args: object, **kwargs: object) -> Odometry:
+    """``nav_msgs/Odometry`` of :func:`odometry_content`'s arguments: pose in ``frame_id``,
+    twist in ``child_frame_id``."""
+    c = odometry_content(*args, **kwargs)
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = c.stamp
+    msg.header.frame_id = c.frame_id
+    msg.child_frame_id = c.child_frame_id
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z, o.x, o.y, o.z, o.w = c.pose
+    t = msg.twist.twist
+    t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = c.twist
+    if c.pose_covariance is not None:
+        msg.pose.covariance = c.pose_covariance
+    if c.twist_covariance is not None:
+        msg.twist.covariance = c.twist_covariance
+    return msg
+
+
+def odometry_to_cdr(*args: object, **kwargs: object) -> bytes:
+    """:func:`odometry_to_msg` (the same arguments), serialized (see :mod:`solo_msgs_py.cdr`)."""
+    c = odometry_content(*args, **kwargs)
+    return cdr.write_odometry(*c.stamp, *c[1:])
+
+
+class _OdometryContent(NamedTuple):
+    stamp: tuple[int, int]
+    frame_id: str
+    child_frame_id: str
+    pose: list[float]  # position xyz, orientation xyzw
+    twist: list[float]  # linear xyz, angular xyz
+    pose_covariance: np.ndarray | None  # (36,) row-major 6 x 6
+    twist_covariance: np.ndarray | None
+
+
+def odometry_content(
     stamp_ns: int,
     frame_id: str,
     position: object,
@@ -427,8 +539,8 @@ def odometry_to_msg(
     pose_covariance_diag: object | None = None,
     twist_covariance_diag: object | None = None,
     child_frame_id: str = "base_link",
-) -> Odometry:
-    """``nav_msgs/Odometry``: pose in ``frame_id``, twist in ``child_frame_id``.
+) -> _OdometryContent:
+    """The checked content of an Odometry message (``ValueError`` naming the field).
 
     Covariance diagonals (6,) are optional (x y z roll pitch yaw / vx vy vz wx wy wz).
     """
@@ -436,23 +548,24 @@ def odometry_to_msg(
     quat = _unit_quaternion(orientation_xyzw, "orientation")
     lin = as_vector(linear_velocity_body, 3, "linear_velocity_body")
     ang = as_vector(angular_velocity_body, 3, "angular_velocity_body")
-    msg = Odometry()
-    _set_stamp(msg.header.stamp, stamp_ns)
-    msg.header.frame_id = _check_text(frame_id, "frame_id")
-    msg.child_frame_id = _check_text(child_frame_id, "child_frame_id")
-    p, o = msg.pose.pose.position, msg.pose.pose.orientation
-    p.x, p.y, p.z = pos.tolist()
-    o.x, o.y, o.z, o.w = quat.tolist()
-    t = msg.twist.twist
-    t.linear.x, t.linear.y, t.linear.z = lin.tolist()
-    t.angular.x, t.angular.y, t.angular.z = ang.tolist()
-    # A new message's covariances are zero float64 arrays (36,), row-major 6x6: every 7th
-    # element is the diagonal.
-    if pose_covariance_diag is not None:
-        msg.pose.covariance[::7] = as_vector(pose_covariance_diag, 6, "pose_covariance_diag")
-    if twist_covariance_diag is not None:
-        msg.twist.covariance[::7] = as_vector(twist_covariance_diag, 6, "twist_covariance_diag")
-    return msg
+    stamp = _stamp(stamp_ns)
+    frame_id = _check_text(frame_id, "frame_id")
+    child_frame_id = _check_text(child_frame_id, "child_frame_id")
+    covariances = []
+    for diag, field in (
+        (pose_covariance_diag, "pose_covariance_diag"),
+        (twist_covariance_diag, "twist_covariance_diag"),
+    ):
+        if diag is None:
+            covariances.append(None)
+            continue
+        full = np.zeros(36)
+        full[::7] = as_vector(diag, 6, field)  # row-major 6 x 6: every 7th is the diagonal
+        covariances.append(full)
+    return _OdometryContent(
+        stamp, frame_id, child_frame_id, pos.tolist() + quat.tolist(),
+        lin.tolist() + ang.tolist(), *covariances,
+    )  # fmt: skip
 
 
 def odometry_from_msg(msg: Odometry) -> OdometryArrays:
@@ -485,14 +598,19 @@ def _odometry_arrays(stamp_ns: int, pose: Sequence, twist: Sequence) -> Odometry
 
 
 # --------------------------------------------------------------------------- foot contacts
+def _foot_contacts(stamp_ns: int, normal_forces: object) -> _JointStateContent:
+    forces = as_vector(normal_forces, len(FOOT_NAMES), "normal_forces")
+    return _JointStateContent(_stamp(stamp_ns), FOOT_NAMES, effort=forces)
+
+
 def foot_contacts_to_msg(stamp_ns: int, normal_forces: object) -> JointState:
     """``sim/foot_contacts``: true normal force [N] per foot in ``effort``, names FL_FOOT..."""
-    forces = as_vector(normal_forces, len(FOOT_NAMES), "normal_forces")
-    msg = JointState()
-    _set_stamp(msg.header.stamp, stamp_ns)
-    msg.name = list(FOOT_NAMES)
-    msg.effort = _doubles(forces)
-    return msg
+    return _joint_state_msg(_foot_contacts(stamp_ns, normal_forces))
+
+
+def foot_contacts_to_cdr(stamp_ns: int, normal_forces: object) -> bytes:
+    """:func:`foot_contacts_to_msg`, serialized."""
+    return _joint_state_cdr(_foot_contacts(stamp_ns, normal_forces))
 
 
 def foot_contacts_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
@@ -571,13 +689,18 @@ def labelled_vector_to_msg(stamp_ns: int, labels: Sequence[str], values: object)
     Used for internal topics, since only the standard message packages are available from PyPI
     (no custom ``.msg`` can be generated there).
     """
-    names = _label_list(labels)
+    return _joint_state_msg(_labelled_vector(stamp_ns, labels, values))
+
+
+def labelled_vector_to_cdr(stamp_ns: int, labels: Sequence[str], values: object) -> bytes:
+    """:func:`labelled_vector_to_msg`, serialized."""
+    return _joint_state_cdr(_labelled_vector(stamp_ns, labels, values))
+
+
+def _labelled_vector(stamp_ns: int, labels: Sequence[str], values: object) -> _JointStateContent:
+    names = tuple(_label_list(labels))
     vec = as_vector(values, len(names), "values")
-    msg = JointState()
-    _set_stamp(msg.header.stamp, stamp_ns)
-    msg.name = names
-    msg.position = _doubles(vec)
-    return msg
+    return _JointStateContent(_stamp(stamp_ns), names, position=vec)
 
 
 def labelled_vector_from_msg(

@@ -20,6 +20,7 @@ from solo_msgs_py.convert import (
     as_vector,
     joint_state_fields,
     labelled_vector_from_msg,
+    labelled_vector_to_cdr,
     labelled_vector_to_msg,
 )
 from solo_msgs_py.robot import LEGS
@@ -79,6 +80,16 @@ class GaitPlanData:
 
 
 def gait_plan_to_msg(plan: GaitPlanData) -> JointState:
+    return labelled_vector_to_msg(*_gait_plan_vector(plan))
+
+
+def gait_plan_to_cdr(plan: GaitPlanData) -> bytes:
+    """:func:`gait_plan_to_msg`, serialized (see :mod:`solo_msgs_py.cdr`)."""
+    return labelled_vector_to_cdr(*_gait_plan_vector(plan))
+
+
+def _gait_plan_vector(plan: GaitPlanData) -> tuple[int, tuple[str, ...], np.ndarray]:
+    """(stamp_ns, labels, values) of the plan's labelled vector."""
     schedule = as_flags(plan.contact_schedule, "contact_schedule")
     if schedule.ndim != 2 or schedule.shape[1] != N_LEGS or schedule.shape[0] < 1:
         raise ValueError(f"contact_schedule: expected shape (K, 4), got {schedule.shape}")
@@ -102,7 +113,7 @@ def gait_plan_to_msg(plan: GaitPlanData) -> JointState:
         [scalars_by_leg] + [per_leg_vectors[v] for v in _PER_LEG_VECTORS], axis=1
     )  # (4, 17)
     values = np.concatenate((scalars, command, legs.ravel(), schedule.ravel()))  # float64
-    return labelled_vector_to_msg(plan.stamp_ns, _labels_tuple(schedule.shape[0]), values)
+    return plan.stamp_ns, _labels_tuple(schedule.shape[0]), values
 
 
 @functools.cache
@@ -180,6 +191,15 @@ class StanceForcesData:
 
 
 def stance_forces_to_msg(data: StanceForcesData) -> JointState:
+    return labelled_vector_to_msg(*_stance_forces_vector(data))
+
+
+def stance_forces_to_cdr(data: StanceForcesData) -> bytes:
+    """:func:`stance_forces_to_msg`, serialized."""
+    return labelled_vector_to_cdr(*_stance_forces_vector(data))
+
+
+def _stance_forces_vector(data: StanceForcesData) -> tuple[int, tuple[str, ...], np.ndarray]:
     forces = as_array(data.forces, (N_LEGS, 3), "forces")
     mpc = [  # mpc/status, mpc/solve_time_ms, mpc/used_fallback
         as_scalar(data.status, "status"),
@@ -187,7 +207,7 @@ def stance_forces_to_msg(data: StanceForcesData) -> JointState:
         1.0 if data.used_fallback else 0.0,
     ]
     values = np.concatenate((forces.ravel(), mpc))
-    return labelled_vector_to_msg(data.stamp_ns, STANCE_FORCE_LABELS, values)
+    return data.stamp_ns, STANCE_FORCE_LABELS, values
 
 
 def stance_forces_from_msg(msg: JointState) -> StanceForcesData:

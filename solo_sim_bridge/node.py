@@ -265,12 +265,12 @@ class SimBridgeNode(Node):
             self.stats["sensor_ticks_dropped"] += 1
         else:
             self._pub_joints.publish(
-                convert.joint_state_to_msg(
+                convert.joint_state_to_cdr(
                     stamp, reading.joint_positions, reading.joint_velocities, reading.joint_torques
                 )
             )
             self._pub_imu.publish(
-                convert.imu_to_msg(
+                convert.imu_to_cdr(
                     stamp,
                     reading.imu_quaternion_xyzw,
                     reading.imu_angular_velocity,
@@ -278,9 +278,9 @@ class SimBridgeNode(Node):
                 )
             )
         self._pub_clock.publish(convert.clock_to_msg(stamp))
-        self._pub_contacts.publish(convert.foot_contacts_to_msg(stamp, reading.foot_contact_forces))
+        self._pub_contacts.publish(convert.foot_contacts_to_cdr(stamp, reading.foot_contact_forces))
         self._pub_truth.publish(
-            convert.odometry_to_msg(
+            convert.odometry_to_cdr(
                 stamp,
                 topics.WORLD_FRAME,
                 reading.base_position,

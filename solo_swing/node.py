@@ -97,7 +97,7 @@ class SwingNode(Node):
             previous_window_ns=previous_window(input_qos is not control_qos),
         )
         self._last_t: float | None = None
-        self._last_output: JointState | None = None
+        self._last_output: bytes | None = None  # serialized, republished for a repeat
         self._pub = self.create_publisher(JointState, topics.SWING_TORQUES.name, control_qos)
         # Raw subscriptions, decoded by solo_msgs_py.cdr (see there why).
         for msg_type, topic, key, decoder in (
@@ -168,7 +168,7 @@ class SwingNode(Node):
             # No leg in swing (a stand, or between the swings of a slow walk): every hold ends
             # here, or a leg held at its last landing would stay held through its next swing.
             self.touchdown.reset()
-        self._last_output = convert.partial_torques_to_msg(stamp_ns, torques, mask)
+        self._last_output = convert.partial_torques_to_cdr(stamp_ns, torques, mask)
         self._pub.publish(self._last_output)
 
 

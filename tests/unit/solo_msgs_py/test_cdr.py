@@ -225,3 +225,112 @@ def test_big_endian_cdr_goes_to_rclpy():
     np.testing.assert_array_equal(joints.position, values)
     with pytest.raises(ValueError, match="not a JointState"):
         convert.joint_state_from_cdr(data[:30])
+
+
+# --------------------------------------------------------------------------- writing
+FINITE = st.floats(-1e6, 1e6)
+VECTOR12 = st.lists(FINITE, min_size=12, max_size=12)
+STAMP_NS = st.integers(0, convert.MAX_STAMP_NS)
+
+
+def assert_same_message(to_cdr, to_msg, msg_type, *args, **kwargs):
+    """``to_cdr`` deserializes to ``to_msg``'s message, or both raise the same ValueError."""
+    try:
+        expected = to_msg(*args, **kwargs)
+    except ValueError as exc:
+        with pytest.raises(ValueError) as ours:
+            to_cdr(*args, **kwargs)
+        assert str(ours.value) == str(exc)
+        return
+    data = to_cdr(*args, **kwargs)
+    assert isinstance(data, bytes)
+    assert deserialize_message(data, msg_type) == expected
+
+
+@settings(max_examples=100, deadline=None)
+@given(STAMP_NS, VECTOR12, VECTOR12, VECTOR12, st.lists(st.booleans(), min_size=12, max_size=12))
+def test_joint_state_family_writers_match_the_typed_converters(stamp, q, dq, tau, mask):
+    assert_same_message(
+        convert.joint_state_to_cdr, convert.joint_state_to_msg, JointState, stamp, q, dq, tau
+    )
+    assert_same_message(
+        convert.joint_command_to_cdr, convert.joint_command_to_msg, JointState, stamp, tau
+    )
+    assert_same_message(
+        convert.partial_torques_to_cdr, convert.partial_torques_to_msg, JointState, stamp, tau,
+        mask,
+    )  # fmt: skip
+    assert_same_message(
+        convert.foot_contacts_to_cdr, convert.foot_contacts_to_msg, JointState, stamp, q[:4]
+    )
+    labels = [f"v{i}" for i in range(12)]
+    assert_same_message(
+        convert.labelled_vector_to_cdr, convert.labelled_vector_to_msg, JointState, stamp, labels,
+        q,
+    )  # fmt: skip
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    STAMP_NS,
+    st.lists(FINITE, min_size=13, max_size=13),
+    st.lists(st.floats(0.0, 10.0), min_size=12, max_size=12),
+    st.booleans(),
+)
+def test_odometry_and_imu_writers_match_the_typed_converters(stamp, values, diag, with_cov):
+    quat = [values[3], values[4], values[5], abs(values[6]) + 1.0]  # never zero
+    covariances = {"pose_covariance_diag": diag[:6], "twist_covariance_diag": diag[6:]}
+    assert_same_message(
+        convert.odometry_to_cdr, convert.odometry_to_msg, Odometry, stamp, "odom", values[:3],
+        quat, values[7:10], values[10:13], **(covariances if with_cov else {}),
+    )  # fmt: skip
+    assert_same_message(
+        convert.imu_to_cdr, convert.imu_to_msg, Imu, stamp, quat, values[7:10], values[:3]
+    )
+
+
+@pytest.mark.parametrize(
+    ("to_cdr", "to_msg", "msg_type", "args"),
+    [
+        (convert.joint_state_to_cdr, convert.joint_state_to_msg, JointState,
+         (-1, np.zeros(12), np.zeros(12), np.zeros(12))),
+        (convert.joint_state_to_cdr, convert.joint_state_to_msg, JointState,
+         (0, np.zeros(11), np.zeros(12), np.zeros(12))),
+        (convert.joint_command_to_cdr, convert.joint_command_to_msg, JointState,
+         (0, [math.nan] * 12)),
+        (convert.partial_torques_to_cdr, convert.partial_torques_to_msg, JointState,
+         (0, np.zeros(12), [True] * 11)),
+        (convert.foot_contacts_to_cdr, convert.foot_contacts_to_msg, JointState,
+         (0.5, np.zeros(4))),
+        (convert.labelled_vector_to_cdr, convert.labelled_vector_to_msg, JointState,
+         (0, "abc", [1.0, 2.0, 3.0])),
+        (convert.odometry_to_cdr, convert.odometry_to_msg, Odometry,
+         (0, "odom", np.zeros(3), np.zeros(4), np.zeros(3), np.zeros(3))),
+        (convert.odometry_to_cdr, convert.odometry_to_msg, Odometry,
+         (0, 7, np.zeros(3), [0, 0, 0, 1], np.zeros(3), np.zeros(3))),
+        (convert.imu_to_cdr, convert.imu_to_msg, Imu,
+         (0, [0, 0, 0, 1], [math.inf, 0, 0], np.zeros(3))),
+    ],
+)  # fmt: skip
+def test_writers_reject_what_the_typed_converters_reject(to_cdr, to_msg, msg_type, args):
+    with pytest.raises(ValueError):
+        to_msg(*args)
+    assert_same_message(to_cdr, to_msg, msg_type, *args)
+
+
+def test_written_padding_is_zero_so_equal_messages_are_equal_bytes():
+    first = convert.joint_state_to_cdr(2_000_000, np.ones(12), np.zeros(12), np.zeros(12))
+    again = convert.joint_state_to_cdr(2_000_000, np.ones(12), np.zeros(12), np.zeros(12))
+    assert first == again
+    pad = first.index(b"FL_HAA\x00") + 7  # one byte of padding after the 4 + 7 bytes
+    assert first[pad] == 0
+
+
+def test_written_messages_read_back_through_the_fast_path():
+    plan_like = convert.labelled_vector_to_cdr(6_000_000, tuple(f"x{i}" for i in range(140)),
+                                               np.arange(140.0))  # fmt: skip
+    stamp, values = convert.labelled_vector_from_msg(
+        convert.joint_state_fields(plan_like), tuple(f"x{i}" for i in range(140)), "plan"
+    )
+    assert stamp == 6_000_000
+    np.testing.assert_array_equal(values, np.arange(140.0))

@@ -6,7 +6,8 @@ import dataclasses
 
 import numpy as np
 import pytest
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 
 from solo_msgs_py.gait_plan import (
     MPC_STATUS_CODES,
@@ -16,8 +17,10 @@ from solo_msgs_py.gait_plan import (
     gait_plan_from_cdr,
     gait_plan_from_msg,
     gait_plan_labels,
+    gait_plan_to_cdr,
     gait_plan_to_msg,
     stance_forces_from_msg,
+    stance_forces_to_cdr,
     stance_forces_to_msg,
 )
 
@@ -72,6 +75,17 @@ def test_gait_plan_round_trip(horizon: int) -> None:
 def test_gait_plan_from_cdr_equals_the_typed_decode(horizon: int) -> None:
     msg = gait_plan_to_msg(_plan(horizon))
     _assert_plans_equal(gait_plan_from_cdr(serialize_message(msg)), gait_plan_from_msg(msg))
+
+
+@pytest.mark.parametrize("horizon", [1, 16])
+def test_gait_plan_to_cdr_serializes_the_typed_message(horizon: int) -> None:
+    plan = _plan(horizon)
+    assert deserialize_message(gait_plan_to_cdr(plan), JointState) == gait_plan_to_msg(plan)
+
+
+def test_stance_forces_to_cdr_serializes_the_typed_message() -> None:
+    data = StanceForcesData(STAMP_NS, np.arange(12.0).reshape(4, 3), 1.0, 0.5, True)
+    assert deserialize_message(stance_forces_to_cdr(data), JointState) == stance_forces_to_msg(data)
 
 
 def test_gait_plan_labels_are_unique() -> None:
