@@ -142,7 +142,7 @@ class _NameLayout:
     def matches(self, payload: memoryview, start: int) -> bool:
         if start != self.start or start + self.length > len(payload):
             return False
-        if payload[start : start + self.length] == self._zero_padded:
+        if bytes(payload[start : start + self.length]) == self._zero_padded:
             return True  # the common case: padding written as zeros, one bytes comparison
         seen = np.frombuffer(payload, dtype=np.uint8, count=self.length, offset=start)
         return bool(np.array_equal(seen[self._mask], self._expected))
