@@ -33,7 +33,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-_LITTLE_ENDIAN_CDR = (b"\x00\x01", b"\x00\x03")  # CDR_LE and PL_CDR_LE encapsulation ids
+# The CDR_LE encapsulation id. Any other (big-endian, parameter lists, XCDR2) goes to rclpy.
+_LITTLE_ENDIAN_CDR = b"\x00\x01"
 _HEADER_BYTES = 4  # encapsulation header before the payload
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
@@ -67,7 +68,7 @@ class JointStateFields(NamedTuple):
 
 def is_little_endian_cdr(data: bytes) -> bool:
     """True when ``data`` carries the little-endian encapsulation this module reads."""
-    return data[:2] in _LITTLE_ENDIAN_CDR
+    return data[:2] == _LITTLE_ENDIAN_CDR
 
 
 def _align(offset: int, size: int) -> int:

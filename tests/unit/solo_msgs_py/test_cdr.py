@@ -220,6 +220,8 @@ def test_big_endian_cdr_goes_to_rclpy():
     )  # fmt: skip
     data = bytes(store.serialize_cdr(msg, "sensor_msgs/msg/JointState", little_endian=False))
     assert not cdr.is_little_endian_cdr(data)
+    for other in (b"\x00\x03", b"\x00\x07", b"\x00\x09"):  # PL_CDR_LE, XCDR2 encodings
+        assert not cdr.is_little_endian_cdr(other + data[2:])
     joints = convert.joint_state_from_cdr(data)
     assert joints.stamp_ns == 2_000_000
     np.testing.assert_array_equal(joints.position, values)
