@@ -287,7 +287,9 @@ def _stamp(stamp_ns: int) -> tuple[int, int]:
     return divmod(_check_stamp(stamp_ns), NS_PER_S)
 
 
-def _joint_states(stamp_ns: int, position: object, velocity: object, effort: object):
+def _joint_states(
+    stamp_ns: int, position: object, velocity: object, effort: object
+) -> _JointStateContent:
     stamp = _stamp(stamp_ns)
     return _JointStateContent(
         stamp,
