@@ -42,8 +42,11 @@ _ZERO3 = (0.0, 0.0, 0.0)
 # two feet of one side carry the body for half a cycle. With the feet under the hips (0.147 m
 # to the side, base 0.24 m high) holding the roll level against gravity takes a sideways force
 # of 0.61 times the vertical one, which is the friction limit, and the roll oscillation grew
-# until the robot sat down. With the feet under the body, the same moment needs much less.
-TEMPLATE_WIDTH_SCALE = {"pace": 0.6}
+# until the robot sat down. With the feet 0.75 of that out, the ratio is 0.46. Pacing in place
+# and at 0.25 m/s (lockstep), 0.6 settled into an uneven roll cycle that drifted sideways by
+# 0.07-0.13 m/s, 0.75 and 0.85 by 0.01-0.05, and 0.85 tilted up to 9.9 deg when trot changed
+# to pace (0.75: 8.6).
+TEMPLATE_WIDTH_SCALE = {"pace": 0.75}
 
 
 @dataclass(frozen=True)
