@@ -106,18 +106,17 @@ class GaitPlanner:
         (``TEMPLATE_WIDTH_SCALE``) at a bounded rate: from one width to another takes
         ``blend_time``, as a template change does, so targets never jump. ``stand`` keeps the
         width it has."""
-        dt = 0.0 if self._t is None else t - self._t
-        self._t = t
+        first, previous_t, self._t = self._t is None, self._t, t
         if cfg.gait == STAND:
             return
         target = TEMPLATE_WIDTH_SCALE.get(cfg.gait, 1.0)
         current = self._footsteps.width_scale
         if current == target:
             return
-        if dt == 0.0 and self._was_stance is None:  # the first step: start at the template's
+        if first:  # start at the template's width
             self._footsteps.set_width_scale(target)
             return
-        step = dt * (1.0 - min(TEMPLATE_WIDTH_SCALE.values())) / cfg.blend_time
+        step = (t - previous_t) * (1.0 - min(TEMPLATE_WIDTH_SCALE.values())) / cfg.blend_time
         if abs(target - current) > step:
             target = current + math.copysign(step, target - current)
         self._footsteps.set_width_scale(target)

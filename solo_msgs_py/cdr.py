@@ -114,34 +114,31 @@ def _read_double_sequence(payload: memoryview, offset: int) -> tuple[array.array
     return values, offset
 
 
+def _names_block(names: tuple[str, ...]) -> tuple[bytes, bytes]:
+    """A names sequence serialized (it starts 4-aligned, so its inner padding depends on the
+    names only): its bytes, with the padding zeroed, and a mask that is 1 on each byte that is
+    not padding."""
+    block, mask = bytearray(_U32.pack(len(names))), bytearray(b"\x01" * 4)
+    for name in names:
+        padding = -len(block) % 4
+        encoded = name.encode("utf-8") + b"\x00"
+        block += bytes(padding) + _U32.pack(len(encoded)) + encoded
+        mask += bytes(padding) + b"\x01" * (4 + len(encoded))
+    return bytes(block), bytes(mask)
+
+
 class _NameLayout:
-    """A names sequence serialized at a given payload offset: its bytes with the alignment
-    padding zeroed, and a mask of the bytes that are not padding."""
+    """A names sequence seen before, to recognise it in later messages."""
 
-    def __init__(self, names: tuple[str, ...], start: int) -> None:
-        self.names, self.start = names, start
-        chunks, mask = bytearray(), bytearray()
-        offset = start
-
-        def put(data: bytes, real: bool) -> None:
-            nonlocal offset
-            chunks.extend(data)
-            mask.extend(b"\x01" * len(data) if real else b"\x00" * len(data))
-            offset += len(data)
-
-        put(_U32.pack(len(names)), True)
-        for name in names:
-            put(b"\x00" * (_align(offset, 4) - offset), False)
-            encoded = name.encode("utf-8") + b"\x00"
-            put(_U32.pack(len(encoded)) + encoded, True)
-        self.length = len(chunks)
-        self._zero_padded = bytes(chunks)
-        keep = np.frombuffer(bytes(mask), dtype=bool)
-        self._mask = keep
-        self._expected = np.frombuffer(bytes(chunks), dtype=np.uint8)[keep]
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self.names = names
+        self._zero_padded, mask = _names_block(names)
+        self.length = len(self._zero_padded)
+        self._mask = np.frombuffer(mask, dtype=bool)
+        self._expected = np.frombuffer(self._zero_padded, dtype=np.uint8)[self._mask]
 
     def matches(self, payload: memoryview, start: int) -> bool:
-        if start != self.start or start + self.length > len(payload):
+        if start + self.length > len(payload):
             return False
         if bytes(payload[start : start + self.length]) == self._zero_padded:
             return True  # the common case: padding written as zeros, one bytes comparison
@@ -149,16 +146,14 @@ class _NameLayout:
         return bool(np.array_equal(seen[self._mask], self._expected))
 
 
-_name_layouts: dict[tuple[int, int], list[_NameLayout]] = {}  # (start, count) -> newest first
-_n_layouts = 0
+_name_layouts: dict[int, list[_NameLayout]] = {}  # names count -> layouts, newest first
 
 
 def _read_names(payload: memoryview, start: int) -> tuple[tuple[str, ...], int]:
     """The names sequence at ``start``; a sequence seen before is matched, not parsed."""
-    global _n_layouts
     start = _align(start, 4)
     (count,) = _U32.unpack_from(payload, start)
-    known = _name_layouts.get((start, count), ())
+    known = _name_layouts.get(count, ())
     for layout in known:
         if layout.matches(payload, start):
             return layout.names, start + layout.length
@@ -167,11 +162,9 @@ def _read_names(payload: memoryview, start: int) -> tuple[tuple[str, ...], int]:
         name, offset = read_string(payload, offset)
         names.append(name)
     names_tuple = tuple(names)
-    if _n_layouts >= _MAX_NAME_LAYOUTS:  # bounded: names from a misbehaving sender
+    if sum(map(len, _name_layouts.values())) >= _MAX_NAME_LAYOUTS:  # a misbehaving sender
         _name_layouts.clear()
-        _n_layouts = 0
-    _name_layouts.setdefault((start, count), []).insert(0, _NameLayout(names_tuple, start))
-    _n_layouts += 1
+    _name_layouts.setdefault(count, []).insert(0, _NameLayout(names_tuple))
     return names_tuple, offset
 
 
@@ -230,10 +223,10 @@ def read_imu(data: bytes) -> tuple[Header, tuple[float, ...], tuple[float, ...],
 
 
 # --------------------------------------------------------------------------- writing
-_LITTLE_ENDIAN_HEADER = b"\x00\x01\x00\x00"
+_LITTLE_ENDIAN_HEADER = _LITTLE_ENDIAN_CDR + b"\x00\x00"  # encapsulation id, options
 _ZERO_COVARIANCE = bytes(_COVARIANCE_BYTES)
 _ZERO_COVARIANCE3 = bytes(_COVARIANCE3_BYTES)
-_names_written: dict[tuple[tuple[str, ...], int], bytes] = {}  # (names, start % 4) -> bytes
+_names_written: dict[tuple[str, ...], bytes] = {}  # names -> their serialized sequence
 
 
 def _pad(buffer: bytearray, size: int) -> None:
@@ -257,17 +250,12 @@ def _put_header(buffer: bytearray, sec: int, nanosec: int, frame_id: str) -> Non
 def _put_names(buffer: bytearray, names: tuple[str, ...]) -> None:
     """A names sequence; the bytes of one written before are reused (the plan has 140)."""
     _pad(buffer, 4)
-    key = (names, (len(buffer) - _HEADER_BYTES) % 8)
-    block = _names_written.get(key)
+    block = _names_written.get(names)
     if block is None:
-        scratch = bytearray(_LITTLE_ENDIAN_HEADER + bytes(key[1]))  # the same alignment
-        scratch.extend(_U32.pack(len(names)))
-        for name in names:
-            _put_string(scratch, name)
-        block = bytes(scratch[_HEADER_BYTES + key[1] :])
+        block, _ = _names_block(names)
         if len(_names_written) >= _MAX_NAME_LAYOUTS:
             _names_written.clear()
-        _names_written[key] = block
+        _names_written[names] = block
     buffer.extend(block)
 
 

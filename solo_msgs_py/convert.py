@@ -662,16 +662,16 @@ _CHECKED_LABELS: dict[int, tuple] = {}  # id -> label tuple already checked (kep
 _MAX_CHECKED_LABELS = 64  # tuples remembered: the codecs use a handful of constant ones
 
 
-def _label_list(labels: object) -> list[str]:
-    """``labels`` as a list of str; ``ValueError`` naming ``labels`` (DDS rejects other names)."""
+def _label_tuple(labels: object) -> tuple[str, ...]:
+    """``labels`` as a tuple of str; ``ValueError`` naming ``labels`` (DDS rejects other names)."""
     # A tuple is immutable and the cache holds a reference (its id cannot be reused), so one
     # checked before needs no new pass; the gait/stance codecs send constant tuples at 500 Hz.
     if _CHECKED_LABELS.get(id(labels)) is labels:
-        return list(labels)  # type: ignore[arg-type]
+        return labels  # type: ignore[return-value]
     try:
-        if isinstance(labels, str):  # list("abc") would make one label per character
+        if isinstance(labels, str):  # tuple("abc") would make one label per character
             raise TypeError("a single string")
-        names = list(labels)  # type: ignore[call-overload]
+        names = tuple(labels)  # type: ignore[call-overload]
     except TypeError:
         raise ValueError(
             f"labels: expected a sequence of strings, got {_preview(labels)}"
@@ -700,7 +700,7 @@ def labelled_vector_to_cdr(stamp_ns: int, labels: Sequence[str], values: object)
 
 
 def _labelled_vector(stamp_ns: int, labels: Sequence[str], values: object) -> _JointStateContent:
-    names = tuple(_label_list(labels))
+    names = _label_tuple(labels)
     vec = as_vector(values, len(names), "values")
     return _JointStateContent(_stamp(stamp_ns), names, position=vec)
 

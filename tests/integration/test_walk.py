@@ -75,16 +75,6 @@ def test_walk_is_deterministic_in_lockstep(run_walk_graph, tmp_path):
     assert runs[0] == runs[1]
 
 
-@pytest.mark.parametrize(
-    ("name", "value", "accepted"),
-    [
-        ("duty_factor", 0.65, True),
-        ("duty_factor", 1.5, False),
-        ("step_period", 0.01, False),
-        ("gait", "gallop", False),
-        ("gait", "walk", True),
-    ],
-)
 @contextlib.contextmanager
 def _gait_node_and_setter(ros_context, ros_spin_until):
     """A trotting gait node and ``set(name, value)``, which calls its set_parameters service
