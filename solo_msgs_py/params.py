@@ -2,17 +2,24 @@
 
 Nodes call :func:`declare_config` with their config class; the YAML files in the standard
 ``/**: ros__parameters:`` form then set any field by name, and a bad value fails the dataclass'
-own ``__post_init__`` validation with a message naming the field.
+own ``__post_init__`` validation with a message naming the field. A name that no node declares
+(a typo) fails too: :func:`reject_undeclared_parameters`, which every entry point calls once a
+node is built, since rclpy itself keeps an undeclared override without a word.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import ParameterDescriptor
 
 T = TypeVar("T")
+
+# The exit code (sysexits' EX_CONFIG) of a node process whose parameters were rejected at
+# start-up: the launcher's supervisor does not restart it, since it would fail the same way.
+CONFIG_ERROR_EXIT = 78
 
 
 def _to_ros(value: Any) -> Any:
@@ -52,3 +59,33 @@ def declare_config(
             value = float(value)
         values[f.name] = value
     return config_cls(**values)  # type: ignore[call-arg]
+
+
+def undeclared_parameters(node: Any) -> list[str]:
+    """The names of the parameter overrides ``node`` was given (``parameter_overrides``,
+    ``--ros-args -p`` or a params file) but never declared, sorted."""
+    # rclpy has no public accessor for the overrides; Node keeps them in this attribute.
+    overrides = getattr(node, "_parameter_overrides", {})
+    return sorted(name for name in overrides if not node.has_parameter(name))
+
+
+def reject_undeclared_parameters(node: Any) -> None:
+    """``ValueError`` naming every parameter ``node`` was given but does not have, with the
+    closest declared names: a misspelt ``--params`` entry would otherwise change nothing and
+    say nothing."""
+    unknown = undeclared_parameters(node)
+    if not unknown:
+        return
+    declared = sorted(node.get_parameters_by_prefix(""))
+    hints, unmatched = [], False
+    for name in unknown:
+        close = difflib.get_close_matches(name, declared, n=3)
+        unmatched |= not close
+        hints.append(f"{name!r}" + (f" (did you mean {', '.join(close)}?)" if close else ""))
+    message = (
+        f"node {node.get_name()}: unknown parameter{'s' if len(unknown) > 1 else ''} "
+        + ", ".join(hints)
+    )
+    if unmatched:
+        message += f"; it has: {', '.join(declared)}"
+    raise ValueError(message)

@@ -74,6 +74,7 @@ def run_node_process(
     from rclpy.executors import ExternalShutdownException
 
     from solo_msgs_py.local_dds import configure_local_dds
+    from solo_msgs_py.params import CONFIG_ERROR_EXIT, reject_undeclared_parameters
 
     configure_local_dds()
     rclpy.init(args=args)
@@ -81,6 +82,11 @@ def run_node_process(
     try:
         for factory in factories:
             nodes.append(factory())
+            try:
+                reject_undeclared_parameters(nodes[-1])
+            except ValueError as exc:
+                nodes[-1].get_logger().error(str(exc))
+                raise SystemExit(CONFIG_ERROR_EXIT) from exc
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)

@@ -41,6 +41,7 @@ import yaml
 
 from solo_msgs_py import topics
 from solo_msgs_py.local_dds import configure_local_dds
+from solo_msgs_py.params import CONFIG_ERROR_EXIT, reject_undeclared_parameters
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_msgs_py.spinning import SPINNING_MESSAGE
 from solo_sim_bridge.bag import absolute_topic
@@ -742,8 +743,10 @@ def _run_single(
         nodes.append(recorder)
         for spec in graph_nodes(args.graph):
             nodes.append(spec.factory(parameter_overrides=_overrides(params[spec.name])))
+            reject_undeclared_parameters(nodes[-1])
         bridge = BRIDGE.factory(parameter_overrides=_overrides(params[BRIDGE.name]))
         nodes.append(bridge)
+        reject_undeclared_parameters(bridge)
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
@@ -847,7 +850,9 @@ def _run_multi(
             status = "interrupted"
         children = [*supervisor.children, *supervisor.retired, bridge]
         faults = supervisor.faults
-        if status == "completed" and bridge.poll() not in (0, None):
+        if status == "completed" and bridge.poll() == CONFIG_ERROR_EXIT:
+            status = f"error: {_config_error(bridge.log_path)}"
+        elif status == "completed" and bridge.poll() not in (0, None):
             status = f"error: the sim bridge exited with {bridge.poll()}"
         monitor.drain(lambda: recorder_caught_up(log_dir, monitor_node.latest_stamp_ns))
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -873,6 +878,16 @@ def _run_multi(
     if args.record:
         counts = recorded_counts(log_dir) or counts
     return status, info, counts
+
+
+def _config_error(log_path: Path) -> str:
+    """The reason a node process gave for rejecting its parameters: the last line of its log
+    that names an unknown parameter, else where its log is."""
+    with contextlib.suppress(OSError):
+        lines = [line for line in log_path.read_text().splitlines() if "unknown parameter" in line]
+        if lines:
+            return lines[-1].split("]: ", 1)[-1]
+    return f"a node rejected its parameters (see {log_path})"
 
 
 def recorder_status_path(log_dir: Path, incarnation: int | str) -> Path:
@@ -1161,6 +1176,9 @@ class Supervisor:
             if child.process.pid in self._deaf:
                 fault["reason"] = self._deaf.pop(child.process.pid)
             self.faults.append(fault)
+            if code == CONFIG_ERROR_EXIT:  # it would fail the same way again
+                fault["restart"] = None
+                return _config_error(child.log_path)
             if n >= RESPAWN_LIMIT:
                 return f"node {name} died {n + 1} times (exit {code}); giving up"
             delay = RESPAWN_BACKOFF_S[min(n, len(RESPAWN_BACKOFF_S) - 1)]
