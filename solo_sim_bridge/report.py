@@ -96,8 +96,10 @@ class Recording:
     - ``joint_*``: /joint_states q (M, 12) rad, dq (M, 12) rad/s, applied tau (M, 12) Nm;
     - ``contact_*``: /sim/foot_contacts normal force (K, 4) N, leg order;
     - ``cmd_*``: /cmd_vel at its log time: (C, 3) vx, vy [m/s heading frame], wz [rad/s];
-    - ``est_*``: /state_estimate position (E, 3) m odom, linear/angular (E, 3) in base_link;
-    - ``plan_*``: /gait/plan duty factor (P,), phase (P, 4), in_stance (P, 4) bool;
+    - ``est_*``: /state_estimate position (E, 3) m odom, quaternion (E, 4) xyzw base->odom,
+      linear/angular (E, 3) in base_link;
+    - ``plan_*``: /gait/plan duty factor (P,), phase (P, 4), in_stance (P, 4) bool, swing
+      progress (P, 4), swing-foot position reference (P, 4, 3) m odom;
     - ``mpc_*``: /stance/forces forces (F, 4, 3) N world, status (F,), solve time (F,) ms.
     """
 
@@ -116,12 +118,15 @@ class Recording:
     cmd: np.ndarray
     est_t: np.ndarray
     est_position: np.ndarray
+    est_quaternion: np.ndarray
     est_linear: np.ndarray
     est_angular: np.ndarray
     plan_t: np.ndarray
     plan_duty: np.ndarray
     plan_phase: np.ndarray
     plan_in_stance: np.ndarray
+    plan_swing_progress: np.ndarray
+    plan_foot_ref: np.ndarray
     mpc_t: np.ndarray
     mpc_forces: np.ndarray
     mpc_status: np.ndarray
@@ -235,6 +240,7 @@ def read_recording(path: str | Path, progress: ProgressCallback | None = None) -
             odo = odometry_from_msg(msg)
             add("est_t", odo.stamp_ns)
             add("est_position", odo.position)
+            add("est_quaternion", odo.orientation_xyzw)
             add("est_linear", odo.linear_velocity_body)
             add("est_angular", odo.angular_velocity_body)
         elif topic == "/" + GAIT_PLAN.name:
@@ -243,6 +249,8 @@ def read_recording(path: str | Path, progress: ProgressCallback | None = None) -
             add("plan_duty", plan.duty_factor)
             add("plan_phase", plan.phase)
             add("plan_in_stance", plan.in_stance)
+            add("plan_swing_progress", plan.swing_progress)
+            add("plan_foot_ref", plan.foot_position_ref)
         elif topic == "/" + STANCE_FORCES.name:
             sf = stance_forces_from_msg(msg)
             add("mpc_t", sf.stamp_ns)
@@ -267,11 +275,14 @@ def read_recording(path: str | Path, progress: ProgressCallback | None = None) -
         "contact_force": (N_LEGS,),
         "cmd": (3,),
         "est_position": (3,),
+        "est_quaternion": (4,),
         "est_linear": (3,),
         "est_angular": (3,),
         "plan_duty": (),
         "plan_phase": (N_LEGS,),
         "plan_in_stance": (N_LEGS,),
+        "plan_swing_progress": (N_LEGS,),
+        "plan_foot_ref": (N_LEGS, 3),
         "mpc_forces": (N_LEGS, 3),
         "mpc_status": (),
         "mpc_solve_ms": (),
@@ -798,6 +809,52 @@ def estimator_errors(rec: Recording) -> dict[str, Any] | None:
     }
 
 
+def swing_tracking(
+    rec: Recording, progress_window: tuple[float, float] = (0.1, 0.9)
+) -> dict[str, Any] | None:
+    """How closely the swing feet follow the gait plan's reference, in mid-swing.
+
+    Each tick with a plan, joints and an estimate of the same stamp: a foot's position is the
+    forward kinematics of the measured joints placed at the *estimated* base pose, the frame
+    the plan and the controllers work in, and its error is the distance to the plan's
+    reference of that tick. Ground truth would mix in the estimator's odometry drift, a few
+    centimetres over a minute, which no swing controller can see or correct. Legs count while
+    in swing with progress inside ``progress_window`` (lift-off and touchdown excluded).
+    Distances in m; None when no tick qualifies.
+    """
+    from solo_swing.kinematics import all_foot_positions
+
+    _, i_plan, i_joint = np.intersect1d(rec.plan_t, rec.joint_t, return_indices=True)
+    _, i_common, i_est = np.intersect1d(rec.plan_t[i_plan], rec.est_t, return_indices=True)
+    i_plan, i_joint = i_plan[i_common], i_joint[i_common]
+    low, high = progress_window
+    progress = rec.plan_swing_progress[i_plan]
+    mask = ~rec.plan_in_stance[i_plan] & (progress > low) & (progress < high)
+    ticks = np.flatnonzero(mask.any(axis=1))
+    if not len(ticks):
+        return None
+    rotations = rotation_matrices(rec.est_quaternion[i_est[ticks]])
+    errors = np.full((len(ticks), N_LEGS, 3), np.nan)
+    for row, (k, rot) in enumerate(zip(ticks, rotations, strict=True)):
+        feet = rec.est_position[i_est[k]] + all_foot_positions(rec.joint_q[i_joint[k]]) @ rot.T
+        errors[row] = feet - rec.plan_foot_ref[i_plan[k]]
+    counted = mask[ticks]
+    distance = np.linalg.norm(errors[counted], axis=1)
+    per_leg = {}
+    for leg, name in enumerate(LEGS):
+        leg_distance = np.linalg.norm(errors[counted[:, leg], leg], axis=1)
+        per_leg[name] = float(np.sqrt(np.mean(leg_distance**2))) if len(leg_distance) else None
+    return {
+        "samples": int(len(distance)),
+        "rms_m": float(np.sqrt(np.mean(distance**2))),
+        "median_m": float(np.median(distance)),
+        "p95_m": float(np.percentile(distance, 95)),
+        "rms_xyz_m": np.sqrt(np.mean(errors[counted] ** 2, axis=0)).tolist(),
+        "rms_per_leg_m": per_leg,
+        "progress_window": [low, high],
+    }
+
+
 def duty_factor_table(
     rec: Recording, windows: Sequence[GaitWindow], threshold_n: float, skip_s: float
 ) -> list[dict[str, Any]]:
@@ -901,6 +958,7 @@ def compute_metrics(
             windows, rec.truth_t, v_heading, yaw_rate, config.transient_s
         ),
         "estimator": estimator_errors(rec),
+        "swing_tracking": swing_tracking(rec) if len(rec.plan_t) else None,
         "torques": torque_statistics(
             rec.joint_tau, config.torque_limit_nm, config.torque_limit_tolerance_nm
         ),
@@ -1007,6 +1065,12 @@ def summary_lines(metrics: dict[str, Any]) -> list[str]:
         lines.append(
             f"estimator: velocity RMSE {est['velocity_rmse_mps']:.4f} m/s, "
             f"height RMSE {est['height_rmse_m']:.4f} m"
+        )
+    swing = metrics.get("swing_tracking")
+    if swing:
+        lines.append(
+            f"swing feet vs the plan's reference (mid-swing, estimated frame): RMS "
+            f"{1000 * swing['rms_m']:.1f} mm, p95 {1000 * swing['p95_m']:.1f} mm"
         )
     lines.append("duty factor (measured per leg FL FR HL HR vs planned beta):")
     for d in metrics["duty_factor"]:

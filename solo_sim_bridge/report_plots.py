@@ -286,6 +286,11 @@ def write_html(metrics: dict[str, Any], plots: list[Path], out: Path) -> Path:
         {"metric": "estimator velocity RMSE [m/s]", "value": est.get("velocity_rmse_mps")},
         {"metric": "estimator height RMSE [m]", "value": est.get("height_rmse_m")},
     ]
+    swing = metrics.get("swing_tracking") or {}
+    general += [
+        {"metric": "swing feet vs reference, mid-swing: RMS [m]", "value": swing.get("rms_m")},
+        {"metric": "swing feet vs reference, mid-swing: p95 [m]", "value": swing.get("p95_m")},
+    ]
     tq = metrics["torques"]
     if tq.get("samples"):
         general.append({"metric": "max |tau| per joint [Nm]", "value": tq["max_abs_nm"]})

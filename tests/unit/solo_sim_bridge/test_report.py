@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from solo_msgs_py.robot import STANDING_JOINT_POSITIONS
 from solo_sim_bridge.report import (
     CommandWindow,
+    Recording,
     ReportConfig,
     angular_acceleration,
     command_windows,
@@ -22,6 +24,7 @@ from solo_sim_bridge.report import (
     gait_segments,
     heading_frame_velocity,
     main,
+    swing_tracking,
     torque_jumps,
     torque_statistics,
     transition_metrics,
@@ -43,6 +46,7 @@ TOP_KEYS = (
     "gait_transitions",
     "real_time",
     "video",
+    "swing_tracking",
 )
 
 
@@ -233,6 +237,58 @@ def test_report_config_rejects_bad_values(field: str, value: object) -> None:
 
 
 # --------------------------------------------------------------------------- whole report
+def _swing_recording(n: int, yaw: float, offset: np.ndarray) -> Recording:
+    """``n`` ticks standing at the standing pose, turned by ``yaw``, at (1, 2, 0.24) m; FL
+    and HR in mid-swing with references at their feet plus ``offset`` (4, 3) m, odom."""
+    from solo_swing.kinematics import all_foot_positions
+
+    t = np.arange(n) * DT
+    rot = np.array(
+        [[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]
+    )
+    position = np.array([1.0, 2.0, 0.24])
+    feet = position + all_foot_positions(STANDING_JOINT_POSITIONS) @ rot.T
+    fields = {f.name: np.zeros((0,)) for f in Recording.__dataclass_fields__.values()}
+    del fields["truncated"]
+    fields.update(
+        truth_t=t,
+        joint_t=t,
+        joint_q=np.tile(STANDING_JOINT_POSITIONS, (n, 1)),
+        est_t=t,
+        est_position=np.tile(position, (n, 1)),
+        est_quaternion=yaw_quaternions(np.full(n, yaw)),
+        plan_t=t,
+        plan_in_stance=np.tile([False, True, True, False], (n, 1)),
+        plan_swing_progress=np.tile([0.5, 0.0, 0.0, 0.5], (n, 1)),
+        plan_foot_ref=np.tile(feet + offset, (n, 1, 1)),
+    )
+    return Recording(**fields)
+
+
+def test_swing_tracking_is_zero_on_the_reference_in_any_heading() -> None:
+    result = swing_tracking(_swing_recording(10, 0.9, np.zeros((4, 3))))
+    assert result["samples"] == 20  # two legs in swing, 10 ticks
+    assert result["rms_m"] < 1e-12
+    assert result["rms_per_leg_m"]["FR"] is None  # in stance: not counted
+
+
+def test_swing_tracking_measures_an_offset_per_leg() -> None:
+    offset = np.zeros((4, 3))
+    offset[0] = [0.0, 0.0, 0.03]  # FL 3 cm high
+    offset[1] = [1.0, 1.0, 1.0]  # FR is in stance: its reference does not count
+    result = swing_tracking(_swing_recording(10, -0.4, offset))
+    np.testing.assert_allclose(result["rms_per_leg_m"]["FL"], 0.03, atol=1e-12)
+    np.testing.assert_allclose(result["rms_per_leg_m"]["HR"], 0.0, atol=1e-12)
+    np.testing.assert_allclose(result["rms_m"], 0.03 / math.sqrt(2), atol=1e-12)
+    np.testing.assert_allclose(result["rms_xyz_m"], [0.0, 0.0, 0.03 / math.sqrt(2)], atol=1e-12)
+
+
+def test_swing_tracking_without_a_leg_mid_swing_is_none() -> None:
+    rec = _swing_recording(5, 0.0, np.zeros((4, 3)))
+    early = Recording(**{**rec.__dict__, "plan_swing_progress": np.full((5, 4), 0.05)})
+    assert swing_tracking(early) is None
+
+
 def test_report_on_the_fixture_bag(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     assert main([str(FIXTURE), "--out", str(tmp_path), "--no-video", "--json"]) == 0
     last_line = capsys.readouterr().out.strip().splitlines()[-1]
@@ -251,6 +307,8 @@ def test_report_on_the_fixture_bag(tmp_path: Path, capsys: pytest.CaptureFixture
     assert change["peak_torque_jump_nm"] > 0.0
     assert [d["planned_duty_factor"] for d in metrics["duty_factor"]] == [0.5, 0.65]
     assert metrics["estimator"]["height_rmse_m"] < 0.01
+    assert metrics["swing_tracking"]["samples"] > 100
+    assert 0.0 < metrics["swing_tracking"]["rms_m"] < 0.01  # 2.0 mm measured
     assert metrics["video"]["status"] == "skipped"
     for name in PLOTS:
         assert (tmp_path / name).stat().st_size > 10_000, name
