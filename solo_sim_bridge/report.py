@@ -48,6 +48,7 @@ from solo_msgs_py.topics import (
 from solo_sim_bridge.bag import iter_raw_messages
 
 NS_PER_S = 1_000_000_000  # ns per s
+MCAP_MAGIC = b"\x89MCAP0\r\n"  # the first bytes of every MCAP file (the format's spec)
 N_LEGS = len(LEGS)
 METRICS_FILE = "metrics.json"
 DEFAULT_OUT_ROOT = Path("reports")  # relative to the working directory; git-ignored
@@ -193,9 +194,13 @@ class _BagReader:
 def read_recording(path: str | Path, progress: ProgressCallback | None = None) -> Recording:
     """Decode the topics the report needs from an MCAP bag (rosbag2 layout, CDR).
 
-    Raises ValueError if the bag has no ``/sim/ground_truth`` (nothing to report on).
+    Raises ValueError if the file is not an MCAP file or has no ``/sim/ground_truth``
+    (nothing to report on).
     """
     path = Path(path)
+    with open(path, "rb") as f:
+        if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise ValueError(f"bag: {path} is not an MCAP file (it does not start with the magic)")
     topics = {
         "/" + s.name
         for s in (

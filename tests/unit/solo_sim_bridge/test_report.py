@@ -353,3 +353,13 @@ def test_report_refuses_a_bag_without_ground_truth(tmp_path: Path) -> None:
     BagWriter(empty).close()
     assert main([str(empty), "--out", str(tmp_path / "r"), "--no-video"]) == 2
     assert main([str(tmp_path / "missing.mcap"), "--no-video"]) == 2
+
+
+@pytest.mark.parametrize("content", [b"", b"not a bag at all", b"%PDF-1.4 something"])
+def test_report_names_a_file_that_is_not_mcap(
+    tmp_path: Path, content: bytes, capsys: pytest.CaptureFixture
+) -> None:
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(content)
+    assert main([str(junk), "--out", str(tmp_path / "r"), "--no-video"]) == 2
+    assert f"{junk} is not an MCAP file" in capsys.readouterr().err
