@@ -2,15 +2,22 @@
 
 Nodes call :func:`declare_config` with their config class; the YAML files in the standard
 ``/**: ros__parameters:`` form then set any field by name, and a bad value fails the dataclass'
-own ``__post_init__`` validation with a message naming the field. A name that no node declares
-(a typo) fails too: :func:`reject_undeclared_parameters`, which every entry point calls once a
-node is built, since rclpy itself keeps an undeclared override without a word.
+own ``__post_init__`` validation with a message naming the field.
+
+Under ``solo-launch`` a name the node does not declare (a typo) fails too:
+:func:`reject_undeclared_parameters`, since rclpy itself keeps an undeclared override without a
+word. The launcher writes a section per node, so every override it passes is meant for that
+node; it sets :data:`STRICT_PARAMETERS_VARIABLE` for its node processes, which then check once
+their nodes are built. A node started on its own keeps ROS semantics, where one params file with
+a ``/**`` section may carry parameters for several nodes and each ignores the others'.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import os
+from collections.abc import Mapping
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -20,6 +27,14 @@ T = TypeVar("T")
 # The exit code (sysexits' EX_CONFIG) of a node process whose parameters were rejected at
 # start-up: the launcher's supervisor does not restart it, since it would fail the same way.
 CONFIG_ERROR_EXIT = 78
+# Set to 1 by solo-launch for its node processes: reject parameters a node does not declare.
+STRICT_PARAMETERS_VARIABLE = "SOLO_STRICT_PARAMETERS"
+
+
+def strict_parameters(env: Mapping[str, str] | None = None) -> bool:
+    """True when this process must reject undeclared parameters (see the module docstring)."""
+    env = os.environ if env is None else env
+    return env.get(STRICT_PARAMETERS_VARIABLE, "").strip().lower() in ("1", "true", "yes")
 
 
 def _to_ros(value: Any) -> Any:

@@ -74,7 +74,11 @@ def run_node_process(
     from rclpy.executors import ExternalShutdownException
 
     from solo_msgs_py.local_dds import configure_local_dds
-    from solo_msgs_py.params import CONFIG_ERROR_EXIT, reject_undeclared_parameters
+    from solo_msgs_py.params import (
+        CONFIG_ERROR_EXIT,
+        reject_undeclared_parameters,
+        strict_parameters,
+    )
 
     configure_local_dds()
     rclpy.init(args=args)
@@ -83,7 +87,8 @@ def run_node_process(
         for factory in factories:
             nodes.append(factory())
             try:
-                reject_undeclared_parameters(nodes[-1])
+                if strict_parameters():  # under solo-launch (see solo_msgs_py.params)
+                    reject_undeclared_parameters(nodes[-1])
             except ValueError as exc:
                 nodes[-1].get_logger().error(str(exc))
                 raise SystemExit(CONFIG_ERROR_EXIT) from exc

@@ -41,7 +41,11 @@ import yaml
 
 from solo_msgs_py import topics
 from solo_msgs_py.local_dds import configure_local_dds
-from solo_msgs_py.params import CONFIG_ERROR_EXIT, reject_undeclared_parameters
+from solo_msgs_py.params import (
+    CONFIG_ERROR_EXIT,
+    STRICT_PARAMETERS_VARIABLE,
+    reject_undeclared_parameters,
+)
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_msgs_py.spinning import SPINNING_MESSAGE
 from solo_sim_bridge.bag import absolute_topic
@@ -302,6 +306,11 @@ def load_user_params(path: Path | None) -> dict[str, dict[str, Any]]:
     for node, section in data.items():
         if not isinstance(section, dict) or "ros__parameters" not in section:
             raise ValueError(f"{path}: {node}: expected a 'ros__parameters' mapping")
+        if "*" in str(node):
+            raise ValueError(
+                f"{path}: {node}: solo-launch takes one section per node name (e.g. "
+                "swing_controller), not wildcards; it sets use_sim_time itself"
+            )
         out[str(node).lstrip("/")] = dict(section["ros__parameters"])
     return out
 
@@ -612,6 +621,8 @@ def run(argv: list[str] | None = None) -> int:
         print(f"solo-launch: {exc}", file=sys.stderr)
         return 2
     configure_local_dds(domain_id=args.domain_id)
+    # Every override in the params file is meant for its node: a name it lacks is a typo.
+    os.environ[STRICT_PARAMETERS_VARIABLE] = "1"
     log_dir = args.log_dir or Path(tempfile.mkdtemp(prefix="solo-launch-"))
     log_dir.mkdir(parents=True, exist_ok=True)
     summary_path = log_dir / "bridge_summary.json"

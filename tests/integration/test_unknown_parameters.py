@@ -1,9 +1,11 @@
-"""A parameter that no node declares (a typo in ``--params``) is an error that names it,
-everywhere a node gets its parameters: rclpy itself keeps an undeclared override silently, so
-``adaptt: false`` would otherwise leave adaptation on without a word."""
+"""Under ``solo-launch`` a parameter the node does not declare (a typo in ``--params``) is an
+error that names it, in every layout: rclpy itself keeps an undeclared override silently, so
+``adaptt: false`` would otherwise leave adaptation on without a word. A node process started on
+its own keeps ROS semantics."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -15,7 +17,9 @@ from rclpy.parameter import Parameter
 
 from solo_msgs_py.params import (
     CONFIG_ERROR_EXIT,
+    STRICT_PARAMETERS_VARIABLE,
     reject_undeclared_parameters,
+    strict_parameters,
     undeclared_parameters,
 )
 from solo_sim_bridge.launch import EXIT_ERROR
@@ -77,25 +81,51 @@ def test_a_real_node_reports_its_own_typo(ros_context):
         node.destroy_node()
 
 
-def test_a_node_process_exits_with_the_config_error_code():
-    script = textwrap.dedent(
-        """
-        from rclpy.node import Node
-        from solo_msgs_py.spinning import run_node_process
+NODE_PROCESS = textwrap.dedent(
+    """
+    from rclpy.node import Node
+    from solo_msgs_py.spinning import run_node_process
 
-        class Plain(Node):
-            def __init__(self):
-                super().__init__("plain")
-                self.declare_parameter("gain", 1.0)
+    class Plain(Node):
+        def __init__(self):
+            super().__init__("plain")
+            self.declare_parameter("gain", 1.0)
 
-        run_node_process([Plain], ["--ros-args", "-p", "gian:=2.0"])
-        """
+    run_node_process(
+        [Plain], ["--ros-args", "-p", "gian:=2.0"], stop=lambda nodes: True, announce=False
     )
+    print("ran", flush=True)
+    """
+)
+
+
+@pytest.mark.parametrize("strict", [True, False], ids=["under-solo-launch", "on-its-own"])
+def test_a_node_process_under_solo_launch_exits_with_the_config_error_code(strict: bool):
+    """Under solo-launch (its variable set) the typo ends the process; started on its own a
+    node keeps ROS semantics (a shared ``/**`` file may hold other nodes' parameters)."""
+    env = {k: v for k, v in os.environ.items() if k != STRICT_PARAMETERS_VARIABLE}
+    if strict:
+        env[STRICT_PARAMETERS_VARIABLE] = "1"
     proc = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, timeout=RUN_TIMEOUT_S
+        [sys.executable, "-c", NODE_PROCESS],
+        capture_output=True,
+        text=True,
+        timeout=RUN_TIMEOUT_S,
+        env=env,
     )
-    assert proc.returncode == CONFIG_ERROR_EXIT, proc.stderr
-    assert "unknown parameter 'gian' (did you mean gain?)" in proc.stderr
+    if strict:
+        assert proc.returncode == CONFIG_ERROR_EXIT, proc.stderr
+        assert "unknown parameter 'gian' (did you mean gain?)" in proc.stderr
+        assert "ran" not in proc.stdout
+    else:
+        assert proc.returncode == 0, proc.stderr
+        assert "ran" in proc.stdout
+
+
+def test_strict_parameters_reads_its_variable():
+    assert strict_parameters({STRICT_PARAMETERS_VARIABLE: "1"})
+    assert not strict_parameters({})
+    assert not strict_parameters({STRICT_PARAMETERS_VARIABLE: "0"})
 
 
 @pytest.mark.parametrize("layout", ["single", "nodes"])
@@ -131,3 +161,27 @@ def test_solo_launch_stops_at_once_naming_the_parameter(tmp_path: Path, layout: 
     assert "did you mean adapt" in status[0]
     if layout == "nodes":  # not restarted: it would fail the same way again
         assert "restarting" not in proc.stderr
+
+
+def test_solo_launch_refuses_a_wildcard_section_naming_it(tmp_path: Path):
+    scenario = tmp_path / "stand.yaml"
+    scenario.write_text("duration: 1.0\ngait: stand\n")
+    params = tmp_path / "params.yaml"
+    params.write_text("/**: {ros__parameters: {adapt: false}}\n")
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "solo_sim_bridge.launch",
+            "--scenario",
+            str(scenario),
+            "--params",
+            str(params),
+        ],  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=RUN_TIMEOUT_S,
+        stdin=subprocess.DEVNULL,
+    )
+    assert proc.returncode == 2
+    assert "/**: solo-launch takes one section per node name" in proc.stderr
