@@ -44,7 +44,7 @@ from dataclasses import replace
 import numpy as np
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -71,6 +71,8 @@ GAIT_PARAMETERS = (
     "blend_time",
     "transition",
 )
+# Parameters whose default is the gait template's (its nominal duty factor), not one value.
+TEMPLATE_DEFAULT_PARAMETERS = ("duty_factor",)
 HORIZON_STEPS = 16  # MPC horizon rows of the contact schedule
 HORIZON_DT = 0.02  # s per horizon row
 BODY_HEIGHT = 0.24  # m, base height the stance MPC tracks
@@ -108,7 +110,12 @@ class GaitNode(Node):
         if gait != base.gait:
             base = GaitConfig(gait=gait)
         for name in GAIT_PARAMETERS[1:]:
-            self.declare_parameter(name, getattr(base, name))
+            about = (
+                "the gait template's own unless set" if name in TEMPLATE_DEFAULT_PARAMETERS else ""
+            )
+            self.declare_parameter(
+                name, getattr(base, name), ParameterDescriptor(description=about)
+            )
         self.declare_parameter("body_height", BODY_HEIGHT)
         self.declare_parameter("horizon_steps", HORIZON_STEPS)
         self.declare_parameter("horizon_dt", HORIZON_DT)

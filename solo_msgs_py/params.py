@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
+import inspect
 import os
+import re
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
@@ -37,6 +40,27 @@ def strict_parameters(env: Mapping[str, str] | None = None) -> bool:
     return env.get(STRICT_PARAMETERS_VARIABLE, "").strip().lower() in ("1", "true", "yes")
 
 
+# A dataclass field on one line with a trailing comment: ``name: type = default  # comment``.
+_FIELD_COMMENT = re.compile(r"^\s+(\w+)\s*:[^=#]*=[^#]*#\s*(.*?)\s*$")
+
+
+@functools.cache
+def field_comments(config_cls: type) -> dict[str, str]:
+    """The trailing comment of each field of a config dataclass, by field name (units and
+    meaning, as the house style writes them), read from its source; {} if there is none."""
+    try:
+        lines = inspect.getsource(config_cls).splitlines()
+    except (OSError, TypeError):
+        return {}
+    names = {f.name for f in dataclasses.fields(config_cls)}
+    comments = {}
+    for line in lines:
+        match = _FIELD_COMMENT.match(line)
+        if match and match.group(1) in names:
+            comments.setdefault(match.group(1), match.group(2))
+    return comments
+
+
 def _to_ros(value: Any) -> Any:
     if isinstance(value, tuple):
         return [float(v) for v in value]
@@ -55,6 +79,7 @@ def declare_config(
     ``skip``: fields that get no parameter and keep their value from ``defaults`` (fields that
     are not plain values, e.g. a nested config or an optional empty tuple)."""
     base = defaults if defaults is not None else config_cls()
+    comments = field_comments(config_cls)
     values: dict[str, Any] = {}
     for f in dataclasses.fields(config_cls):  # type: ignore[arg-type]
         if not f.init:
@@ -63,7 +88,7 @@ def declare_config(
             values[f.name] = getattr(base, f.name)
             continue
         default = getattr(base, f.name)
-        doc = f.metadata.get("doc", "") if f.metadata else ""
+        doc = (f.metadata.get("doc", "") if f.metadata else "") or comments.get(f.name, "")
         name = prefix + f.name
         if not node.has_parameter(name):
             node.declare_parameter(name, _to_ros(default), ParameterDescriptor(description=doc))

@@ -25,6 +25,7 @@ import contextlib
 import ctypes
 import functools
 import json
+import math
 import os
 import signal
 import subprocess
@@ -295,6 +296,71 @@ def node_parameters(
     return params
 
 
+# Parameters every node has from rclpy itself, left out of --list-params.
+RCLPY_PARAMETERS = ("start_type_description_service",)
+
+
+def _yaml_value(value: Any) -> str:
+    """One parameter value as YAML flow text (``.inf`` for an infinity, as YAML spells it)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return ".nan" if math.isnan(value) else ("-.inf" if value < 0 else ".inf")
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
+    return json.dumps(value)
+
+
+def list_parameters(graph: str) -> str:
+    """Every parameter of ``graph``'s nodes and the sim bridge with its default and meaning, as
+    a ROS 2 params YAML: the nodes are built once, in a context of their own, and asked."""
+    import rclpy
+    from rclpy.context import Context
+
+    from solo_gait.node import TEMPLATE_DEFAULT_PARAMETERS
+
+    configure_local_dds()
+    wired = {
+        mode: node_parameters(graph, Path("scenario.yaml"), mode, Path("summary.json"), {})
+        for mode in ("lockstep", "realtime")
+    }
+    context = Context()
+    rclpy.init(context=context, args=["--ros-args", "--log-level", "warn"])
+    out = [
+        f"# Every parameter of the {graph!r} graph's nodes, at its default: a --params file to",
+        "# copy from (keep only what you change). The lines commented out are set by solo-launch",
+        "# itself (a --params value for one of them replaces the launcher's) or have no single",
+        "# default.",
+    ]
+    try:
+        for spec in (*graph_nodes(graph), BRIDGE):
+            node = spec.factory(context=context)
+            try:
+                names = [n for n in sorted(node.get_parameters_by_prefix("")) if
+                         n not in RCLPY_PARAMETERS]  # fmt: skip
+                descriptions = node.describe_parameters(names)
+                values = [node.get_parameter(n).value for n in names]
+            finally:
+                node.destroy_node()
+            out += [f"{spec.name}:", "  ros__parameters:"]
+            for name, value, descriptor in zip(names, values, descriptions, strict=True):
+                notes = [descriptor.description] if descriptor.description else []
+                # What the launcher wires is left commented out, so the whole file as --params
+                # is a run at the defaults.
+                prefix = "    "
+                if name in wired["lockstep"].get(spec.name, {}):
+                    notes.append("set by solo-launch")
+                    prefix = "    # "
+                elif name in wired["realtime"].get(spec.name, {}):
+                    notes.append("solo-launch sets it in realtime")
+                    prefix = "    # "
+                elif spec.name == topics.GAIT_NODE and name in TEMPLATE_DEFAULT_PARAMETERS:
+                    prefix = "    # "  # its description says why: the value shown is stand's
+                line = f"{prefix}{name}: {_yaml_value(value)}"
+                out.append(f"{line:<52}  # {'; '.join(notes)}" if notes else line)
+    finally:
+        rclpy.shutdown(context=context)
+    return "\n".join(out) + "\n"
+
+
 def load_user_params(path: Path | None) -> dict[str, dict[str, Any]]:
     """A ROS 2 params YAML (``node: {ros__parameters: {...}}``) as ``{node: {name: value}}``."""
     if path is None:
@@ -503,7 +569,13 @@ def _parser() -> argparse.ArgumentParser:
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--scenario", required=True, type=Path, help="scenario YAML file")
+    parser.add_argument("--scenario", type=Path, help="scenario YAML file (required to run)")
+    parser.add_argument(
+        "--list-params",
+        action="store_true",
+        help="print every parameter of the --graph's nodes with its default, as a --params "
+        "file to copy from, and exit",
+    )
     parser.add_argument("--record", type=Path, help="write the run to this MCAP file")
     parser.add_argument(
         "--mode",
@@ -607,6 +679,11 @@ def wakeup_latency_request(args: argparse.Namespace) -> int | None:
 def run(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
+    if args.list_params:
+        print(list_parameters(args.graph), end="")
+        return EXIT_OK
+    if args.scenario is None:
+        parser.error("--scenario is required (or --list-params)")
     if not 0 <= args.rss_settle < float("inf"):
         parser.error(f"--rss-settle must be a finite number >= 0, got {args.rss_settle}")
     try:
