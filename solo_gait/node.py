@@ -56,6 +56,7 @@ from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
 from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_cdr
+from solo_msgs_py.params import field_comments
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
 from solo_msgs_py.spinning import run_node_process
@@ -71,6 +72,12 @@ GAIT_PARAMETERS = (
     "blend_time",
     "transition",
 )
+
+
+def _about(text: str) -> ParameterDescriptor:
+    return ParameterDescriptor(description=text)
+
+
 # Parameters whose default is the gait template's (its nominal duty factor), not one value.
 TEMPLATE_DEFAULT_PARAMETERS = ("duty_factor",)
 HORIZON_STEPS = 16  # MPC horizon rows of the contact schedule
@@ -106,26 +113,59 @@ class GaitNode(Node):
         base = config or GaitConfig(gait="stand")
         # The template decides the defaults of the others (its nominal duty factor), so it is
         # read first.
-        gait = self.declare_parameter("gait", base.gait).value
+        comments = field_comments(GaitConfig)  # the parameters' descriptions
+        gait = self.declare_parameter("gait", base.gait, _about(comments["gait"])).value
         if gait != base.gait:
             base = GaitConfig(gait=gait)
         for name in GAIT_PARAMETERS[1:]:
-            about = (
-                "the gait template's own unless set" if name in TEMPLATE_DEFAULT_PARAMETERS else ""
-            )
-            self.declare_parameter(
-                name, getattr(base, name), ParameterDescriptor(description=about)
-            )
-        self.declare_parameter("body_height", BODY_HEIGHT)
-        self.declare_parameter("horizon_steps", HORIZON_STEPS)
-        self.declare_parameter("horizon_dt", HORIZON_DT)
-        self.declare_parameter("footstep_feedback_gain", FOOTSTEP_FEEDBACK_GAIN)
-        self.declare_parameter("min_swing_duration", MIN_SWING_DURATION)
-        self.declare_parameter("recovery_low_fraction", RECOVERY_LOW_FRACTION)
-        self.declare_parameter("recovery_high_fraction", RECOVERY_HIGH_FRACTION)
-        self.declare_parameter("recovery_hold_time", RECOVERY_HOLD_TIME)
-        self.declare_parameter("max_linear_acceleration", MAX_LINEAR_ACCELERATION)
-        self.declare_parameter("max_yaw_acceleration", MAX_YAW_ACCELERATION)
+            about = comments.get(name, "")
+            if name in TEMPLATE_DEFAULT_PARAMETERS:
+                about += "; the gait template's own unless set"
+            self.declare_parameter(name, getattr(base, name), _about(about))
+        self.declare_parameter(
+            "body_height", BODY_HEIGHT, _about("m, base height the stance MPC tracks")
+        )
+        self.declare_parameter(
+            "horizon_steps",
+            HORIZON_STEPS,
+            _about("MPC horizon rows of the contact schedule (the stance MPC's horizon)"),
+        )
+        self.declare_parameter("horizon_dt", HORIZON_DT, _about("s per horizon row"))
+        self.declare_parameter(
+            "footstep_feedback_gain",
+            FOOTSTEP_FEEDBACK_GAIN,
+            _about("s, k of eq. 26 (capture-point gain of the footstep heuristic)"),
+        )
+        self.declare_parameter(
+            "min_swing_duration",
+            MIN_SWING_DURATION,
+            _about("s, shortest swing: a shorter step_period is lengthened (with a warning)"),
+        )
+        self.declare_parameter(
+            "recovery_low_fraction",
+            RECOVERY_LOW_FRACTION,
+            _about("of body_height: a base lower than this stands the robot up first"),
+        )
+        self.declare_parameter(
+            "recovery_high_fraction",
+            RECOVERY_HIGH_FRACTION,
+            _about("of body_height: standing again above this"),
+        )
+        self.declare_parameter(
+            "recovery_hold_time",
+            RECOVERY_HOLD_TIME,
+            _about("s above recovery_high_fraction before walking on"),
+        )
+        self.declare_parameter(
+            "max_linear_acceleration",
+            MAX_LINEAR_ACCELERATION,
+            _about("m/s^2, ramp of the commanded vx, vy"),
+        )
+        self.declare_parameter(
+            "max_yaw_acceleration",
+            MAX_YAW_ACCELERATION,
+            _about("rad/s^2, ramp of the commanded wz"),
+        )
         values = {n: self.get_parameter(n).value for n in GAIT_PARAMETERS}
         self._min_swing = float(self.get_parameter("min_swing_duration").value)
         self._requested_period = float(values["step_period"])

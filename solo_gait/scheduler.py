@@ -131,13 +131,13 @@ class GaitConfig:
     jump). The discrete mode exists to measure what the continuous one buys.
     """
 
-    gait: str = "trot"
-    duty_factor: float | None = None
-    crab_angle: float = 0.0
-    step_period: float = 0.3
-    swing_height: float = 0.05
-    blend_time: float = 0.5
-    transition: str = "continuous"
+    gait: str = "trot"  # template: stand, walk, trot, pace, bound, pronk
+    duty_factor: float | None = None  # beta in (0, 1], fraction of the cycle in stance
+    crab_angle: float = 0.0  # alpha, rad in [-pi, pi] (eq. 23)
+    step_period: float = 0.3  # s, one gait cycle, in [0.1, 2.0]
+    swing_height: float = 0.05  # m, swing apex above lift-off and target, in [0, 0.15]
+    blend_time: float = 0.5  # s a full template change takes
+    transition: str = "continuous"  # continuous (the paper's) or discrete (offsets jump)
 
     def __post_init__(self) -> None:
         if self.transition not in TRANSITIONS:
