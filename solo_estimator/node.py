@@ -41,6 +41,7 @@ from solo_estimator.estimator import (
 )
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_cdr
+from solo_msgs_py.params import described
 from solo_msgs_py.qos import CONTROL_QOS, RECENT_IMU_QOS, declare_input_qos
 from solo_msgs_py.spinning import run_node_process
 from solo_msgs_py.sync import DEFAULT_KEEP, StampSync, drop_oldest
@@ -63,8 +64,12 @@ class EstimatorNode(Node):
         super().__init__(topics.ESTIMATOR_NODE, **node_kwargs)
         input_qos = declare_input_qos(self, control_qos)
         self.declare_parameter("control_period", 0.002)
-        self.declare_parameter("reset", False)
-        self.declare_parameter("ground_truth_passthrough", False)
+        self.declare_parameter("reset", False, described("true: re-initialise from the sensors"))
+        self.declare_parameter(
+            "ground_truth_passthrough",
+            False,
+            described("cheat mode for controller tests: publish the ground truth as the estimate"),
+        )
         self.declare_parameter("gait_plan_expected", False)
         self._plan_expected = bool(self.get_parameter("gait_plan_expected").value)
         self.passthrough = bool(self.get_parameter("ground_truth_passthrough").value)

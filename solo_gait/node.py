@@ -44,7 +44,7 @@ from dataclasses import replace
 import numpy as np
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -56,7 +56,7 @@ from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
 from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_cdr
-from solo_msgs_py.params import field_comments
+from solo_msgs_py.params import described, field_comments
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
 from solo_msgs_py.spinning import run_node_process
@@ -72,10 +72,6 @@ GAIT_PARAMETERS = (
     "blend_time",
     "transition",
 )
-
-
-def _about(text: str) -> ParameterDescriptor:
-    return ParameterDescriptor(description=text)
 
 
 # Parameters whose default is the gait template's (its nominal duty factor), not one value.
@@ -114,57 +110,57 @@ class GaitNode(Node):
         # The template decides the defaults of the others (its nominal duty factor), so it is
         # read first.
         comments = field_comments(GaitConfig)  # the parameters' descriptions
-        gait = self.declare_parameter("gait", base.gait, _about(comments["gait"])).value
+        gait = self.declare_parameter("gait", base.gait, described(comments["gait"])).value
         if gait != base.gait:
             base = GaitConfig(gait=gait)
         for name in GAIT_PARAMETERS[1:]:
             about = comments.get(name, "")
             if name in TEMPLATE_DEFAULT_PARAMETERS:
                 about += "; the gait template's own unless set"
-            self.declare_parameter(name, getattr(base, name), _about(about))
+            self.declare_parameter(name, getattr(base, name), described(about))
         self.declare_parameter(
-            "body_height", BODY_HEIGHT, _about("m, base height the stance MPC tracks")
+            "body_height", BODY_HEIGHT, described("m, base height the stance MPC tracks")
         )
         self.declare_parameter(
             "horizon_steps",
             HORIZON_STEPS,
-            _about("MPC horizon rows of the contact schedule (the stance MPC's horizon)"),
+            described("MPC horizon rows of the contact schedule (the stance MPC's horizon)"),
         )
-        self.declare_parameter("horizon_dt", HORIZON_DT, _about("s per horizon row"))
+        self.declare_parameter("horizon_dt", HORIZON_DT, described("s per horizon row"))
         self.declare_parameter(
             "footstep_feedback_gain",
             FOOTSTEP_FEEDBACK_GAIN,
-            _about("s, k of eq. 26 (capture-point gain of the footstep heuristic)"),
+            described("s, k of eq. 26 (capture-point gain of the footstep heuristic)"),
         )
         self.declare_parameter(
             "min_swing_duration",
             MIN_SWING_DURATION,
-            _about("s, shortest swing: a shorter step_period is lengthened (with a warning)"),
+            described("s, shortest swing: a shorter step_period is lengthened (with a warning)"),
         )
         self.declare_parameter(
             "recovery_low_fraction",
             RECOVERY_LOW_FRACTION,
-            _about("of body_height: a base lower than this stands the robot up first"),
+            described("of body_height: a base lower than this stands the robot up first"),
         )
         self.declare_parameter(
             "recovery_high_fraction",
             RECOVERY_HIGH_FRACTION,
-            _about("of body_height: standing again above this"),
+            described("of body_height: standing again above this"),
         )
         self.declare_parameter(
             "recovery_hold_time",
             RECOVERY_HOLD_TIME,
-            _about("s above recovery_high_fraction before walking on"),
+            described("s above recovery_high_fraction before walking on"),
         )
         self.declare_parameter(
             "max_linear_acceleration",
             MAX_LINEAR_ACCELERATION,
-            _about("m/s^2, ramp of the commanded vx, vy"),
+            described("m/s^2, ramp of the commanded vx, vy"),
         )
         self.declare_parameter(
             "max_yaw_acceleration",
             MAX_YAW_ACCELERATION,
-            _about("rad/s^2, ramp of the commanded wz"),
+            described("rad/s^2, ramp of the commanded wz"),
         )
         values = {n: self.get_parameter(n).value for n in GAIT_PARAMETERS}
         self._min_swing = float(self.get_parameter("min_swing_duration").value)

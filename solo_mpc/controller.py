@@ -70,15 +70,15 @@ class StanceControllerConfig:
     were 1-15 cm up for 100 ms and more while the MPC pushed them down.
     """
 
-    control_dt: float = 0.002
-    solve_every_ticks: int = 10
-    max_xy_error: float = DEFAULT_MAX_XY_ERROR
-    max_z_error: float = DEFAULT_MAX_Z_ERROR
-    max_yaw_error: float = DEFAULT_MAX_YAW_ERROR
-    torque_limit: float = TORQUE_LIMIT_NM
-    gravity_compensation: bool = True
-    latency_s: float = 0.0
-    late_touchdown_height: float = 0.015
+    control_dt: float = 0.002  # s, control tick
+    solve_every_ticks: int = 10  # MPC solved every this many ticks
+    max_xy_error: float = DEFAULT_MAX_XY_ERROR  # m, clamp of the desired pose about the estimate
+    max_z_error: float = DEFAULT_MAX_Z_ERROR  # m, likewise
+    max_yaw_error: float = DEFAULT_MAX_YAW_ERROR  # rad, likewise
+    torque_limit: float = TORQUE_LIMIT_NM  # Nm
+    gravity_compensation: bool = True  # add the legs' own gravity torques
+    latency_s: float = 0.0  # s of dead time the MPC predicts over
+    late_touchdown_height: float = 0.015  # m up at which a stance foot counts as airborne
 
     def __post_init__(self) -> None:
         if not np.isfinite(self.control_dt) or self.control_dt <= 0.0:

@@ -159,25 +159,25 @@ class MpcConfig:
     OSQP tolerance.
     """
 
-    horizon_steps: int = 16
-    dt: float = 0.02
-    mass: float = SOLO12_MASS
-    inertia: tuple[float, float, float] = SOLO12_LUMPED_INERTIA
+    horizon_steps: int = 16  # K steps
+    dt: float = 0.02  # s per step
+    mass: float = SOLO12_MASS  # kg
+    inertia: tuple[float, float, float] = SOLO12_LUMPED_INERTIA  # kg m^2, lumped
     mu: float = 0.7  # the pyramid corners (mu * sqrt 2 = 0.99) stay inside a floor cone of 1.0
-    f_min: float = 2.0
-    f_max: float = 25.0
-    state_weights: tuple[float, ...] = DEFAULT_STATE_WEIGHTS
-    force_weight: float = DEFAULT_FORCE_WEIGHT
-    eps_abs: float = 1e-4
-    eps_rel: float = 1e-4
-    max_iter: int = 1000
-    time_limit_s: float = 0.005
-    rho: float = 0.1
-    adaptive_rho: bool = True
-    check_termination: int = 10
+    f_min: float = 2.0  # N, least normal force in stance
+    f_max: float = 25.0  # N, largest normal force
+    state_weights: tuple[float, ...] = DEFAULT_STATE_WEIGHTS  # Q diagonal
+    force_weight: float = DEFAULT_FORCE_WEIGHT  # 1/N^2, R = r I
+    eps_abs: float = 1e-4  # OSQP
+    eps_rel: float = 1e-4  # OSQP
+    max_iter: int = 1000  # OSQP
+    time_limit_s: float = 0.005  # s, OSQP (large: off)
+    rho: float = 0.1  # OSQP
+    adaptive_rho: bool = True  # OSQP
+    check_termination: int = 10  # OSQP
     scaling: int = 3  # Ruiz passes; each pass re-runs on every Ax update (~30 us)
-    inaccurate_tolerance: float = 0.05
-    cost_scale: float = DEFAULT_COST_SCALE
+    inaccurate_tolerance: float = 0.05  # N, violation up to which 'inaccurate' is used
+    cost_scale: float = DEFAULT_COST_SCALE  # factor on the whole cost
 
     def __post_init__(self) -> None:
         if not isinstance(self.horizon_steps, int) or self.horizon_steps < 1:

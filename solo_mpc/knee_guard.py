@@ -31,8 +31,8 @@ class KneeGuardConfig:
     """``min_bend`` rad of knee bend on its standing side below which the guard acts (``0``:
     off); ``stiffness`` Nm/rad of the virtual limit."""
 
-    min_bend: float = 0.5
-    stiffness: float = 5.0
+    min_bend: float = 0.5  # rad of knee bend below which the guard acts (0: off)
+    stiffness: float = 5.0  # Nm/rad of the virtual limit
 
     def __post_init__(self) -> None:
         for name in ("min_bend", "stiffness"):

@@ -61,7 +61,7 @@ from solo_msgs_py.gait_plan import (
     gait_plan_from_cdr,
     stance_forces_to_cdr,
 )
-from solo_msgs_py.params import declare_config
+from solo_msgs_py.params import declare_config, described
 from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
@@ -101,7 +101,11 @@ class StanceNode(Node):
         input_qos = declare_input_qos(self, control_qos)
         self._latest_inputs_only = input_qos is not control_qos
         self.declare_parameter("controller", "stand")
-        self.declare_parameter("input_timeout", 0.02)
+        self.declare_parameter(
+            "input_timeout",
+            0.02,
+            described("s without a valid input before the standing PD takes over"),
+        )
         input_timeout = self.get_parameter("input_timeout").value
         if isinstance(input_timeout, bool) or not (
             isinstance(input_timeout, (int, float)) and 0.0 < input_timeout < 10.0

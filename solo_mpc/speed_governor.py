@@ -31,8 +31,8 @@ class SpeedGovernorConfig:
     """``speed_limit`` rad/s above which a joint is governed (``inf``: off); ``damping``
     Nm s/rad of braking per rad/s above the limit."""
 
-    speed_limit: float = 0.5 * JOINT_VELOCITY_LIMIT
-    damping: float = 0.05
+    speed_limit: float = 0.5 * JOINT_VELOCITY_LIMIT  # rad/s above which a joint is braked
+    damping: float = 0.05  # Nm s/rad of braking per rad/s above the limit
 
     def __post_init__(self) -> None:
         for name in ("speed_limit", "damping"):

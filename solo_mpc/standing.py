@@ -38,13 +38,14 @@ class StandingConfig:
     ``kp`` [Nm/rad], ``kd`` [Nm s/rad], ``joint_positions`` (12,) rad, ``torque_limit`` [Nm].
     """
 
-    kp: float = 3.0
-    kd: float = 0.2
+    kp: float = 3.0  # Nm/rad
+    kd: float = 0.2  # Nm s/rad
+    # rad, the standing pose, joint order
     joint_positions: tuple[float, ...] = field(
         default_factory=lambda: tuple(float(x) for x in STANDING_JOINT_POSITIONS)
     )
-    torque_limit: float = TORQUE_LIMIT_NM
-    gravity_feedforward: bool = True
+    torque_limit: float = TORQUE_LIMIT_NM  # Nm
+    gravity_feedforward: bool = True  # add the legs' gravity torques
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.kp) and self.kp >= 0):

@@ -40,25 +40,41 @@ def strict_parameters(env: Mapping[str, str] | None = None) -> bool:
     return env.get(STRICT_PARAMETERS_VARIABLE, "").strip().lower() in ("1", "true", "yes")
 
 
-# A dataclass field on one line with a trailing comment: ``name: type = default  # comment``.
-_FIELD_COMMENT = re.compile(r"^\s+(\w+)\s*:[^=#]*=[^#]*#\s*(.*?)\s*$")
+# A dataclass field line, with its trailing comment if it has one: ``name: type = default  # c``.
+_FIELD_LINE = re.compile(r"^\s+(\w+)\s*:[^=#]*=[^#]*(?:#\s*(.*?))?\s*$")
+_COMMENT_LINE = re.compile(r"^\s+#\s?(.*?)\s*$")
+_FIRST_SENTENCE = re.compile(r"(?<=\.)\s+(?=[A-Z])")
 
 
 @functools.cache
 def field_comments(config_cls: type) -> dict[str, str]:
-    """The trailing comment of each field of a config dataclass, by field name (units and
-    meaning, as the house style writes them), read from its source; {} if there is none."""
+    """The comment of each field of a config dataclass, by field name (units and meaning, as
+    the house style writes them): its trailing comment, else the first sentence of the
+    comment lines right above it, read from the class source; {} if there is none."""
     try:
         lines = inspect.getsource(config_cls).splitlines()
     except (OSError, TypeError):
         return {}
     names = {f.name for f in dataclasses.fields(config_cls)}
-    comments = {}
+    comments: dict[str, str] = {}
+    above: list[str] = []
     for line in lines:
-        match = _FIELD_COMMENT.match(line)
-        if match and match.group(1) in names:
-            comments.setdefault(match.group(1), match.group(2))
+        if (comment := _COMMENT_LINE.match(line)) is not None:
+            above.append(comment.group(1))
+            continue
+        field = _FIELD_LINE.match(line)
+        if field is not None and field.group(1) in names and field.group(1) not in comments:
+            # A comment block above says more than a line; its first sentence names the field.
+            text = field.group(2) or _FIRST_SENTENCE.split(" ".join(above), maxsplit=1)[0]
+            if text:
+                comments[field.group(1)] = text
+        above = []
     return comments
+
+
+def described(text: str) -> ParameterDescriptor:
+    """A descriptor with just a description, for a parameter declared by hand."""
+    return ParameterDescriptor(description=text)
 
 
 def _to_ros(value: Any) -> Any:

@@ -31,7 +31,7 @@ class BridgeConfig:
     # test option: this fraction of the commands comes 1..late_command_max_ticks ticks later
     # still (uniform, seeded); the motors apply the newest command that has come, as in realtime
     late_command_fraction: float = 0.0
-    late_command_max_ticks: int = 4
+    late_command_max_ticks: int = 4  # test option: the most ticks a late command comes late
     # test option: each command reaches the motors this many s into its tick (a whole number of
     # physics steps, less than a tick); until then they hold the one before, as in realtime
     command_arrival_s: float = 0.0

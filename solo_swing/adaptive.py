@@ -161,8 +161,8 @@ class AdaptiveConfig:
     diagonal inertias.
     """
 
-    law: str = LAW_SLOTINE_LI
-    adapted: str = ADAPT_FULL
+    law: str = LAW_SLOTINE_LI  # slotine_li or computed_torque (eq. 28-40)
+    adapted: str = ADAPT_FULL  # full (30 parameters) or axis_inertias (the paper's 3)
     kp: tuple[float, float, float] = (400.0, 400.0, 400.0)  # 1/s^2
     kd: tuple[float, float, float] = (40.0, 40.0, 40.0)  # 1/s
     q_lyapunov: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)  # dimensionless

@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import gait_plan_from_cdr
-from solo_msgs_py.params import declare_config
+from solo_msgs_py.params import declare_config, described
 from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
 from solo_msgs_py.robot import JOINTS_PER_LEG
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
@@ -86,7 +86,11 @@ class SwingNode(Node):
         # lockstep, the launcher sets it in realtime.
         self.declare_parameter("latency_s", 0.0)
         self.latency_s = check_latency(self.get_parameter("latency_s").value)
-        self.declare_parameter("early_touchdown", True)
+        self.declare_parameter(
+            "early_touchdown",
+            True,
+            described("hold a foot that lands early (solo_swing.touchdown)"),
+        )
         touchdown = declare_config(self, TouchdownConfig, prefix="touchdown.")
         self.touchdown = (
             EarlyTouchdown(touchdown) if self.get_parameter("early_touchdown").value else None

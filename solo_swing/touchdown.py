@@ -31,9 +31,9 @@ class TouchdownConfig:
     height at which the foot counts as down. ``press_depth``: m below the foothold height that
     a landed foot is held at (a light push onto the floor)."""
 
-    min_progress: float = 0.5
-    height_margin: float = 0.004
-    press_depth: float = 0.005
+    min_progress: float = 0.5  # swing progress from which a landing is an early touchdown
+    height_margin: float = 0.004  # m above the foothold at which the foot counts as down
+    press_depth: float = 0.005  # m below the foothold a landed foot is held at
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.min_progress <= 1.0:

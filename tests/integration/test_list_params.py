@@ -95,7 +95,9 @@ def test_the_whole_listing_as_params_is_a_run_at_the_defaults(tmp_path, walk_lis
 @dataclass(frozen=True)
 class _Example:
     gain: float = 2.0  # Nm/rad, stiffness
-    # a comment above a field is not its comment
+    # s, the comment lines right above a field
+    # are its comment when it has none of its own. Only
+    # their first sentence.
     period: float = 0.002
     name: str = "a"  # label, with a '#' inside
     plain: int = 1
@@ -104,5 +106,7 @@ class _Example:
 def test_field_comments_are_the_trailing_comments_of_the_fields():
     assert field_comments(_Example) == {
         "gain": "Nm/rad, stiffness",
+        "period": "s, the comment lines right above a field are its comment when it has none of "
+        "its own.",
         "name": "label, with a '#' inside",
     }
