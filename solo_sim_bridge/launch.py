@@ -334,8 +334,7 @@ def list_parameters(graph: str) -> str:
         for spec in (*graph_nodes(graph), BRIDGE):
             node = spec.factory(context=context)
             try:
-                names = [n for n in sorted(node.get_parameters_by_prefix("")) if
-                         n not in RCLPY_PARAMETERS]  # fmt: skip
+                names = sorted(set(node.get_parameters_by_prefix("")) - set(RCLPY_PARAMETERS))
                 descriptions = node.describe_parameters(names)
                 values = [node.get_parameter(n).value for n in names]
             finally:
