@@ -33,6 +33,7 @@ from solo_mpc.reference import (
     _clamp_reference_start,
     _predict_foot_positions,
     _reference_trajectory,
+    add_flight_arcs,
 )
 from solo_mpc.stance import StanceTorqueMapper, StanceTorques, check_stance_mask
 from solo_msgs_py.robot import FOOT_RADIUS, N_JOINTS, TORQUE_LIMIT_NM, load_pinocchio_model
@@ -460,6 +461,7 @@ class StanceController:
         x_ref = _reference_trajectory(
             ref_start, ref_yaw, cmd[:2], float(cmd[2]), mpc_cfg.horizon_steps, float(mpc_cfg.dt)
         )
+        x_ref = add_flight_arcs(x_ref, contact, float(mpc_cfg.dt), GRAVITY)
 
         # Lever arms about the CoM: the CoM offset from the base origin is held constant
         # over the horizon, so the base position's dynamics equal the CoM's.

@@ -157,6 +157,46 @@ def _reference_trajectory(
     return ref
 
 
+def add_flight_arcs(
+    x_ref: np.ndarray, contact: np.ndarray, dt: float, gravity: float
+) -> np.ndarray:
+    """``x_ref`` (K, 12) with a ballistic height over every flight phase of ``contact``.
+
+    A flight phase is a run of MPC steps ``[a, b)`` with no foot in stance (a pronk; a trot
+    with duty factor below 0.5). Over it no force can act, so a flat height reference only
+    asks the MPC to lose height it cannot win back: left as it is, the body fell 11 cm in a
+    pronk's 0.15 s flights and sat down. The reference instead follows the arc that leaves the
+    reference height at the take-off time ``a dt`` with the vertical velocity
+    ``v0 = g (b - a) dt / 2`` and comes back to it at touchdown ``b dt``:
+    ``z = h + v0 tau - g tau^2 / 2``, ``vz = v0 - g tau``, so the MPC pushes off in the stance
+    before, the standard way a convex MPC jumps. Row ``k`` is the state at ``(k + 1) dt``. A
+    flight that has begun (``a = 0``) or whose touchdown is past the horizon is left alone.
+    ``contact``: (K, 4) bool. Returns a new array; without a flight phase ``x_ref`` itself.
+    """
+    airborne = ~contact.any(axis=1)
+    if not airborne.any():
+        return x_ref
+    x_ref = x_ref.copy()
+    steps = len(airborne)
+    k = 0
+    while k < steps:
+        if not airborne[k]:
+            k += 1
+            continue
+        start = k
+        while k < steps and airborne[k]:
+            k += 1
+        if start == 0 or k == steps:
+            continue  # under way, or touchdown past the horizon
+        v0 = 0.5 * gravity * (k - start) * dt
+        height = x_ref[start - 1, 5]
+        x_ref[start - 1, 11] = v0  # take-off
+        tau = (np.arange(start, k) + 1 - start) * dt
+        x_ref[start:k, 5] = height + v0 * tau - 0.5 * gravity * tau**2
+        x_ref[start:k, 11] = v0 - gravity * tau
+    return x_ref
+
+
 def predict_foot_positions(
     feet_world: np.ndarray,
     footholds_world: np.ndarray,

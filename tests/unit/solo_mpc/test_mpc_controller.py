@@ -252,3 +252,19 @@ def test_latency_moves_the_state_the_mpc_starts_from():
 def test_latency_must_not_be_negative():
     with pytest.raises(ValueError, match="latency_s"):
         StanceControllerConfig(latency_s=-0.001)
+
+
+def test_a_coming_flight_phase_makes_the_mpc_push_off(controller):
+    """A pronk's flight: the reference arcs over it (``add_flight_arcs``), so the stance before
+    it pushes off (after a short crouch) to take off at the arc's vertical velocity."""
+    inputs = standing_inputs(controller)
+    inputs["contact_schedule"][5:12] = False  # airborne from 0.1 to 0.24 s
+    out = controller.update(**inputs)
+    weight = controller.mpc_config.mass * GRAVITY
+    v0 = 0.5 * GRAVITY * 7 * 0.02
+    np.testing.assert_allclose(out.x_ref[4, 11], v0)  # take-off
+    push = out.mpc.forces_horizon.sum(axis=1)[:5, 2]  # total normal force before the flight
+    assert push.max() > 2.0 * weight
+    predicted = out.mpc.states_horizon
+    assert predicted[4, 11] > 0.5 * v0  # leaves the ground rising
+    assert abs(predicted[11, 5] - HEIGHT) < 0.03  # and lands near the height it left

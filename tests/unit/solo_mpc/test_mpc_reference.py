@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from solo_mpc.reference import (
+    add_flight_arcs,
     clamp_reference_start,
     predict_foot_positions,
     reference_trajectory,
@@ -149,3 +150,52 @@ def test_foot_prediction_rejects_bad_shapes():
         )
     with pytest.raises(ValueError, match="contact"):
         predict_foot_positions(np.zeros((4, 3)), np.zeros((4, 3)), np.ones(4, bool), np.zeros(3))
+
+
+# --------------------------------------------------------------------------- flight phases
+G = 9.81  # m/s^2
+
+
+def _contact(flight: range, steps: int = K) -> np.ndarray:
+    """(steps, 4) all feet in stance except during ``flight`` (no foot)."""
+    contact = np.ones((steps, 4), dtype=bool)
+    contact[list(flight)] = False
+    return contact
+
+
+def test_no_flight_phase_leaves_the_reference_as_it_is():
+    ref = reference_trajectory(state(), (0.3, 0.0), 0.2, K, DT, HEIGHT)
+    trot = np.tile([[True, False, False, True], [False, True, True, False]], (K // 2, 1))
+    assert add_flight_arcs(ref, trot, DT, G) is ref
+
+
+def test_a_flight_follows_the_ballistic_arc_from_take_off_to_touchdown():
+    ref = reference_trajectory(state(), (0.25, 0.0), 0.0, K, DT, HEIGHT)
+    arc = add_flight_arcs(ref, _contact(range(4, 12)), DT, G)  # airborne from 0.08 to 0.24 s
+    flight = 8 * DT
+    v0 = 0.5 * G * flight
+    tau = DT * np.arange(1, 9)  # rows 4..11 are the states at 0.10 .. 0.24 s
+    np.testing.assert_allclose(arc[3, [5, 11]], [HEIGHT, v0])  # take-off, at 0.08 s
+    np.testing.assert_allclose(arc[4:12, 5], HEIGHT + v0 * tau - 0.5 * G * tau**2)
+    np.testing.assert_allclose(arc[4:12, 11], v0 - G * tau)
+    np.testing.assert_allclose(arc[11, [5, 11]], [HEIGHT, -v0], atol=1e-12)  # touchdown
+    np.testing.assert_allclose(arc[:3], ref[:3])  # before and after: unchanged
+    np.testing.assert_allclose(arc[12:], ref[12:])
+    untouched = [i for i in range(12) if i not in (5, 11)]
+    np.testing.assert_allclose(arc[:, untouched], ref[:, untouched])  # x, y, yaw, rates
+    assert ref[5:12, 5].tolist() == [HEIGHT] * 7  # the input is not changed
+
+
+@pytest.mark.parametrize("flight", [range(0, 5), range(10, K)], ids=["under way", "past horizon"])
+def test_a_flight_under_way_or_landing_past_the_horizon_is_left_alone(flight):
+    ref = reference_trajectory(state(), (0.0, 0.0), 0.0, K, DT, HEIGHT)
+    np.testing.assert_array_equal(add_flight_arcs(ref, _contact(flight), DT, G), ref)
+
+
+def test_two_flights_get_an_arc_each():
+    ref = reference_trajectory(state(), (0.0, 0.0), 0.0, K, DT, HEIGHT)
+    arc = add_flight_arcs(ref, _contact([2, 3, 4, 9, 10]), DT, G)
+    np.testing.assert_allclose(arc[1, 11], 0.5 * G * 3 * DT)
+    np.testing.assert_allclose(arc[8, 11], 0.5 * G * 2 * DT)
+    np.testing.assert_allclose(arc[[4, 10], 5], HEIGHT, atol=1e-12)  # back down at touchdown
+    assert np.all(arc[[2, 3, 9], 5] > HEIGHT)
