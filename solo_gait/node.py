@@ -23,10 +23,11 @@ so the node lengthens the period in force to keep the swing at least ``min_swing
 T = max(T_requested, min_swing_duration / (1 − β)). The change goes through the scheduler like
 any other, so it is blended and no phase jumps; ``step_period`` then reads the period in force.
 
-Recovery: when the estimated base height drops below ``recovery_low_fraction`` of the body
-height (the robot sat down, e.g. under the driver's watchdog while a controller restarted), the
-node holds every leg in stance (the ``stand`` template) and commands zero velocity, so the stance
-MPC stands the robot up; once the height is back above ``recovery_high_fraction`` for
+Recovery: when the estimated base height stays below ``recovery_low_fraction`` of the body
+height for ``recovery_low_time`` (the robot sat down, e.g. under the driver's watchdog while a
+controller restarted; a hopping gait's landings dip lower for a few ms), the node holds every
+leg in stance (the ``stand`` template) and commands zero velocity, so the stance MPC stands the
+robot up; once the height is back above ``recovery_high_fraction`` for
 ``recovery_hold_time`` the gait in force before resumes. The gait parameters are not changed.
 The same happens after ``RESUME_GAP_S`` without a plan (the estimator or this node was down and
 the stance node held the robot standing): resuming the gait mid-cycle would start swings from
@@ -86,6 +87,11 @@ MIN_SWING_DURATION = 0.15  # s, shortest swing the guard allows (a 0.3 s trot sw
 RECOVERY_LOW_FRACTION = 0.75  # of body_height: below this the robot is standing up first
 RECOVERY_HIGH_FRACTION = 0.92  # of body_height: above this (held) the gait resumes
 RECOVERY_HOLD_TIME = 0.3  # s the height must stay up before walking resumes
+# s the base must stay low before the robot stands up: a pronk's landings dip below the low
+# mark for 12-42 ms (realtime) and were each taken for a collapse; a robot that sat in the
+# driver's damping, or sank in a bound, stays low for hundreds of ms
+RECOVERY_LOW_TIME = 0.06
+MAX_RECOVERY_LOW_TIME = 1.0  # s: a robot low for longer has sat down, stand it up
 # s of sim time without a plan (this node or its inputs were down) after which the gait
 # resumes from all feet down instead of mid-cycle
 RESUME_GAP_S = 0.1
@@ -148,6 +154,11 @@ class GaitNode(Node):
             described("of body_height: standing again above this"),
         )
         self.declare_parameter(
+            "recovery_low_time",
+            RECOVERY_LOW_TIME,
+            described("s below recovery_low_fraction before the robot stands up"),
+        )
+        self.declare_parameter(
             "recovery_hold_time",
             RECOVERY_HOLD_TIME,
             described("s above recovery_high_fraction before walking on"),
@@ -179,6 +190,13 @@ class GaitNode(Node):
         self._recovery_low = float(self.get_parameter("recovery_low_fraction").value)
         self._recovery_high = float(self.get_parameter("recovery_high_fraction").value)
         self._recovery_hold = float(self.get_parameter("recovery_hold_time").value)
+        self._recovery_low_time = float(self.get_parameter("recovery_low_time").value)
+        if not 0.0 <= self._recovery_low_time <= MAX_RECOVERY_LOW_TIME:
+            raise ValueError(
+                f"recovery_low_time must be in [0, {MAX_RECOVERY_LOW_TIME}] s, "
+                f"got {self._recovery_low_time!r}"
+            )
+        self._low_since: float | None = None  # s, when the base went below the low mark
         self._recovering_from: GaitConfig | None = None  # the gait to resume after standing up
         self._height_ok_since: float | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -238,9 +256,15 @@ class GaitNode(Node):
         """Stand up before walking when the base is low, or all feet down after ``gap`` s
         without a plan of this node; True while recovering."""
         if self._recovering_from is None:
-            low = height < self._recovery_low * self._body_height
+            below = height < self._recovery_low * self._body_height
+            if not below:
+                self._low_since = None
+            elif self._low_since is None:
+                self._low_since = t
+            low = below and t - self._low_since >= self._recovery_low_time
             if self.planner.config.gait == "stand" or not (low or gap > RESUME_GAP_S):
                 return False
+            self._low_since = None
             self._recovering_from = self.planner.config
             self._height_ok_since = None
             self.planner.set_params(gait="stand")

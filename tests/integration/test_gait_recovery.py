@@ -1,0 +1,64 @@
+"""The gait node stands the robot up when its base stays low for ``recovery_low_time``, not
+when it dips for a moment: a hopping gait's landings went below the low mark for 12-42 ms
+(realtime pronk) and each was taken for a collapse."""
+
+from __future__ import annotations
+
+import pytest
+from rclpy.parameter import Parameter
+
+from solo_gait.node import BODY_HEIGHT, RECOVERY_LOW_FRACTION, RECOVERY_LOW_TIME, GaitNode
+
+TICK_S = 0.002
+LOW = 0.9 * RECOVERY_LOW_FRACTION * BODY_HEIGHT  # m, below the low mark
+HIGH = BODY_HEIGHT
+
+
+@pytest.fixture
+def gait_node(ros_context):
+    node = GaitNode(context=ros_context, parameter_overrides=[Parameter("gait", value="trot")])
+    yield node
+    node.destroy_node()
+
+
+def _feed(node: GaitNode, t0: float, seconds: float, height: float) -> list[bool]:
+    """``_recover`` for every tick of ``seconds`` from ``t0`` at ``height``."""
+    ticks = round(seconds / TICK_S)
+    return [node._recover(t0 + k * TICK_S, height, TICK_S) for k in range(ticks)]
+
+
+def test_a_short_dip_below_the_low_mark_is_not_a_collapse(gait_node):
+    assert not any(_feed(gait_node, 1.0, 0.8 * RECOVERY_LOW_TIME, LOW))
+    assert not any(_feed(gait_node, 1.1, 0.2, HIGH))  # back up: the dip is forgotten
+    assert not any(_feed(gait_node, 1.3, 0.8 * RECOVERY_LOW_TIME, LOW))
+    assert gait_node.planner.config.gait == "trot"
+
+
+def test_a_base_that_stays_low_stands_the_robot_up(gait_node):
+    recovering = _feed(gait_node, 1.0, 2 * RECOVERY_LOW_TIME, LOW)
+    first = recovering.index(True)
+    assert first * TICK_S == pytest.approx(RECOVERY_LOW_TIME, abs=TICK_S)
+    assert all(recovering[first:])
+    assert gait_node.planner.config.gait == "stand"
+
+
+def test_zero_low_time_acts_on_the_first_low_tick(ros_context):
+    node = GaitNode(
+        context=ros_context,
+        parameter_overrides=[
+            Parameter("gait", value="trot"),
+            Parameter("recovery_low_time", value=0.0),
+        ],
+    )
+    try:
+        assert _feed(node, 1.0, TICK_S, LOW) == [True]
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize("bad", [-0.01, 1.5])
+def test_recovery_low_time_out_of_range_is_refused_naming_it(ros_context, bad):
+    with pytest.raises(ValueError, match="recovery_low_time"):
+        GaitNode(
+            context=ros_context, parameter_overrides=[Parameter("recovery_low_time", value=bad)]
+        )
