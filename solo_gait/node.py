@@ -19,9 +19,11 @@ and logged. Changing ``gait`` alone takes that template's nominal duty factor.
 
 Swing-time guard: a leg's swing lasts (1 − β)·T. Raising β at a fixed period shortens the swing
 (a walk at β 0.75 and T 0.3 s would swing in 75 ms, beyond what the 2.7 Nm motors can track),
-so the node lengthens the period in force to keep the swing at least ``min_swing_duration``:
-T = max(T_requested, min_swing_duration / (1 − β)). The change goes through the scheduler like
-any other, so it is blended and no phase jumps; ``step_period`` then reads the period in force.
+so the period in force keeps the swing at least ``min_swing_duration``:
+T = max(T_requested, min_swing_duration / (1 − β)), with β the *blended* duty factor
+(``scheduler.period_in_force``), so the period moves with β and no phase jumps; the node warns
+when a request runs longer than asked. ``step_period`` reads the requested period, the plan's
+``step_period`` the one in force.
 
 Recovery: when the estimated base height stays below ``recovery_low_fraction`` of the body
 height for ``recovery_low_time`` (the robot sat down, e.g. under the driver's watchdog while a
@@ -40,8 +42,6 @@ and a tip-over right after an estimator restart).
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -53,7 +53,7 @@ from sensor_msgs.msg import JointState
 
 from solo_gait.footstep import FootstepConfig
 from solo_gait.planner import GaitPlanner
-from solo_gait.scheduler import MAX_STEP_PERIOD, GaitConfig
+from solo_gait.scheduler import GaitConfig, period_in_force
 from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_cdr
@@ -141,7 +141,7 @@ class GaitNode(Node):
         self.declare_parameter(
             "min_swing_duration",
             MIN_SWING_DURATION,
-            described("s, shortest swing: a shorter step_period is lengthened (with a warning)"),
+            described("s, shortest swing: the period in force follows the blended duty factor"),
         )
         self.declare_parameter(
             "recovery_low_fraction",
@@ -175,8 +175,7 @@ class GaitNode(Node):
         )
         values = {n: self.get_parameter(n).value for n in GAIT_PARAMETERS}
         self._min_swing = float(self.get_parameter("min_swing_duration").value)
-        self._requested_period = float(values["step_period"])
-        values["step_period"] = self._guarded_period(GaitConfig(**values).duty_factor)
+        values["min_swing_duration"] = self._min_swing
         footsteps = FootstepConfig(
             feedback_gain=float(self.get_parameter("footstep_feedback_gain").value)
         )
@@ -231,23 +230,18 @@ class GaitNode(Node):
             return SetParametersResult(successful=False, reason=f"{fixed[0]} is fixed at start-up")
         if not changes:
             return SetParametersResult(successful=True)
-        requested = dict(changes)
         try:
-            if "step_period" in changes or "duty_factor" in changes or "gait" in changes:
-                changes["step_period"] = self._guarded_period(
-                    self._target_duty_factor(changes), changes.get("step_period")
-                )
             config = self.planner.set_params(**changes)
         except (ValueError, TypeError) as exc:
-            self.get_logger().warning(f"gait parameters {requested} rejected: {exc}")
+            self.get_logger().warning(f"gait parameters {changes} rejected: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
-        if "step_period" in requested:
-            self._requested_period = float(requested["step_period"])
-        if config.step_period != self._requested_period:
+        in_force = period_in_force(config, config.duty_factor)
+        if in_force != config.step_period:
             self.get_logger().warning(
-                f"step_period {self._requested_period:g} s lengthened to "
-                f"{config.step_period:g} s: at duty factor {config.duty_factor:g} a shorter "
-                f"cycle would swing for less than min_swing_duration ({self._min_swing:g} s)"
+                f"step_period {config.step_period:g} s runs as {in_force:g} s at duty factor "
+                f"{config.duty_factor:g}: a shorter cycle would swing for less than "
+                f"min_swing_duration ({self._min_swing:g} s); the period follows the duty "
+                "factor as it blends"
             )
         self.get_logger().info(f"gait parameters now {config}")
         return SetParametersResult(successful=True)
@@ -289,25 +283,6 @@ class GaitNode(Node):
         )
         self.get_logger().info(f"standing again at t = {t:.3f} s: resuming {resume.gait}")
         return False
-
-    def _target_duty_factor(self, changes: dict) -> float:
-        """The duty factor that ``changes`` lead to (a new template brings its own)."""
-        if "duty_factor" in changes:
-            return float(changes["duty_factor"])
-        if "gait" in changes:
-            return GaitConfig(gait=changes["gait"]).duty_factor
-        return float(self.planner.config.duty_factor)
-
-    def _guarded_period(self, duty_factor: float, requested: object = None) -> float:
-        """Period in force: the requested one, lengthened so the swing lasts long enough."""
-        period = self._requested_period if requested is None else requested
-        if isinstance(period, bool) or not isinstance(period, (int, float)):
-            raise ValueError(f"step_period must be a number, got {period!r}")
-        if requested is not None:  # the user's own value must be valid before the guard acts
-            replace(self.planner.config, step_period=float(period))
-        if duty_factor >= 1.0:
-            return float(period)
-        return float(min(max(period, self._min_swing / (1.0 - duty_factor)), MAX_STEP_PERIOD))
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
         """Keep the ROS parameters equal to the config in force (a gait change picks its own

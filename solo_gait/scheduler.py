@@ -69,6 +69,7 @@ from solo_gait.generator import (
 MIN_STEP_PERIOD = 0.1  # s
 MAX_STEP_PERIOD = 2.0  # s
 MAX_SWING_HEIGHT = 0.15  # m
+MAX_MIN_SWING_DURATION = 0.5  # s
 MIN_BLEND_TIME = 0.05  # s, shorter blends would make the offsets all but jump
 MAX_BLEND_TIME = 10.0  # s
 MAX_CRAB_ANGLE = math.pi  # rad, |alpha| bound
@@ -138,6 +139,9 @@ class GaitConfig:
     swing_height: float = 0.05  # m, swing apex above lift-off and target, in [0, 0.15]
     blend_time: float = 0.5  # s a full template change takes
     transition: str = "continuous"  # continuous (the paper's) or discrete (offsets jump)
+    # s, shortest swing: the period in force is max(step_period, this / (1 - beta)) for the
+    # blended beta, so it moves with beta (0: off, the period is step_period)
+    min_swing_duration: float = 0.0
 
     def __post_init__(self) -> None:
         if self.transition not in TRANSITIONS:
@@ -163,6 +167,12 @@ class GaitConfig:
         height = finite_scalar(self.swing_height, "swing_height")
         if not 0.0 <= height <= MAX_SWING_HEIGHT:
             raise ValueError(f"swing_height must be in [0, {MAX_SWING_HEIGHT}] m, got {height}")
+        min_swing = finite_scalar(self.min_swing_duration, "min_swing_duration")
+        if not 0.0 <= min_swing <= MAX_MIN_SWING_DURATION:
+            raise ValueError(
+                f"min_swing_duration must be in [0, {MAX_MIN_SWING_DURATION}] s, got {min_swing}"
+            )
+        object.__setattr__(self, "min_swing_duration", min_swing)
         blend = finite_scalar(self.blend_time, "blend_time")
         if not MIN_BLEND_TIME <= blend <= MAX_BLEND_TIME:
             raise ValueError(
@@ -250,6 +260,17 @@ def _offsets_at_target(offsets: np.ndarray, cfg: GaitConfig, beta: float, shift:
     """True when ``offsets`` (4,) equal the targets of ``cfg`` at duty factor ``beta`` exactly
     (``np.array_equal``, compared as float tuples: this test runs every tick)."""
     return tuple(offsets.tolist()) == _target_offsets_cached(cfg.gait, beta, cfg.crab_angle, shift)
+
+
+def period_in_force(cfg: GaitConfig, beta: float) -> float:
+    """s, the gait cycle at duty factor ``beta``: ``step_period``, lengthened so a swing lasts
+    at least ``min_swing_duration`` (at most ``MAX_STEP_PERIOD``). Evaluated on the *blended*
+    beta, so the period moves with it: set for the target beta at once, going from a walk
+    (0.75) back to a trot halved the period while beta still blended down, and the legs swung
+    in 75 ms for a while; the other way it doubled while beta was still 0.5."""
+    if cfg.min_swing_duration <= 0.0 or beta >= 1.0:
+        return cfg.step_period
+    return min(max(cfg.step_period, cfg.min_swing_duration / (1.0 - beta)), MAX_STEP_PERIOD)
 
 
 def _leg_phases(core: _Core) -> np.ndarray:
@@ -370,7 +391,7 @@ class GaitScheduler:
         recurrences (stand: a leg is held from its first stance tick on; gait: a held leg is
         released at its first stance tick) as cumulative or/and along the horizon.
         """
-        rate = dt / cfg.step_period  # cycles per horizon step
+        rate = dt / period_in_force(cfg, core.beta)  # cycles per horizon step
         theta = core.theta
         thetas = [theta]
         for _ in range(1, n_steps):
@@ -407,7 +428,7 @@ class GaitScheduler:
     @staticmethod
     def _advance(core: _Core, dt: float, cfg: GaitConfig, shift: float) -> _Core:
         """Pure integration step of length ``dt`` [s] toward the parameters ``cfg``."""
-        period = cfg.step_period
+        period = period_in_force(cfg, core.beta)
         # Python float arithmetic: the value of float(np.mod(core.theta + dt / period, 1.0)).
         theta = (core.theta + dt / period) % 1.0
         if cfg.gait == STAND:
@@ -455,7 +476,7 @@ class GaitScheduler:
         return _Core(theta=theta, offsets=offsets, beta=beta, held=held)
 
     def _make_state(self, core: _Core, t: float, cfg: GaitConfig) -> GaitState:
-        period = cfg.step_period
+        period = period_in_force(cfg, core.beta)
         beta = core.beta
         held = core.held.tolist()
         standing = all(held)

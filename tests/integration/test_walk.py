@@ -18,6 +18,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from solo_gait.node import GaitNode
+from solo_gait.scheduler import period_in_force
 from solo_msgs_py import topics
 from solo_msgs_py.spinning import make_executor
 from solo_sim_bridge.node import _parameter_msg
@@ -130,12 +131,13 @@ def test_gait_parameters_through_the_parameter_service(
 
 def test_a_step_period_too_short_to_swing_is_lengthened(ros_context, ros_spin_until):
     """A trot (duty factor 0.5) at 0.2 s would swing for 0.1 s, under min_swing_duration
-    (0.15 s): the request is accepted with the period lengthened to 0.3 s, and the parameter
-    reads the period in force."""
+    (0.15 s): the request is accepted and kept as asked, and the period in force (the gait
+    state's, which the plan publishes) is lengthened to 0.3 s."""
     with _gait_node_and_setter(ros_context, ros_spin_until) as (gait, set_parameter):
         assert set_parameter("step_period", 0.2).successful
-        assert gait.planner.config.step_period == pytest.approx(0.3)
-        assert gait.get_parameter("step_period").value == pytest.approx(0.3)
+        assert gait.planner.config.step_period == pytest.approx(0.2)
+        assert gait.get_parameter("step_period").value == pytest.approx(0.2)
+        assert period_in_force(gait.planner.config, 0.5) == pytest.approx(0.3)
 
 
 def test_trot_degrades_gracefully_with_5_percent_message_loss(run_walk_graph, tmp_path):
