@@ -97,6 +97,38 @@ MAX_RECOVERY_LOW_TIME = 1.0  # s: a robot low for longer has sat down, stand it 
 RESUME_GAP_S = 0.1
 MAX_LINEAR_ACCELERATION = 1.0  # m/s^2, rate limit of the velocity command
 MAX_YAW_ACCELERATION = 3.0  # rad/s^2, rate limit of the yaw-rate command
+# The node's own parameters besides the gait's (GaitConfig): name -> (default, description).
+NODE_PARAMETERS = {
+    "body_height": (BODY_HEIGHT, "m, base height the stance MPC tracks"),
+    "horizon_steps": (
+        HORIZON_STEPS,
+        "MPC horizon rows of the contact schedule (the stance MPC's horizon)",
+    ),
+    "horizon_dt": (HORIZON_DT, "s per horizon row"),
+    "footstep_feedback_gain": (
+        FOOTSTEP_FEEDBACK_GAIN,
+        "s, k of eq. 26 (capture-point gain of the footstep heuristic)",
+    ),
+    "min_swing_duration": (
+        MIN_SWING_DURATION,
+        "s, shortest swing: the period in force follows the blended duty factor",
+    ),
+    "recovery_low_fraction": (
+        RECOVERY_LOW_FRACTION,
+        "of body_height: a base lower than this stands the robot up first",
+    ),
+    "recovery_high_fraction": (RECOVERY_HIGH_FRACTION, "of body_height: standing again above this"),
+    "recovery_low_time": (
+        RECOVERY_LOW_TIME,
+        "s below recovery_low_fraction before the robot stands up",
+    ),
+    "recovery_hold_time": (
+        RECOVERY_HOLD_TIME,
+        "s above recovery_high_fraction before walking on",
+    ),
+    "max_linear_acceleration": (MAX_LINEAR_ACCELERATION, "m/s^2, ramp of the commanded vx, vy"),
+    "max_yaw_acceleration": (MAX_YAW_ACCELERATION, "rad/s^2, ramp of the commanded wz"),
+}
 
 
 class GaitNode(Node):
@@ -124,55 +156,8 @@ class GaitNode(Node):
             if name in TEMPLATE_DEFAULT_PARAMETERS:
                 about += "; the gait template's own unless set"
             self.declare_parameter(name, getattr(base, name), described(about))
-        self.declare_parameter(
-            "body_height", BODY_HEIGHT, described("m, base height the stance MPC tracks")
-        )
-        self.declare_parameter(
-            "horizon_steps",
-            HORIZON_STEPS,
-            described("MPC horizon rows of the contact schedule (the stance MPC's horizon)"),
-        )
-        self.declare_parameter("horizon_dt", HORIZON_DT, described("s per horizon row"))
-        self.declare_parameter(
-            "footstep_feedback_gain",
-            FOOTSTEP_FEEDBACK_GAIN,
-            described("s, k of eq. 26 (capture-point gain of the footstep heuristic)"),
-        )
-        self.declare_parameter(
-            "min_swing_duration",
-            MIN_SWING_DURATION,
-            described("s, shortest swing: the period in force follows the blended duty factor"),
-        )
-        self.declare_parameter(
-            "recovery_low_fraction",
-            RECOVERY_LOW_FRACTION,
-            described("of body_height: a base lower than this stands the robot up first"),
-        )
-        self.declare_parameter(
-            "recovery_high_fraction",
-            RECOVERY_HIGH_FRACTION,
-            described("of body_height: standing again above this"),
-        )
-        self.declare_parameter(
-            "recovery_low_time",
-            RECOVERY_LOW_TIME,
-            described("s below recovery_low_fraction before the robot stands up"),
-        )
-        self.declare_parameter(
-            "recovery_hold_time",
-            RECOVERY_HOLD_TIME,
-            described("s above recovery_high_fraction before walking on"),
-        )
-        self.declare_parameter(
-            "max_linear_acceleration",
-            MAX_LINEAR_ACCELERATION,
-            described("m/s^2, ramp of the commanded vx, vy"),
-        )
-        self.declare_parameter(
-            "max_yaw_acceleration",
-            MAX_YAW_ACCELERATION,
-            described("rad/s^2, ramp of the commanded wz"),
-        )
+        for name, (default, about) in NODE_PARAMETERS.items():
+            self.declare_parameter(name, default, described(about))
         values = {n: self.get_parameter(n).value for n in GAIT_PARAMETERS}
         self._min_swing = float(self.get_parameter("min_swing_duration").value)
         values["min_swing_duration"] = self._min_swing

@@ -25,7 +25,6 @@ import contextlib
 import ctypes
 import functools
 import json
-import math
 import os
 import signal
 import subprocess
@@ -301,12 +300,8 @@ RCLPY_PARAMETERS = ("start_type_description_service",)
 
 
 def _yaml_value(value: Any) -> str:
-    """One parameter value as YAML flow text (``.inf`` for an infinity, as YAML spells it)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return ".nan" if math.isnan(value) else ("-.inf" if value < 0 else ".inf")
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
-    return json.dumps(value)
+    """One parameter value as YAML flow text (yaml ends a lone scalar with a document end)."""
+    return yaml.safe_dump(value, default_flow_style=True).removesuffix("\n...\n").strip()
 
 
 def list_parameters(graph: str) -> str:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap.writer import MCAP0_MAGIC  # the first bytes of every MCAP file
 
 from solo_msgs_py.convert import (
     foot_contacts_from_msg,
@@ -48,7 +49,6 @@ from solo_msgs_py.topics import (
 from solo_sim_bridge.bag import iter_raw_messages
 
 NS_PER_S = 1_000_000_000  # ns per s
-MCAP_MAGIC = b"\x89MCAP0\r\n"  # the first bytes of every MCAP file (the format's spec)
 N_LEGS = len(LEGS)
 METRICS_FILE = "metrics.json"
 DEFAULT_OUT_ROOT = Path("reports")  # relative to the working directory; git-ignored
@@ -199,7 +199,7 @@ def read_recording(path: str | Path, progress: ProgressCallback | None = None) -
     """
     path = Path(path)
     with open(path, "rb") as f:
-        if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+        if f.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
             raise ValueError(f"bag: {path} is not an MCAP file (it does not start with the magic)")
     topics = {
         "/" + s.name

@@ -14,9 +14,18 @@ LOW = 0.9 * RECOVERY_LOW_FRACTION * BODY_HEIGHT  # m, below the low mark
 HIGH = BODY_HEIGHT
 
 
+def _trotting(ros_context, **parameters) -> GaitNode:
+    """A trotting gait node with ``parameters`` overridden."""
+    overrides = {"gait": "trot", **parameters}
+    return GaitNode(
+        context=ros_context,
+        parameter_overrides=[Parameter(name, value=value) for name, value in overrides.items()],
+    )
+
+
 @pytest.fixture
 def gait_node(ros_context):
-    node = GaitNode(context=ros_context, parameter_overrides=[Parameter("gait", value="trot")])
+    node = _trotting(ros_context)
     yield node
     node.destroy_node()
 
@@ -43,13 +52,7 @@ def test_a_base_that_stays_low_stands_the_robot_up(gait_node):
 
 
 def test_zero_low_time_acts_on_the_first_low_tick(ros_context):
-    node = GaitNode(
-        context=ros_context,
-        parameter_overrides=[
-            Parameter("gait", value="trot"),
-            Parameter("recovery_low_time", value=0.0),
-        ],
-    )
+    node = _trotting(ros_context, recovery_low_time=0.0)
     try:
         assert _feed(node, 1.0, TICK_S, LOW) == [True]
     finally:
@@ -59,6 +62,4 @@ def test_zero_low_time_acts_on_the_first_low_tick(ros_context):
 @pytest.mark.parametrize("bad", [-0.01, 1.5])
 def test_recovery_low_time_out_of_range_is_refused_naming_it(ros_context, bad):
     with pytest.raises(ValueError, match="recovery_low_time"):
-        GaitNode(
-            context=ros_context, parameter_overrides=[Parameter("recovery_low_time", value=bad)]
-        )
+        _trotting(ros_context, recovery_low_time=bad)

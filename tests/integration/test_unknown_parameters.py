@@ -128,32 +128,41 @@ def test_strict_parameters_reads_its_variable():
     assert not strict_parameters({STRICT_PARAMETERS_VARIABLE: "0"})
 
 
-@pytest.mark.parametrize("layout", ["single", "nodes"])
-def test_solo_launch_stops_at_once_naming_the_parameter(tmp_path: Path, layout: str):
+def _launch_stand(tmp_path: Path, params_yaml: str, *args: str) -> subprocess.CompletedProcess:
+    """``solo-launch`` on a 1 s stand with ``params_yaml`` as ``--params``."""
     scenario = tmp_path / "stand.yaml"
     scenario.write_text("duration: 1.0\ngait: stand\n")
     params = tmp_path / "params.yaml"
-    params.write_text("swing_controller: {ros__parameters: {adaptt: false}}\n")
-    proc = subprocess.run(
+    params.write_text(params_yaml)
+    return subprocess.run(
         [
             sys.executable,
             "-m",
             "solo_sim_bridge.launch",
             "--scenario",
             str(scenario),
-            "--graph",
-            "walk",
-            "--layout",
-            layout,
             "--params",
             str(params),
             "--log-dir",
             str(tmp_path / "logs"),
+            *args,
         ],  # fmt: skip
         capture_output=True,
         text=True,
         timeout=RUN_TIMEOUT_S,
         stdin=subprocess.DEVNULL,
+    )
+
+
+@pytest.mark.parametrize("layout", ["single", "nodes"])
+def test_solo_launch_stops_at_once_naming_the_parameter(tmp_path: Path, layout: str):
+    proc = _launch_stand(
+        tmp_path,
+        "swing_controller: {ros__parameters: {adaptt: false}}\n",
+        "--graph",
+        "walk",
+        "--layout",
+        layout,
     )
     assert proc.returncode == EXIT_ERROR, proc.stdout + proc.stderr
     status = [line for line in proc.stdout.splitlines() if "status:" in line]
@@ -164,24 +173,6 @@ def test_solo_launch_stops_at_once_naming_the_parameter(tmp_path: Path, layout: 
 
 
 def test_solo_launch_refuses_a_wildcard_section_naming_it(tmp_path: Path):
-    scenario = tmp_path / "stand.yaml"
-    scenario.write_text("duration: 1.0\ngait: stand\n")
-    params = tmp_path / "params.yaml"
-    params.write_text("/**: {ros__parameters: {adapt: false}}\n")
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "solo_sim_bridge.launch",
-            "--scenario",
-            str(scenario),
-            "--params",
-            str(params),
-        ],  # fmt: skip
-        capture_output=True,
-        text=True,
-        timeout=RUN_TIMEOUT_S,
-        stdin=subprocess.DEVNULL,
-    )
+    proc = _launch_stand(tmp_path, "/**: {ros__parameters: {adapt: false}}\n")
     assert proc.returncode == 2
     assert "/**: solo-launch takes one section per node name" in proc.stderr
