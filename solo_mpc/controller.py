@@ -24,6 +24,7 @@ from solo_mpc.convex_mpc import (
     ConvexMpc,
     MpcConfig,
     MpcResult,
+    TorqueRows,
     _within,
 )
 from solo_mpc.reference import (
@@ -69,6 +70,13 @@ class StanceControllerConfig:
     Lockstep trots never reach the default 15 mm (the demo's, the pushes', the turns' and the
     1.5 m/s run's commands are unchanged by it); before realtime falls, scheduled stance feet
     were 1-15 cm up for 100 ms and more while the MPC pushed them down.
+    mpc_torque_limits: give the MPC joint-torque rows on the forces it is about to apply
+    (:class:`solo_mpc.convex_mpc.TorqueRows`, ``|τ| <= torque_limit − mpc_torque_margin`` with
+    the Jacobians of the solve's configuration), so that it plans forces the motors can give
+    instead of forces the mapping then clips. mpc_torque_margin: Nm, room for the legs moving
+    under held forces until the next solve. Measured at 1.5 m/s (lockstep, top_speed): a joint
+    at the limit on 25 % of the ticks without the rows, 3.7 % with them, and 1.47 m/s instead
+    of 1.45; the demo has none (5 ticks before) and its figures unchanged.
     """
 
     control_dt: float = 0.002  # s, control tick
@@ -80,6 +88,8 @@ class StanceControllerConfig:
     gravity_compensation: bool = True  # add the legs' own gravity torques
     latency_s: float = 0.0  # s of dead time the MPC predicts over
     late_touchdown_height: float = 0.015  # m up at which a stance foot counts as airborne
+    mpc_torque_limits: bool = True  # the MPC keeps step 0's joint torques within the limit
+    mpc_torque_margin: float = 0.3  # Nm below torque_limit the MPC plans to (held 20 ms)
 
     def __post_init__(self) -> None:
         if not np.isfinite(self.control_dt) or self.control_dt <= 0.0:
@@ -94,6 +104,14 @@ class StanceControllerConfig:
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
         if self.torque_limit == 0.0:
             raise ValueError("torque_limit must be > 0")
+        if not isinstance(self.mpc_torque_limits, bool):
+            raise ValueError(f"mpc_torque_limits must be a bool, got {self.mpc_torque_limits!r}")
+        margin = self.mpc_torque_margin
+        if not (np.isfinite(margin) and 0.0 <= margin < self.torque_limit):
+            raise ValueError(
+                f"mpc_torque_margin must be in [0, torque_limit = {self.torque_limit:g}) Nm, "
+                f"got {margin!r}"
+            )
         late = self.late_touchdown_height
         if isinstance(late, bool) or not (isinstance(late, (int, float)) and late > 0.0):
             raise ValueError(f"late_touchdown_height must be > 0 m (inf: off), got {late!r}")
@@ -470,13 +488,27 @@ class StanceController:
             feet_now, footholds, contact.astype(bool, copy=False), base_path + com_offset
         )
         mpc = self.stand_mpc if self.stand_mpc is not None and contact.all() else self.mpc
-        result = mpc.solve(x0, x_ref, r_feet, contact)
+        result = mpc.solve(x0, x_ref, r_feet, contact, self._torque_rows(q_pin))
         self._last_solve_t = t
         self._solved_contact = contact[0].tolist()
         self._last_update = StanceUpdate(result.forces, result, True, x_ref)
         # What update() returns until the next solve (immutable: built once, not per tick).
         self._held_update = StanceUpdate(result.forces, result, False, x_ref)
         return self._last_update
+
+    def _torque_rows(self, q_pin: np.ndarray) -> TorqueRows | None:
+        """Step 0's joint-torque bounds for the MPC at ``q_pin``: ``|offset + gain f| <=
+        torque_limit - mpc_torque_margin`` per joint (:meth:`StanceTorqueMapper.force_to_torque`).
+
+        The forces are held for ``solve_every_ticks`` ticks while the legs move under the body,
+        and the mapping clips at the full limit, hence the margin.
+        """
+        cfg = self.config
+        if not cfg.mpc_torque_limits:
+            return None
+        gain, offset = self.mapper._force_to_torque_unchecked(q_pin)
+        limit = cfg.torque_limit - cfg.mpc_torque_margin
+        return TorqueRows(gain, -limit - offset, limit - offset)
 
     def _predict(
         self,

@@ -39,7 +39,13 @@ Decision vector ``z = [x_1 .. x_K, f_0 .. f_{K-1}]`` (24 K,). Constraint rows:
 1. dynamics (12 K): ``A_k x_k + B_k f_k − x_{k+1} = −g_d`` (``A_0 x_0`` moves to the bound);
 2. normal-force boxes (4 K): ``f_min ≤ f_z ≤ f_max`` in stance, ``f_z = 0`` in swing (the
    pyramid then forces ``f_x = f_y = 0`` too, so no rows are spent on tangential boxes);
-3. friction pyramid (16 K): ``f_x − μ f_z ≤ 0``, ``f_x + μ f_z ≥ 0`` and the same for y.
+3. friction pyramid (16 K): ``f_x − μ f_z ≤ 0``, ``f_x + μ f_z ≥ 0`` and the same for y;
+4. joint torques of step 0 (12, optional, :class:`TorqueRows`): ``lower ≤ T_i f_0,i ≤ upper``
+   per stance foot, ``T_i = ∂τ/∂f`` of its leg (−J_iᵀ), so that the forces about to be applied
+   are ones the motors can give (rows left at ±inf when not given). Di Carlo bounds only the
+   normal force; without these rows the stance torque mapping clips what the MPC planned, which
+   changes the force's direction and the body's wrench, not only its size (at 1.5 m/s a
+   quarter of the ticks had a joint at the limit, and the base ran 2 cm low).
 
 The OSQP problem is built once with a fixed sparsity pattern covering every contact schedule
 (all force variables always exist; swing feet get zero bounds) and updated in place each solve
@@ -232,6 +238,42 @@ class MpcResult:
     solver_status: str
     solve_time_s: float
     iterations: int
+
+
+@dataclasses.dataclass(frozen=True)
+class TorqueRows:
+    """Joint-torque bounds on the forces of step 0 (row group 4 of the module doc).
+
+    force_to_torque: (4, 3, 3) per foot, the change of its leg's three joint torques per unit
+    of the foot's world-frame force, Nm/N (``−J_legᵀ`` for the LOCAL_WORLD_ALIGNED foot
+    Jacobian: the leg pushes the ground with ``−f``). lower / upper: (4, 3) Nm, bounds on
+    ``force_to_torque[i] @ f_i`` (the torque limit less what the leg needs for itself). Rows of
+    swing feet are ignored. A stance foot's bounds are widened where they would exclude its
+    least normal force ``(0, 0, f_min)``, so the rows never make the problem infeasible.
+    """
+
+    force_to_torque: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name, shape in (("force_to_torque", (N_FEET, 3, 3)), ("lower", (N_FEET, 3)),
+                            ("upper", (N_FEET, 3))):  # fmt: skip
+            arr = _real_array(f"torque_rows.{name}", getattr(self, name))
+            if arr.shape != shape:
+                raise ValueError(f"torque_rows.{name} must have shape {shape}, got {arr.shape}")
+            if name == "force_to_torque" and not np.all(np.isfinite(arr)):
+                raise ValueError("torque_rows.force_to_torque must be finite")
+            if name != "force_to_torque" and np.any(np.isnan(arr)):
+                raise ValueError(f"torque_rows.{name} must not be NaN")
+            object.__setattr__(self, name, arr)
+        if np.any(self.lower > self.upper):
+            raise ValueError("torque_rows.lower must be <= torque_rows.upper")
+        if np.any(np.abs(self.force_to_torque) > MAX_ABS_FOOT_OFFSET):
+            raise ValueError(
+                f"torque_rows.force_to_torque must be within {MAX_ABS_FOOT_OFFSET:g} m "
+                "(a lever arm) per entry"
+            )
 
 
 def _real_array(name: str, value: object) -> np.ndarray:
@@ -456,9 +498,17 @@ class ConvexMpc:
         fr_cols = np.stack([fc, fc + 2, fc, fc + 2, fc + 1, fc + 2, fc + 1, fc + 2], axis=-1)
         fr_vals = np.broadcast_to(np.array([1.0, -mu, 1.0, mu, 1.0, -mu, 1.0, mu]), fr_rows.shape)
         add("friction", fr_rows, fr_cols, fr_vals)
-        self._m = n_dyn + n_box + 4 * N_FEET * k
+        # Joint torques of step 0: 3 rows per foot, a dense 3 x 3 block on f_0,i (values and
+        # bounds set per solve; the identity and +-inf bounds until TorqueRows are given).
+        n_fr = 4 * N_FEET * k
+        tq_row0 = n_dyn + n_box + n_fr
+        tq_rows = tq_row0 + 3 * feet[:, None, None] + rr[None]  # (4,3,3): foot, joint, axis
+        tq_cols = foot_col[0][:, None, None] + cc[None]
+        add("torque", tq_rows, tq_cols, np.broadcast_to(np.eye(3), tq_rows.shape))
+        self._m = tq_row0 + N_FORCE
         self._n_dyn = n_dyn
         self._n_box = n_box
+        self._torque_rows = slice(tq_row0, self._m)
 
         row = np.concatenate(rows)
         col = np.concatenate(cols)
@@ -480,9 +530,11 @@ class ConvexMpc:
         # Constant bounds: friction rows and dynamics rows (k ≥ 1).
         self._l = np.zeros(self._m)
         self._u = np.zeros(self._m)
-        fr = slice(n_dyn + n_box, self._m)
+        fr = slice(n_dyn + n_box, tq_row0)
         self._l[fr] = np.tile([-np.inf, 0.0, -np.inf, 0.0], N_FEET * k)
         self._u[fr] = np.tile([0.0, np.inf, 0.0, np.inf], N_FEET * k)
+        self._l[self._torque_rows] = -np.inf
+        self._u[self._torque_rows] = np.inf
         self._l[:n_dyn] = np.tile(-self._g_d, k)
         self._u[:n_dyn] = self._l[:n_dyn]
         # Warm start shifted by one step: block j of every per-step group takes block j + 1.
@@ -493,7 +545,12 @@ class ConvexMpc:
 
         self._shift_primal = np.concatenate([shifted(0, N_STATE), shifted(n_x, N_FORCE)])
         self._shift_dual = np.concatenate(
-            [shifted(0, N_STATE), shifted(n_dyn, N_FEET), shifted(n_dyn + n_box, 4 * N_FEET)]
+            [
+                shifted(0, N_STATE),
+                shifted(n_dyn, N_FEET),
+                shifted(n_dyn + n_box, 4 * N_FEET),
+                np.arange(tq_row0, self._m),  # step 0's rows again
+            ]
         )
 
     def _setup_solver(self) -> None:
@@ -509,6 +566,7 @@ class ConvexMpc:
                                shape=(self._m, self._n))  # fmt: skip
         contact = np.ones((k, N_FEET), dtype=bool)
         self._fill_box_bounds(contact)
+        self._fill_torque_rows(None, contact[0])
         # Step 0 dynamics rows as built (x0 = 0); a rebuild must not inherit a refused x0.
         self._l[:N_STATE] = -self._g_d
         self._u[:N_STATE] = -self._g_d
@@ -573,6 +631,23 @@ class ConvexMpc:
         self._ax[self._idx["B_omega"]] = (dt * b_omega).ravel()
         self._ax[self._idx["B_rot"]] = ((0.5 * dt**2) * (rz_t[:, None] @ b_omega)).ravel()
 
+    def _fill_torque_rows(self, rows: TorqueRows | None, stance: np.ndarray) -> None:
+        """Write the step-0 joint-torque rows: ``rows`` for the stance feet (``stance`` (4,)
+        bool), widened to admit each foot's least normal force; identity and +-inf otherwise
+        (a row with infinite bounds constrains nothing)."""
+        lower = np.full((N_FEET, 3), -np.inf)
+        upper = np.full((N_FEET, 3), np.inf)
+        if rows is None:
+            self._ax[self._idx["torque"]] = np.broadcast_to(np.eye(3), (N_FEET, 3, 3)).ravel()
+        else:
+            gain = rows.force_to_torque
+            self._ax[self._idx["torque"]] = gain.ravel()
+            least = gain[:, :, 2] * self.config.f_min  # (4, 3): T_i @ (0, 0, f_min)
+            lower = np.where(stance[:, None], np.minimum(rows.lower, least), -np.inf)
+            upper = np.where(stance[:, None], np.maximum(rows.upper, least), np.inf)
+        self._l[self._torque_rows] = lower.ravel()
+        self._u[self._torque_rows] = upper.ravel()
+
     def _fill_box_bounds(self, contact: np.ndarray) -> None:
         box = slice(self._n_dyn, self._n_dyn + self._n_box)
         self._l[box] = np.where(contact, self.config.f_min, 0.0).ravel()
@@ -598,6 +673,7 @@ class ConvexMpc:
         x_ref: np.ndarray,
         foot_positions: np.ndarray,
         contact: np.ndarray,
+        torque_rows: TorqueRows | None = None,
     ) -> MpcResult:
         """Solve the MPC for the forces over the horizon.
 
@@ -606,8 +682,13 @@ class ConvexMpc:
         (K, 4, 3) or (4, 3) foot positions relative to the CoM, world frame, m, at each step.
         contact: (K, 4) bool, True where a foot is in stance during step k.
         Yaw of step 0 is x0's, of step k ≥ 1 the reference yaw x_ref[k-1].
+        torque_rows: joint-torque bounds on step 0's forces (:class:`TorqueRows`), or None.
         """
         cfg, k = self.config, self._k
+        if torque_rows is not None and not isinstance(torque_rows, TorqueRows):
+            raise ValueError(
+                f"torque_rows must be a TorqueRows or None, got {type(torque_rows).__name__}"
+            )
         checked = self._solve_inputs_fast(x0, x_ref, foot_positions, contact)
         if checked is None:
             checked = self._solve_inputs(x0, x_ref, foot_positions, contact)
@@ -638,6 +719,7 @@ class ConvexMpc:
         self._l[:N_STATE] = -a0x0 - self._g_d
         self._u[:N_STATE] = self._l[:N_STATE]
         self._fill_box_bounds(contact_arr)
+        self._fill_torque_rows(torque_rows, contact_arr[0])
         q = np.zeros(self._n)
         q[: self._n_x] = self._q_weights * x_ref.ravel()
         update_error = self._update_solver(q)

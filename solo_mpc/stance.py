@@ -84,6 +84,30 @@ class StanceTorqueMapper:
         pin.framesForwardKinematics(self.model, self.data, q_pin)
         return np.array([self.data.oMf[fid].translation for fid in self._foot_ids])
 
+    def force_to_torque(self, q_pin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The stance torques as an affine map of the foot forces at ``q_pin`` (19,):
+        ``τ_leg,i = offset[i] + gain[i] @ f_i`` (the module doc's formula, before clipping).
+
+        gain: (4, 3, 3) Nm/N, ``−J_leg,iᵀ`` (world-frame forces). offset: (4, 3) Nm, the legs'
+        own gravity torques (zeros without gravity compensation).
+        """
+        return self._force_to_torque_unchecked(self._check_q(q_pin))
+
+    def _force_to_torque_unchecked(self, q_pin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`force_to_torque` of a validated ``q_pin``."""
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q_pin)
+        pin.updateFramePlacements(model, data)
+        if self.gravity_compensation:
+            gravity = pin.computeGeneralizedGravity(model, data, q_pin)[BASE_DOF:]
+        else:
+            gravity = np.zeros(model.nv - BASE_DOF)
+        gain = np.empty((N_FEET, JOINTS_PER_LEG, 3))
+        for leg in range(N_FEET):
+            jac = pin.getFrameJacobian(model, data, self._foot_ids[leg], pin.LOCAL_WORLD_ALIGNED)
+            gain[leg] = -jac[:3, self._leg_columns[leg]].T
+        return gain, gravity.reshape(N_FEET, JOINTS_PER_LEG)
+
     def torques(
         self, q_pin: np.ndarray, forces_world: np.ndarray, stance_mask: np.ndarray
     ) -> StanceTorques:

@@ -20,6 +20,7 @@ from rclpy.parameter import Parameter
 from solo_gait.node import GaitNode
 from solo_gait.scheduler import period_in_force
 from solo_msgs_py import topics
+from solo_msgs_py.robot import TORQUE_LIMIT_NM
 from solo_msgs_py.spinning import make_executor
 from solo_sim_bridge.node import _parameter_msg
 
@@ -188,3 +189,8 @@ def test_top_speed_1_5_m_s_without_a_fall(run_walk_graph, tmp_path):
     x = np.array([m.pose.pose.position.x for _, m in truth])
     speed = (x[-1] - x[-750]) / (749 * 0.002)  # the last 1.5 s
     assert 1.5 * 0.85 < speed < 1.5 * 1.15, speed
+    # The MPC plans within the motors' torque (stance.mpc_torque_limits): 2 % of the ticks
+    # have a joint at the limit here, 18 % when the MPC knows only its 25 N normal bound.
+    efforts = np.array([m.effort for _, m in _read(tmp_path / "top_speed.mcap", "/joint_commands")])
+    at_limit = np.any(np.abs(efforts) >= TORQUE_LIMIT_NM - 1e-9, axis=1).mean()
+    assert at_limit < 0.08, at_limit

@@ -50,8 +50,12 @@ def test_standing_forces_carry_the_weight(controller):
     out = controller.update(**standing_inputs(controller))
     assert out.solved
     assert out.mpc.status == "solved"
-    # cold start at eps 1e-4: within 2 % of the weight
-    np.testing.assert_allclose(out.forces.sum(axis=0), [0.0, 0.0, 2.5 * GRAVITY], atol=0.5)
+    # A cold start at eps 1e-4 is within 6 % of the weight (the joint-torque rows, inactive
+    # here, slow ADMM's first solve: 2 % without them); the warm-started next solve within 2 %.
+    np.testing.assert_allclose(out.forces.sum(axis=0), [0.0, 0.0, 2.5 * GRAVITY], atol=1.5)
+    warm = controller.update(**standing_inputs(controller, t=0.02))
+    assert warm.solved
+    np.testing.assert_allclose(warm.forces.sum(axis=0), [0.0, 0.0, 2.5 * GRAVITY], atol=0.5)
     tau = controller.torques(
         standing_configuration()[7:], [0.0, 0.0, HEIGHT], [0, 0, 0, 1], np.ones(4, bool)
     )
