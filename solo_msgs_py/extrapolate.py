@@ -11,8 +11,16 @@ such an input over the gap ``g`` between its stamp and tick k (one control perio
 - :func:`joints_at`: the joint angles move with the measured joint velocities (the swing node's
   dead-time compensation, :mod:`solo_swing.preview`, carries the joints a command's latency
   ahead).
-- :func:`plan_at`: a swing foot's reference moves along its own trajectory to second order
-  (``p + v g + a g^2 / 2``, ``v + a g``); a leg whose ``time_to_switch`` falls inside the gap
+- :func:`plan_at`: a swing foot's reference moves along its own trajectory. Horizontally that
+  trajectory is the gait node's quintic from the reference's position, velocity and acceleration
+  to the foothold at rest at touchdown (:mod:`solo_gait.swing_trajectory`), so it is
+  re-fitted here from the plan's own numbers and evaluated exactly; vertically (a bump, not a
+  quintic) and within ``QUINTIC_MIN_REMAINING_S`` of touchdown it moves to second order
+  (``p + v g + a g^2 / 2``, ``v + a g``). Second order alone was far off where the gap is long
+  and the feet fast: over 12 ms (realtime's 6 ms ticks, the plan one tick old) at 1.5 m/s the
+  swing feet's horizontal velocity references were 0.25 m/s off in the median (0.73 at p95)
+  and their accelerations 42 m/s^2 (135), against 0.012 and 3.7 for the quintic, what is left
+  being the gait node's own re-targeting. A leg whose ``time_to_switch`` falls inside the gap
   switches (lift-off: the swing starts at the stance point at rest; touchdown: the foot is at its
   foothold), and phase, progress and time to switch move on with the gait's nominal rates. The
   contact schedule's first row ("now") becomes the carried stance flags; the MPC solves with it,
@@ -29,6 +37,7 @@ import dataclasses
 
 import numpy as np
 
+from solo_gait.swing_trajectory import quintic_coefficients
 from solo_msgs_py.convert import JointArrays, OdometryArrays
 from solo_msgs_py.gait_plan import GaitPlanData
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
@@ -38,6 +47,11 @@ NS = 1e-9  # s per ns
 # switch is a difference of floats, and one a few ns past a tick would otherwise switch a whole
 # tick late.
 SWITCH_TOLERANCE_S = 1e-6
+# s: a swing foot closer than this to touchdown (at the plan's stamp) moves to second order, not
+# along the re-fitted quintic. The gait node keeps a swing's target and touchdown time for its
+# last min_replan_time (10 ms, SwingConfig), so there the plan's foothold and time to switch
+# need not be the trajectory's own.
+QUINTIC_MIN_REMAINING_S = 0.01
 
 
 def estimate_at(estimate: OdometryArrays, stamp_ns: int) -> OdometryArrays:
@@ -113,8 +127,19 @@ def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
     acceleration = plan.foot_acceleration_ref
     if any(along):
         moving = np.array(along, dtype=float)[:, None]
-        position = position + (velocity * gap + acceleration * (0.5 * gap * gap)) * moving
-        velocity = velocity + acceleration * (gap * moving)
+        new_position = position + (velocity * gap + acceleration * (0.5 * gap * gap)) * moving
+        new_velocity = velocity + acceleration * (gap * moving)
+        new_acceleration = acceleration
+        for leg, (moves, tts) in enumerate(zip(along, plan.time_to_switch.tolist(), strict=True)):
+            if moves and tts >= QUINTIC_MIN_REMAINING_S:
+                if new_acceleration is acceleration:
+                    new_acceleration = acceleration.copy()
+                horizontal = _quintic_at(
+                    position[leg, :2], velocity[leg, :2], acceleration[leg, :2],
+                    plan.foothold[leg, :2], tts, gap,
+                )  # fmt: skip
+                new_position[leg, :2], new_velocity[leg, :2], new_acceleration[leg, :2] = horizontal
+        position, velocity, acceleration = new_position, new_velocity, new_acceleration
     if any(rests):
         still = np.array(rests)
         position, velocity, acceleration = position.copy(), velocity.copy(), acceleration.copy()
@@ -137,3 +162,17 @@ def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
         foot_velocity_ref=velocity,
         foot_acceleration_ref=acceleration,
     )
+
+
+def _quintic_at(
+    p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, target: np.ndarray, duration: float, t: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position, velocity and acceleration at ``t`` of the quintic from ``(p0, v0, a0)`` at 0 to
+    ``(target, 0, 0)`` at ``duration`` (the gait node's horizontal swing curve)."""
+    zero = np.zeros_like(p0)
+    c = quintic_coefficients(p0, v0, a0, target, zero, zero, duration)  # (6, n)
+    t2, t3 = t * t, t * t * t
+    position = c[0] + c[1] * t + c[2] * t2 + c[3] * t3 + c[4] * t3 * t + c[5] * t3 * t2
+    velocity = c[1] + 2.0 * c[2] * t + 3.0 * c[3] * t2 + 4.0 * c[4] * t3 + 5.0 * c[5] * t3 * t
+    acceleration = 2.0 * c[2] + 6.0 * c[3] * t + 12.0 * c[4] * t2 + 20.0 * c[5] * t3
+    return position, velocity, acceleration

@@ -110,3 +110,74 @@ def test_the_joints_move_with_their_velocities() -> None:
     assert carried.velocity is joints.velocity and carried.effort is joints.effort
     assert joints_at(joints, joints.stamp_ns) is joints
     assert joints_at(joints, joints.stamp_ns - DT_NS) is joints
+
+
+def _swing_plan(plan, leg: int, reference, target, time_to_switch: float):
+    """``plan`` with leg ``leg`` swinging at ``reference`` toward ``target``."""
+    arrays = {
+        name: np.array(getattr(plan, name), dtype=float)
+        for name in ("foot_position_ref", "foot_velocity_ref", "foot_acceleration_ref", "foothold")
+    }
+    arrays["foot_position_ref"][leg] = reference.position
+    arrays["foot_velocity_ref"][leg] = reference.velocity
+    arrays["foot_acceleration_ref"][leg] = reference.acceleration
+    arrays["foothold"][leg] = target
+    in_stance = np.array(plan.in_stance, dtype=bool)
+    in_stance[leg] = False
+    switch = np.array(plan.time_to_switch, dtype=float)
+    switch[leg] = time_to_switch
+    return dataclasses.replace(plan, in_stance=in_stance, time_to_switch=switch, **arrays)
+
+
+def test_a_swing_foot_moves_along_the_gait_nodes_own_quintic_horizontally(trot) -> None:
+    """Over a long gap (12 ms, realtime's) a fast swing foot's horizontal reference is the
+    gait's own trajectory evaluated there, where second order is far off."""
+    from solo_gait.swing_trajectory import SwingTrajectory
+
+    swing = SwingTrajectory()
+    target = np.array([0.45, 0.1, 0.02])  # a 1.5 m/s stride
+    swing.start(np.array([0.0, 0.1, 0.02]), 0.0, 0.15, target)
+    plan = trot[300]
+    for t in (0.02, 0.05, 0.08, 0.12):
+        gap = 0.012
+        carried = plan_at(
+            _swing_plan(plan, 1, swing.evaluate(t), target, 0.15 - t),
+            plan.stamp_ns + int(round(gap * 1e9)),
+        )
+        truth = swing.evaluate(t + gap)
+        np.testing.assert_allclose(carried.foot_position_ref[1, :2], truth.position[:2], atol=1e-9)
+        np.testing.assert_allclose(carried.foot_velocity_ref[1, :2], truth.velocity[:2], atol=1e-8)
+        np.testing.assert_allclose(
+            carried.foot_acceleration_ref[1, :2], truth.acceleration[:2], atol=1e-6
+        )
+        # what second order would have given: centimetres per second off at mid-swing
+        now = swing.evaluate(t)
+        second_order = now.velocity[:2] + now.acceleration[:2] * gap
+        if 0.04 < t < 0.11:
+            assert np.linalg.norm(second_order - truth.velocity[:2]) > 0.1
+
+
+def test_near_touchdown_and_vertically_a_swing_foot_moves_to_second_order(trot) -> None:
+    from solo_gait.swing_trajectory import SwingTrajectory
+
+    swing = SwingTrajectory()
+    target = np.array([0.3, 0.1, 0.02])
+    swing.start(np.array([0.0, 0.1, 0.02]), 0.0, 0.15, target)
+    plan = trot[300]
+    gap = 0.004
+    for t, remaining in ((0.06, 0.09), (0.145, 0.005)):  # mid-swing, 5 ms before touchdown
+        now = swing.evaluate(t)
+        carried = plan_at(
+            _swing_plan(plan, 2, now, target, remaining), plan.stamp_ns + int(round(gap * 1e9))
+        )
+        axes = [2] if remaining >= 0.01 else [0, 1, 2]
+        expected = now.position + now.velocity * gap + 0.5 * now.acceleration * gap**2
+        np.testing.assert_allclose(carried.foot_position_ref[2, axes], expected[axes], atol=1e-12)
+        np.testing.assert_allclose(
+            carried.foot_velocity_ref[2, axes],
+            (now.velocity + now.acceleration * gap)[axes],
+            atol=1e-12,
+        )
+        np.testing.assert_array_equal(
+            carried.foot_acceleration_ref[2, axes], now.acceleration[axes]
+        )
