@@ -197,6 +197,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--ticks", type=int, default=1500, help="lockstep ticks per run")
     parser.add_argument("--repetitions", type=int, default=3, help="runs per recorder variant")
+    parser.add_argument(
+        "--recorder",
+        choices=RECORDERS + ("all",),
+        default="all",
+        help="recorder variant to measure (default: all three)",
+    )
     parser.add_argument("--json", action="store_true", help="print only the JSON line")
     args = parser.parse_args(argv)
     if args.ticks < 10 or args.repetitions < 1:
@@ -204,6 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     report: dict = {"ticks": args.ticks, "repetitions": args.repetitions}
     base = pick_domain_id(os.getpid())
     for i, recorder in enumerate(RECORDERS):
+        if args.recorder not in ("all", recorder):
+            continue
         runs = [
             measure(recorder, args.ticks, 1 + (base + 3 * k + i) % 100)
             for k in range(args.repetitions)

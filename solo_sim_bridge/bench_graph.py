@@ -8,7 +8,12 @@ real-time factor (sim time / wall time, from the bridge's summary) and the wall 
 control tick (median, p99, from the recorder's receive times of ``/clock``). Targets: >= 1.0
 single process, >= 0.5 multi process (at the default 2 ms control period). The last stdout
 line is one JSON object. ``python -m solo_sim_bridge.bench_floor`` measures what rclpy alone
-costs per tick with the same topics.
+costs per tick with the same topics; ``--floor`` runs it (raw recorder, like the single-process
+graph's) once per repetition, interleaved with the graph's runs, and prints each layout's tick
+as a multiple of that floor (for both layouts the single-process floor). The real-time factor
+depends on the machine (this project's VM ran 1.5-2.3x slower in one session than in the one
+before, and changed speed within it); the multiple of rclpy's own floor on the same machine,
+in the same minutes, less so (the floor's own runs still vary by a third).
 """
 
 from __future__ import annotations
@@ -79,8 +84,34 @@ def run(
     }
 
 
+def floor_tick_ms() -> float:
+    """ms per tick of ``bench_floor``'s bare graph with the raw recorder (one run, in its own
+    process, which picks its own domain id and keeps DDS local)."""
+    cmd = [
+        sys.executable, "-m", "solo_sim_bridge.bench_floor", "--recorder", "raw",
+        "--repetitions", "1", "--json",
+    ]  # fmt: skip
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL,
+        timeout=WALL_BUDGET_BASE_S * 3,
+    )  # fmt: skip
+    if proc.returncode != 0:
+        raise RuntimeError(f"bench_floor failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    return float(json.loads(proc.stdout.strip().splitlines()[-1])["recorder_raw"]["tick_ms_median"])
+
+
+def times_floor(tick_ms_median: float, floor_ms: list[float]) -> float:
+    """A layout's median tick as a multiple of the median rclpy floor tick (``floor_ms``, ms)."""
+    if not floor_ms or any(not np.isfinite(f) or f <= 0.0 for f in floor_ms):
+        raise ValueError(f"floor_ms must be positive tick times, got {floor_ms!r}")
+    return tick_ms_median / statistics.median(floor_ms)
+
+
 def benchmark(
-    sim_seconds: float, repetitions: int, control_period: float = DEFAULT_CONTROL_PERIOD
+    sim_seconds: float,
+    repetitions: int,
+    control_period: float = DEFAULT_CONTROL_PERIOD,
+    with_floor: bool = False,
 ) -> dict:
     report: dict = {
         "sim_seconds": sim_seconds,
@@ -89,7 +120,10 @@ def benchmark(
     }
     with tempfile.TemporaryDirectory(prefix="solo-bench-graph-") as tmp:
         runs: dict[str, list[dict]] = {layout: [] for layout in LAYOUTS}
+        floor: list[float] = []
         for k in range(repetitions):
+            if with_floor:  # interleaved too: the floor of the same minutes
+                floor.append(floor_tick_ms())
             for layout in LAYOUTS:  # alternate, so machine load hits both alike
                 workdir = Path(tmp) / f"{layout}-{k}"
                 workdir.mkdir()
@@ -114,6 +148,13 @@ def benchmark(
                 "ratio_to_target": rtf / TARGET_RTF[layout],
                 "fell": any(r["fell"] for r in results),
             }
+            if with_floor:
+                report[layout]["tick_times_floor"] = times_floor(
+                    report[layout]["tick_ms_median"], floor
+                )
+        if with_floor:
+            report["floor_tick_ms_runs"] = floor
+            report["floor_tick_ms_median"] = statistics.median(floor)
     return report
 
 
@@ -130,20 +171,34 @@ def main(argv: list[str] | None = None) -> int:
         default=DEFAULT_CONTROL_PERIOD,
         help="s per control tick (default %(default)s; the targets are for 2 ms)",
     )
+    parser.add_argument(
+        "--floor",
+        action="store_true",
+        help="also measure rclpy's floor (bench_floor, raw recorder) once per repetition and "
+        "print each layout's tick as a multiple of it",
+    )
     parser.add_argument("--json", action="store_true", help="print only the JSON line")
     args = parser.parse_args(argv)
     if args.sim_seconds <= 0 or args.repetitions < 1:
         parser.error("--sim-seconds must be > 0 and --repetitions >= 1")
     if not 0.001 <= args.control_period <= 0.02:
         parser.error("--control-period must be in [0.001, 0.02] s (a multiple of 1 ms)")
-    report = benchmark(args.sim_seconds, args.repetitions, args.control_period)
+    report = benchmark(args.sim_seconds, args.repetitions, args.control_period, args.floor)
     if not args.json:
         for layout in LAYOUTS:
             r = report[layout]
+            floor = (
+                f" = {r['tick_times_floor']:.2f}x rclpy's floor" if "tick_times_floor" in r else ""
+            )
             print(
                 f"{layout:15s} real-time factor {r['rtf_median']:.2f} (runs {r['rtf_runs']}, "
                 f"target {r['target_rtf']}, ratio {r['ratio_to_target']:.2f}); tick median "
-                f"{r['tick_ms_median']:.2f} ms, p99 {r['tick_ms_p99']:.2f} ms"
+                f"{r['tick_ms_median']:.2f} ms{floor}, p99 {r['tick_ms_p99']:.2f} ms"
+            )
+        if args.floor:
+            print(
+                f"rclpy floor     {report['floor_tick_ms_median']:.3f} ms per tick (bench_floor, "
+                f"raw recorder, runs {report['floor_tick_ms_runs']})"
             )
     print(json.dumps(report))
     return 0

@@ -74,3 +74,19 @@ def test_rclpy_floor_benchmark_runs():
     report = json.loads(proc.stdout.strip().splitlines()[-1])
     for variant in ("typed", "raw", "none"):
         assert report[f"recorder_{variant}"]["tick_ms_median"] > 0.0
+
+
+def test_rclpy_floor_benchmark_measures_one_recorder_variant_when_asked():
+    """bench_graph --floor asks bench_floor for the raw recorder only."""
+    from solo_sim_bridge.bench_graph import floor_tick_ms
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "solo_sim_bridge.bench_floor", "--ticks", "30",
+         "--repetitions", "1", "--recorder", "raw", "--json"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert report["recorder_raw"]["tick_ms_median"] > 0.0
+    assert "recorder_typed" not in report and "recorder_none" not in report
+    assert floor_tick_ms() > 0.0
