@@ -168,6 +168,16 @@ def _quintic_axis(
     return _axis((x0, v0, 0.5 * a0, c3, c4, c5))
 
 
+def quintic_state(
+    x0: float, v0: float, a0: float, target: float, duration: float, t: float
+) -> tuple[float, float, float]:
+    """Position, velocity and acceleration at ``t`` of the horizontal swing curve: the quintic
+    from ``(x0, v0, a0)`` at 0 to ``(target, 0, 0)`` at ``duration`` [s] > 0, for one axis, as
+    the trajectory itself fits and evaluates it (:func:`solo_msgs_py.extrapolate.plan_at`
+    re-fits a plan's curve with it)."""
+    return _eval_axis(_quintic_axis(x0, v0, a0, target, 0.0, 0.0, duration), t)
+
+
 _ZERO_AXIS = _axis((0.0,) * 6)
 Vec3 = tuple[float, float, float]
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)

@@ -95,18 +95,27 @@ class StanceTorqueMapper:
 
     def _force_to_torque_unchecked(self, q_pin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`force_to_torque` of a validated ``q_pin``."""
+        gravity = self._kinematics(q_pin)
+        gain = np.stack([-self._leg_jacobian(leg).T for leg in range(N_FEET)])
+        return gain, gravity.reshape(N_FEET, JOINTS_PER_LEG)
+
+    def _kinematics(self, q_pin: np.ndarray) -> np.ndarray:
+        """Joint Jacobians and frame placements at ``q_pin`` into ``self.data``; returns the
+        legs' generalized gravity (12,) Nm (zeros without gravity compensation)."""
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q_pin)
         pin.updateFramePlacements(model, data)
         if self.gravity_compensation:
-            gravity = pin.computeGeneralizedGravity(model, data, q_pin)[BASE_DOF:]
-        else:
-            gravity = np.zeros(model.nv - BASE_DOF)
-        gain = np.empty((N_FEET, JOINTS_PER_LEG, 3))
-        for leg in range(N_FEET):
-            jac = pin.getFrameJacobian(model, data, self._foot_ids[leg], pin.LOCAL_WORLD_ALIGNED)
-            gain[leg] = -jac[:3, self._leg_columns[leg]].T
-        return gain, gravity.reshape(N_FEET, JOINTS_PER_LEG)
+            return pin.computeGeneralizedGravity(model, data, q_pin)[BASE_DOF:]
+        return np.zeros(model.nv - BASE_DOF)
+
+    def _leg_jacobian(self, leg: int) -> np.ndarray:
+        """(3, 3) linear Jacobian of foot ``leg`` in the LOCAL_WORLD_ALIGNED frame, its leg's
+        joint columns, after :meth:`_kinematics`."""
+        jac = pin.getFrameJacobian(
+            self.model, self.data, self._foot_ids[leg], pin.LOCAL_WORLD_ALIGNED
+        )
+        return jac[:3, self._leg_columns[leg]]
 
     def torques(
         self, q_pin: np.ndarray, forces_world: np.ndarray, stance_mask: np.ndarray
@@ -126,21 +135,12 @@ class StanceTorqueMapper:
         self, q_pin: np.ndarray, forces: np.ndarray, mask: np.ndarray
     ) -> StanceTorques:
         """:meth:`torques` on validated inputs (``mask`` a (4,) bool array)."""
-        model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q_pin)
-        pin.updateFramePlacements(model, data)
-        gravity = (
-            pin.computeGeneralizedGravity(model, data, q_pin)[BASE_DOF:]
-            if self.gravity_compensation
-            else np.zeros(model.nv - BASE_DOF)
-        )
-        tau = np.zeros(model.nv - BASE_DOF)
+        gravity = self._kinematics(q_pin)
+        tau = np.zeros(self.model.nv - BASE_DOF)
         for leg, in_stance in enumerate(mask.tolist()):
-            if not in_stance:
-                continue
-            cols, joints = self._leg_columns[leg], self._leg_joints[leg]
-            jac = pin.getFrameJacobian(model, data, self._foot_ids[leg], pin.LOCAL_WORLD_ALIGNED)
-            tau[joints] = gravity[joints] - jac[:3, cols].T @ forces[leg]
+            if in_stance:
+                joints = self._leg_joints[leg]
+                tau[joints] = gravity[joints] - self._leg_jacobian(leg).T @ forces[leg]
         # np.minimum/np.maximum: np.clip's Python wrapper costs more than the clip itself.
         clipped_tau = np.minimum(np.maximum(tau, -self.torque_limit), self.torque_limit)
         clipped = np.count_nonzero(clipped_tau != tau) > 0

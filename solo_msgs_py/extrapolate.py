@@ -37,7 +37,7 @@ import dataclasses
 
 import numpy as np
 
-from solo_gait.swing_trajectory import quintic_coefficients
+from solo_gait.swing_trajectory import quintic_state
 from solo_msgs_py.convert import JointArrays, OdometryArrays
 from solo_msgs_py.gait_plan import GaitPlanData
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
@@ -127,19 +127,25 @@ def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
     acceleration = plan.foot_acceleration_ref
     if any(along):
         moving = np.array(along, dtype=float)[:, None]
+        # Second order for every moving foot; then the horizontal axes of those far enough
+        # from touchdown along the re-fitted quintic.
         new_position = position + (velocity * gap + acceleration * (0.5 * gap * gap)) * moving
         new_velocity = velocity + acceleration * (gap * moving)
-        new_acceleration = acceleration
-        for leg, (moves, tts) in enumerate(zip(along, plan.time_to_switch.tolist(), strict=True)):
-            if moves and tts >= QUINTIC_MIN_REMAINING_S:
-                if new_acceleration is acceleration:
-                    new_acceleration = acceleration.copy()
-                horizontal = _quintic_at(
-                    position[leg, :2], velocity[leg, :2], acceleration[leg, :2],
-                    plan.foothold[leg, :2], tts, gap,
-                )  # fmt: skip
-                new_position[leg, :2], new_velocity[leg, :2], new_acceleration[leg, :2] = horizontal
-        position, velocity, acceleration = new_position, new_velocity, new_acceleration
+        before = plan.time_to_switch.tolist()  # s to touchdown at the plan's stamp
+        refit = [
+            (leg, before[leg])
+            for leg in range(len(along))
+            if along[leg] and before[leg] >= QUINTIC_MIN_REMAINING_S
+        ]
+        if refit:
+            acceleration = acceleration.copy()
+        for leg, tts in refit:
+            p, v, a, goal = position[leg], velocity[leg], acceleration[leg], plan.foothold[leg]
+            for axis in (0, 1):
+                new_position[leg, axis], new_velocity[leg, axis], a[axis] = quintic_state(
+                    float(p[axis]), float(v[axis]), float(a[axis]), float(goal[axis]), tts, gap
+                )
+        position, velocity = new_position, new_velocity
     if any(rests):
         still = np.array(rests)
         position, velocity, acceleration = position.copy(), velocity.copy(), acceleration.copy()
@@ -162,17 +168,3 @@ def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
         foot_velocity_ref=velocity,
         foot_acceleration_ref=acceleration,
     )
-
-
-def _quintic_at(
-    p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, target: np.ndarray, duration: float, t: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity and acceleration at ``t`` of the quintic from ``(p0, v0, a0)`` at 0 to
-    ``(target, 0, 0)`` at ``duration`` (the gait node's horizontal swing curve)."""
-    zero = np.zeros_like(p0)
-    c = quintic_coefficients(p0, v0, a0, target, zero, zero, duration)  # (6, n)
-    t2, t3 = t * t, t * t * t
-    position = c[0] + c[1] * t + c[2] * t2 + c[3] * t3 + c[4] * t3 * t + c[5] * t3 * t2
-    velocity = c[1] + 2.0 * c[2] * t + 3.0 * c[3] * t2 + 4.0 * c[4] * t3 + 5.0 * c[5] * t3 * t
-    acceleration = 2.0 * c[2] + 6.0 * c[3] * t + 12.0 * c[4] * t2 + 20.0 * c[5] * t3
-    return position, velocity, acceleration

@@ -37,6 +37,7 @@ TARGET_RTF = {"single_process": 1.0, "multi_process": 0.5}  # issue targets, loc
 WALL_BUDGET_PER_SIM_S = 30.0  # s wall allowed per s of sim before a run counts as hung
 WALL_BUDGET_BASE_S = 60.0  # s wall for start-up and shutdown
 DEFAULT_CONTROL_PERIOD = 0.002  # s, the bridge's default
+FLOOR_TICKS = 1500  # bench_floor's own default run length
 
 
 def _scenario(directory: Path, sim_seconds: float) -> Path:
@@ -84,12 +85,12 @@ def run(
     }
 
 
-def floor_tick_ms() -> float:
-    """ms per tick of ``bench_floor``'s bare graph with the raw recorder (one run, in its own
-    process, which picks its own domain id and keeps DDS local)."""
+def floor_tick_ms(ticks: int = FLOOR_TICKS) -> float:
+    """ms per tick of ``bench_floor``'s bare graph with the raw recorder (one run of ``ticks``,
+    in its own process, which picks its own domain id and keeps DDS local)."""
     cmd = [
         sys.executable, "-m", "solo_sim_bridge.bench_floor", "--recorder", "raw",
-        "--repetitions", "1", "--json",
+        "--repetitions", "1", "--ticks", str(ticks), "--json",
     ]  # fmt: skip
     proc = subprocess.run(
         cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL,

@@ -89,4 +89,4 @@ def test_rclpy_floor_benchmark_measures_one_recorder_variant_when_asked():
     report = json.loads(proc.stdout.strip().splitlines()[-1])
     assert report["recorder_raw"]["tick_ms_median"] > 0.0
     assert "recorder_typed" not in report and "recorder_none" not in report
-    assert floor_tick_ms() > 0.0
+    assert floor_tick_ms(ticks=30) > 0.0

@@ -188,19 +188,17 @@ def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path
     # recorder that DDS never matched with the sim bridge (the fault list then says so).
     continued = sorted(tmp_path.glob("run.*.mcap"))
     assert continued and continued[0].name == "run.1.mcap"
-    clocks, empty = [], 0
+    clocks, counts = [], []
     for path in continued:
         with open(path, "rb") as f:
             reader = make_reader(f)
-            count = reader.get_summary().statistics.message_count
-            empty += count == 0
+            counts.append(reader.get_summary().statistics.message_count)
             clocks += [m.log_time for _, _, m in reader.iter_messages(topics=["/clock"])]
     deaf = [f for f in result["nodes"]["faults"] if "heard no clock" in f.get("reason", "")]
     assert len(continued) <= 1 + len(deaf)
     # Only a recorder restarted for hearing nothing may leave an empty (but complete) file
     # (seen on a slow machine: run.1.mcap empty, the run went on in run.2.mcap); the last
     # file always holds the rest of the run.
-    assert empty <= len(deaf), (empty, deaf)
-    with open(continued[-1], "rb") as f:
-        assert make_reader(f).get_summary().statistics.message_count > 0
+    assert counts.count(0) <= len(deaf), (counts, deaf)
+    assert counts[-1] > 0, counts
     assert clocks and min(clocks) / 1e9 >= kill["sim_time_s"] - 1e-9
