@@ -77,26 +77,32 @@ GAIT_PARAMETERS = (
 
 # Parameters whose default is the gait template's (its nominal duty factor), not one value.
 TEMPLATE_DEFAULT_PARAMETERS = ("duty_factor",)
-HORIZON_STEPS = 16  # MPC horizon rows of the contact schedule
-HORIZON_DT = 0.02  # s per horizon row
-BODY_HEIGHT = 0.24  # m, base height the stance MPC tracks
-# s, k of eq. 26: sqrt(h/g) at the body height, the capture-point gain of the MIT Cheetah
-# footstep heuristic; the planner's smaller default left a 0.1 m/s lateral drift when trotting.
+# Defaults of the node's own parameters (NODE_PARAMETERS below says what each one is; the
+# comments here say why a value was chosen).
+HORIZON_STEPS = 16  # the stance MPC's horizon
+HORIZON_DT = 0.02
+BODY_HEIGHT = 0.24
+# sqrt(h/g) at the body height, the capture-point gain of the MIT Cheetah footstep heuristic;
+# the planner's smaller default left a 0.1 m/s lateral drift when trotting.
 FOOTSTEP_FEEDBACK_GAIN = 0.15
-MIN_SWING_DURATION = 0.15  # s, shortest swing the guard allows (a 0.3 s trot swings 0.15 s)
-RECOVERY_LOW_FRACTION = 0.75  # of body_height: below this the robot is standing up first
-RECOVERY_HIGH_FRACTION = 0.92  # of body_height: above this (held) the gait resumes
-RECOVERY_HOLD_TIME = 0.3  # s the height must stay up before walking resumes
-# s the base must stay low before the robot stands up: a pronk's landings dip below the low
-# mark for 12-42 ms (realtime) and were each taken for a collapse; a robot that sat in the
-# driver's damping, or sank in a bound, stays low for hundreds of ms
+MIN_SWING_DURATION = 0.15  # a 0.3 s trot swings 0.15 s
+RECOVERY_LOW_FRACTION = 0.75
+RECOVERY_HIGH_FRACTION = 0.92
+RECOVERY_HOLD_TIME = 0.3
+# A pronk's landings dip below the low mark for 12-42 ms (realtime) and were each taken for a
+# collapse; a robot that sat in the driver's damping, or sank in a bound, stays low for hundreds
+# of ms.
 RECOVERY_LOW_TIME = 0.06
 MAX_RECOVERY_LOW_TIME = 1.0  # s: a robot low for longer has sat down, stand it up
 # s of sim time without a plan (this node or its inputs were down) after which the gait
 # resumes from all feet down instead of mid-cycle
 RESUME_GAP_S = 0.1
-MAX_LINEAR_ACCELERATION = 1.0  # m/s^2, rate limit of the velocity command
-MAX_YAW_ACCELERATION = 3.0  # rad/s^2, rate limit of the yaw-rate command
+# The robot follows this ramp to within a few hundredths of a m/s, so it is the time a command
+# step takes: at 1.0 m/s^2 a 0.5 -> -0.3 m/s reversal took 0.8 s and its 1.5 s window averaged
+# -0.233 m/s, 1.0 m/s from standing 0.932 over its 3 s; at 2.0 -0.296 and 0.991, with fewer
+# ticks at the torque limit at 1.5 m/s (0.8 against 1.1 %) (round 14, lockstep).
+MAX_LINEAR_ACCELERATION = 2.0
+MAX_YAW_ACCELERATION = 3.0
 # The node's own parameters besides the gait's (GaitConfig): name -> (default, description).
 NODE_PARAMETERS = {
     "body_height": (BODY_HEIGHT, "m, base height the stance MPC tracks"),

@@ -50,6 +50,7 @@ from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_msgs_py.spinning import SPINNING_MESSAGE
 from solo_sim_bridge.bag import absolute_topic
 from solo_sim_bridge.cpu_wakeup import cpu_wakeup_latency, parse_latency_us
+from solo_sim_bridge.realtime_period import core_cost_us, parse_period, period_for
 from solo_sim_bridge.realtime_priority import (
     REALTIME_FIFO_PRIORITY,
     FifoScheduling,
@@ -66,9 +67,9 @@ from solo_sim_bridge.scenario import Scenario, ScenarioError, load_scenario
 # 2.7 and 3.8 s; lockstep trots at 6 ms track as well as at 4 ms. The stance MPC predicts the
 # base one tick ahead for the late commands (StanceControllerConfig.latency_s), the swing node
 # computes its torques for the joints and references of that moment (solo_swing.preview), and
-# keeps its model.
+# keeps its model. That is on a machine fast enough for 6 ms: on a slower one --realtime-period
+# auto (the default) picks a longer tick (solo_sim_bridge/realtime_period.py).
 REALTIME_CONTROL_PERIOD_S = 0.006
-REALTIME_LATENCY_S = 0.006
 # With a command latency of most of a tick, MPC forces held for lockstep's 20 ms (every 4th 6 ms
 # tick) let the base roll and bounce. Lockstep fault model (6 ms ticks, each command 5 ms into
 # its tick, 30 % of them 1-2 ticks later still; seeds 0, 1, 3, 5 of a 20 s soak cycle): a solve
@@ -239,8 +240,13 @@ def node_parameters(
     user_params: dict[str, dict[str, Any]],
     scenario_gait: str = "stand",
     observers: tuple[str, ...] = (topics.RECORDER_NODE,),
+    realtime_period_s: float = REALTIME_CONTROL_PERIOD_S,
 ) -> dict[str, dict[str, Any]]:
-    """Parameters of every node: the launcher's wiring, then the user's ``--params`` on top."""
+    """Parameters of every node: the launcher's wiring, then the user's ``--params`` on top.
+
+    In realtime the bridge ticks every ``realtime_period_s`` (a ``--params`` control_period
+    wins), and the estimator, the MPC's tick and the swing and stance nodes' latency
+    compensation (one tick) follow whichever period is in force, unless set themselves."""
     controllers = graph_nodes(graph)
     params: dict[str, dict[str, Any]] = {}
     for spec in controllers:
@@ -263,10 +269,8 @@ def node_parameters(
         # Nobody waits for anybody: a node that fell behind goes on from the newest sample.
         for values in params.values():
             values[LATEST_INPUTS_PARAMETER] = True
-        params[topics.SIM_BRIDGE_NODE]["control_period"] = REALTIME_CONTROL_PERIOD_S
+        params[topics.SIM_BRIDGE_NODE]["control_period"] = realtime_period_s
         if graph == "walk":
-            params[topics.STANCE_NODE]["stance.latency_s"] = REALTIME_LATENCY_S
-            params[topics.SWING_NODE]["latency_s"] = REALTIME_LATENCY_S
             # The MPC solves every REALTIME_SOLVE_EVERY_TICKS ticks (its control_dt is the
             # bridge's period, set below), not every 20 ms as in lockstep: see the constant.
             params[topics.STANCE_NODE]["stance.solve_every_ticks"] = REALTIME_SOLVE_EVERY_TICKS
@@ -292,6 +296,9 @@ def node_parameters(
     stance = params.get(topics.STANCE_NODE)
     if mode == "realtime" and period is not None and stance is not None and graph == "walk":
         stance.setdefault("stance.control_dt", period)  # the MPC's tick is the bridge's
+        # A command acts one tick after the state it was computed from.
+        stance.setdefault("stance.latency_s", period)
+        params[topics.SWING_NODE].setdefault("latency_s", period)
     return params
 
 
@@ -501,6 +508,12 @@ def format_summary(summary: dict[str, Any]) -> str:
                 f"{realtime['steps']} ticks; command latency median {latency.get('median')} ms, "
                 f"p99 {latency.get('p99')} ms; {realtime['skipped_ticks']} ticks skipped"
             )
+    period = summary.get("realtime_period")
+    if period:
+        how = period["source"]
+        if period.get("core_cost_us") is not None:
+            how += f": the cores take {period['core_cost_us']:.0f} µs per tick on this machine"
+        lines.append(f"  control period {period['period_s'] * 1e3:g} ms ({how})")
     wakeup = summary.get("cpu_wakeup_latency") or {}
     if wakeup.get("requested_us") is not None:
         held = "held" if wakeup.get("held") else f"NOT held: {wakeup.get('detail')}"
@@ -631,6 +644,16 @@ def _parser() -> argparse.ArgumentParser:
         "solo_sim_bridge/realtime_priority.py)",
     )
     parser.add_argument(
+        "--realtime-period",
+        type=_option_type(parse_period),
+        default=None,
+        metavar="S|auto",
+        help="s per control tick in realtime (a whole number of the sim's 1 ms steps); auto "
+        "times the controllers' cores on this machine for a moment and takes the shortest tick "
+        "of 6 or 8 ms it keeps (default: auto; a --params sim_bridge control_period "
+        "wins; see solo_sim_bridge/realtime_period.py)",
+    )
+    parser.add_argument(
         "--rss-settle",
         type=float,
         default=SETTLE_S,
@@ -670,6 +693,26 @@ def wakeup_latency_request(args: argparse.Namespace) -> int | None:
     return args.cpu_wakeup_latency
 
 
+def realtime_period(args: argparse.Namespace, user_params: dict[str, dict[str, Any]]) -> dict:
+    """The realtime tick of this run and where it came from: ``{"period_s", "source",
+    "core_cost_us"}``. A ``--params`` sim_bridge control_period wins, then
+    ``--realtime-period S``; else the walking graph's is measured here (``auto``,
+    :mod:`solo_sim_bridge.realtime_period`) and the standing controller's is the default."""
+    given = user_params.get(topics.SIM_BRIDGE_NODE, {}).get("control_period")
+    if given is not None:
+        return {"period_s": given, "source": "--params", "core_cost_us": None}
+    if args.realtime_period is not None:
+        return {
+            "period_s": args.realtime_period,
+            "source": "--realtime-period",
+            "core_cost_us": None,
+        }
+    if args.graph != "walk":
+        return {"period_s": REALTIME_CONTROL_PERIOD_S, "source": "default", "core_cost_us": None}
+    cost = core_cost_us()
+    return {"period_s": period_for(cost), "source": "auto", "core_cost_us": round(cost, 1)}
+
+
 def run(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
@@ -685,12 +728,15 @@ def run(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     args.single_process = args.layout == "single"
+    if args.realtime_period is not None and args.mode != "realtime":
+        parser.error("--realtime-period applies to --mode realtime (lockstep waits for commands)")
     try:
         scenario = load_scenario(args.scenario)
         user_params = load_user_params(args.params)
     except (ScenarioError, ValueError, OSError) as exc:
         print(f"solo-launch: {exc}", file=sys.stderr)
         return 2
+    period = realtime_period(args, user_params) if args.mode == "realtime" else None
     configure_local_dds(domain_id=args.domain_id)
     # Every override in the params file is meant for its node: a name it lacks is a typo.
     os.environ[STRICT_PARAMETERS_VARIABLE] = "1"
@@ -708,6 +754,7 @@ def run(argv: list[str] | None = None) -> int:
             user_params,
             scenario_gait=scenario.gait,
             observers=_observers(args),
+            realtime_period_s=period["period_s"] if period else REALTIME_CONTROL_PERIOD_S,
         )
     except ValueError as exc:
         print(f"solo-launch: {exc}", file=sys.stderr)
@@ -749,6 +796,7 @@ def run(argv: list[str] | None = None) -> int:
         "resources": resources.summary(),
         "cpu_wakeup_latency": wakeup.as_dict(),
         "realtime_priority": priority,
+        "realtime_period": period,
     }
     print(format_summary(summary))
     if args.summary_json:

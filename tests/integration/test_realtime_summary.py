@@ -46,6 +46,13 @@ def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_
     latency = realtime["command_latency_ms"]
     assert 0.0 < latency["median"] <= latency["p99"] <= latency["max"] + 0.05
     assert "deadline misses" in proc.stdout and "memory:" in proc.stdout
+    # The standing graph keeps the default tick (only the walking graph's is measured).
+    assert result["realtime_period"] == {
+        "period_s": REALTIME_CONTROL_PERIOD_S,
+        "source": "default",
+        "core_cost_us": None,
+    }
+    assert f"control period {REALTIME_CONTROL_PERIOD_S * 1e3:g} ms (default)" in proc.stdout
     resources = result["resources"]
     assert {"launcher", "sim_bridge", "stance_controller"} <= set(resources)
     for figures in resources.values():

@@ -13,7 +13,6 @@ from solo_sim_bridge.launch import (
     CONTROLLERS,
     LOCKSTEP_OBSERVER_NICENESS,
     REALTIME_CONTROL_PERIOD_S,
-    REALTIME_LATENCY_S,
     REALTIME_MPC_HORIZON,
     REALTIME_SOLVE_EVERY_TICKS,
     _parser,
@@ -38,8 +37,9 @@ def test_realtime_defaults_to_its_own_period_and_latency_unless_the_user_sets_th
     params = node_parameters("walk", SCENARIO, "realtime", SUMMARY, {}, "trot")
     assert params[topics.SIM_BRIDGE_NODE]["control_period"] == REALTIME_CONTROL_PERIOD_S
     assert params[topics.ESTIMATOR_NODE]["control_period"] == REALTIME_CONTROL_PERIOD_S
-    assert params[topics.STANCE_NODE]["stance.latency_s"] == REALTIME_LATENCY_S
-    assert params[topics.SWING_NODE]["latency_s"] == REALTIME_LATENCY_S
+    # One tick of latency compensation: a command acts one tick after its state.
+    assert params[topics.STANCE_NODE]["stance.latency_s"] == REALTIME_CONTROL_PERIOD_S
+    assert params[topics.SWING_NODE]["latency_s"] == REALTIME_CONTROL_PERIOD_S
     assert params[topics.SWING_NODE]["adapt"] is False
     assert params[topics.STANCE_NODE]["stance.solve_every_ticks"] == REALTIME_SOLVE_EVERY_TICKS
     assert params[topics.STANCE_NODE]["stance.control_dt"] == REALTIME_CONTROL_PERIOD_S
@@ -54,6 +54,11 @@ def test_realtime_defaults_to_its_own_period_and_latency_unless_the_user_sets_th
     assert params[topics.STANCE_NODE]["stance.latency_s"] == 0.0
     assert params[topics.SWING_NODE]["latency_s"] == 0.0
     assert params[topics.STANCE_NODE]["stance.control_dt"] == 0.002  # follows the user's period
+    # A period of the user's: the compensation follows it unless set too.
+    slower = {topics.SIM_BRIDGE_NODE: {"control_period": 0.008}}
+    params = node_parameters("walk", SCENARIO, "realtime", SUMMARY, slower, "trot")
+    assert params[topics.STANCE_NODE]["stance.latency_s"] == 0.008
+    assert params[topics.SWING_NODE]["latency_s"] == 0.008
     stand = node_parameters("stand", SCENARIO, "realtime", SUMMARY, {}, "stand")
     assert "stance.latency_s" not in stand[topics.STANCE_NODE]  # no MPC in that graph
     lockstep = node_parameters("walk", SCENARIO, "lockstep", SUMMARY, {}, "trot")
@@ -63,6 +68,23 @@ def test_realtime_defaults_to_its_own_period_and_latency_unless_the_user_sets_th
     assert "latency_s" not in lockstep[topics.SWING_NODE]
     assert "stance.solve_every_ticks" not in lockstep[topics.STANCE_NODE]
     assert "stance.control_dt" not in lockstep[topics.STANCE_NODE]
+
+
+def test_the_measured_realtime_period_reaches_every_node_that_follows_the_tick():
+    params = node_parameters(
+        "walk", SCENARIO, "realtime", SUMMARY, {}, "trot", realtime_period_s=0.008
+    )
+    assert params[topics.SIM_BRIDGE_NODE]["control_period"] == 0.008
+    assert params[topics.ESTIMATOR_NODE]["control_period"] == 0.008
+    assert params[topics.STANCE_NODE]["stance.control_dt"] == 0.008
+    assert params[topics.STANCE_NODE]["stance.latency_s"] == 0.008
+    assert params[topics.SWING_NODE]["latency_s"] == 0.008
+    user = {topics.SIM_BRIDGE_NODE: {"control_period": 0.006}}  # --params wins
+    params = node_parameters(
+        "walk", SCENARIO, "realtime", SUMMARY, user, "trot", realtime_period_s=0.008
+    )
+    assert params[topics.SIM_BRIDGE_NODE]["control_period"] == 0.006
+    assert params[topics.SWING_NODE]["latency_s"] == 0.006
 
 
 def test_realtime_gives_the_gait_schedule_and_both_mpcs_one_shorter_horizon():

@@ -1,0 +1,99 @@
+"""The realtime control period for this machine: measured, not assumed.
+
+Why. In realtime the walking graph must finish each tick's chain (sim bridge -> swing -> stance
+-> sim bridge) within the tick, on a 2-core machine that also runs the estimator, the gait node
+and the recorder. How long that takes scales with how fast the machine runs Python, and those
+machines differ by more than 2x (so does one VM from hour to hour):
+
+- round 12's machine: the three per-tick cores (``bench_step`` of the estimator, gait planner and
+  swing controller) took 338 µs together (141 + 88 + 109), and 6 ms ticks held with 0.2-0.6 %
+  of the commands late in 5-minute soaks;
+- round 14's machine: 740-875 µs. At 6 ms, 37 % and 78 % of the ticks stepped before their
+  command came in (command latency median 4.3 and 7.1 ms), swing feet 24 mm off their
+  references, and a 0.4 m/s trot with turns fell in one of those two runs; at 8 ms, 1 and 3 of
+  1500 ticks late (median 3.2 ms, p99 5.0 ms) and no fall. At 10 ms only 1 of 1200 was late,
+  but the same trot fell at 1.9 s: a 0.15 s swing gets too few ticks. So there is no longer
+  tick to fall back to than 8 ms; a machine too slow even for that gets it, and its summary
+  counts the late ticks.
+
+A late command is not a small error: the swing and stance nodes compensate exactly one tick of
+latency (``latency_s``), so a command two ticks late acts on a state it was not computed for.
+So ``solo-launch --mode realtime`` times the three cores here for a moment before the run
+(:func:`core_cost_us`, about 0.7 s) and takes the shortest period in :data:`PERIODS_S` that
+gives each ms of the tick at most :data:`CORE_US_PER_TICK_MS` of that cost
+(:func:`period_for`): 338 µs -> 6 ms, 800 µs -> 8 ms. The figure sits between the 6 ms tick of
+round 14's machine (123-146 µs per ms: late) and its 8 ms tick (92-109: on time). A user's
+``--realtime-period`` or ``sim_bridge.control_period`` wins. Lockstep never needs this: the sim
+waits for each command.
+
+Pure Python (the cores' own micro-benchmarks), no rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+PERIODS_S = (0.006, 0.008)  # s, the realtime ticks to choose from, shortest first
+CORE_US_PER_TICK_MS = 110.0  # µs of the cores' per-tick cost one ms of the tick can carry
+CALLS = 150  # timed calls per core: a median steady to ~10 % in about 0.7 s on a slow machine
+
+
+def core_cost_us(calls: int = CALLS) -> float:
+    """Median µs per tick of the estimator, gait planner and swing controller on this machine,
+    summed (each core's ``bench_step`` inputs: trot ticks)."""
+    if isinstance(calls, bool) or not isinstance(calls, int) or calls < 1:
+        raise ValueError(f"calls: must be an integer >= 1, got {calls!r}")
+    from solo_estimator import bench_step as estimator_bench
+    from solo_gait import bench_step as gait_bench
+    from solo_swing import bench_step as swing_bench
+
+    medians = (
+        np.median(estimator_bench.run(calls)),
+        np.median(gait_bench.run(calls)),
+        np.median(swing_bench.time_step(calls)),
+    )
+    return float(sum(medians))
+
+
+def period_for(cost_us: float) -> float:
+    """The shortest period in :data:`PERIODS_S` whose ms each carry at most
+    :data:`CORE_US_PER_TICK_MS` of ``cost_us``; the longest when none does (a machine that slow
+    cannot keep even that, and a longer tick loses the trot)."""
+    if isinstance(cost_us, bool) or not isinstance(cost_us, (int, float)):
+        raise ValueError(f"cost_us: must be a number, got {cost_us!r}")
+    if not math.isfinite(cost_us) or cost_us <= 0.0:
+        raise ValueError(f"cost_us: must be finite and > 0, got {cost_us!r}")
+    for period in PERIODS_S:
+        if cost_us <= CORE_US_PER_TICK_MS * period * 1e3:
+            return period
+    return PERIODS_S[-1]
+
+
+AUTO = "auto"  # --realtime-period's default: measure (core_cost_us, period_for)
+MAX_PERIOD_S = 0.05  # s: a longer tick cannot balance a trot (a swing lasts 0.15 s)
+
+
+def parse_period(text: str) -> float | None:
+    """``--realtime-period`` value: ``auto`` (None), or seconds, a whole number of the sim's
+    physics steps in [2 steps, :data:`MAX_PERIOD_S`]. ``ValueError`` naming the option else."""
+    from solo_sim_bridge.config import BridgeConfig
+
+    value = text.strip().lower()
+    if value == AUTO:
+        return None
+    try:
+        period = float(value)
+    except ValueError:
+        raise ValueError(f"--realtime-period must be seconds or 'auto', got {text!r}") from None
+    physics_dt = BridgeConfig().physics_dt
+    if not 2 * physics_dt - 1e-12 <= period <= MAX_PERIOD_S:
+        raise ValueError(
+            f"--realtime-period must be in [{2 * physics_dt:g}, {MAX_PERIOD_S:g}] s, got {text!r}"
+        )
+    try:
+        BridgeConfig(control_period=period)
+    except ValueError as exc:
+        raise ValueError(f"--realtime-period: {exc}") from None
+    return period
