@@ -8,23 +8,27 @@ machines differ by more than 2x (so does one VM from hour to hour):
 - round 12's machine: the three per-tick cores (``bench_step`` of the estimator, gait planner and
   swing controller) took 338 µs together (141 + 88 + 109), and 6 ms ticks held with 0.2-0.6 %
   of the commands late in 5-minute soaks;
-- round 14's machine: 740-875 µs. At 6 ms, 37 % and 78 % of the ticks stepped before their
-  command came in (command latency median 4.3 and 7.1 ms), swing feet 24 mm off their
-  references, and a 0.4 m/s trot with turns fell in one of those two runs; at 8 ms, 1 and 3 of
-  1500 ticks late (median 3.2 ms, p99 5.0 ms) and no fall. At 10 ms only 1 of 1200 was late,
-  but the same trot fell at 1.9 s: a 0.15 s swing gets too few ticks. So there is no longer
-  tick to fall back to than 8 ms; a machine too slow even for that gets it, and its summary
-  counts the late ticks.
+- round 14's machine, whose speed changed from minute to minute: 407-919 µs. At 6 ms, with
+  407 µs measured before the run, 6 % of the ticks stepped before their command came in and a
+  1.5 m/s run held; with 435 µs, 21 % and a 31 s acceptance scenario fell at 12.8 s; with
+  740-875 µs, 37 % and 78 % (command latency median 4.3 and 7.1 ms) and a 0.4 m/s trot with
+  turns fell in one of those two runs. At 8 ms, with 700-919 µs, at most 10 of 1500 ticks were
+  late (median 2.5-3.4 ms) and nothing fell. At 10 ms only 1 of 1200 was late, but the trot
+  fell at 1.9 s: a 0.15 s swing gets too few ticks. So there is no longer tick to fall back to
+  than 8 ms; a machine too slow even for that gets it, and its summary counts the late ticks.
 
 A late command is not a small error: the swing and stance nodes compensate exactly one tick of
 latency (``latency_s``), so a command two ticks late acts on a state it was not computed for.
 So ``solo-launch --mode realtime`` times the three cores here for a moment before the run
 (:func:`core_cost_us`, about 0.7 s) and takes the shortest period in :data:`PERIODS_S` that
 gives each ms of the tick at most :data:`CORE_US_PER_TICK_MS` of that cost
-(:func:`period_for`): 338 µs -> 6 ms, 800 µs -> 8 ms. The figure sits between the 6 ms tick of
-round 14's machine (123-146 µs per ms: late) and its 8 ms tick (92-109: on time). A user's
-``--realtime-period`` or ``sim_bridge.control_period`` wins. Lockstep never needs this: the sim
-waits for each command.
+(:func:`period_for`): 338 µs -> 6 ms, 400 µs -> 8 ms. The figure sits just above round 12's
+6 ms tick (56 µs per ms: on time) and below round 14's 435 µs at 6 ms (73 µs per ms: a fall);
+8 ms carries far more (115 µs per ms was on time). The measurement is a snapshot of a machine
+whose speed can change within the run, so the threshold leans to the safe side: a machine near
+it gets 8 ms, whose cost is coarser swing tracking (19-24 mm RMS against 11 mm at 6 ms, in
+realtime), not a fall. A user's ``--realtime-period`` or ``sim_bridge.control_period`` wins.
+Lockstep never needs this: the sim waits for each command.
 
 Pure Python (the cores' own micro-benchmarks), no rclpy.
 """
@@ -36,7 +40,7 @@ import math
 import numpy as np
 
 PERIODS_S = (0.006, 0.008)  # s, the realtime ticks to choose from, shortest first
-CORE_US_PER_TICK_MS = 110.0  # µs of the cores' per-tick cost one ms of the tick can carry
+CORE_US_PER_TICK_MS = 63.0  # µs of the cores' per-tick cost one ms of the tick can carry
 CALLS = 150  # timed calls per core: a median steady to ~10 % in about 0.7 s on a slow machine
 
 

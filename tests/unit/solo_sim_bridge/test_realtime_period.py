@@ -25,7 +25,8 @@ from solo_sim_bridge.realtime_period import (
         (338.0, 0.006),  # round 12's machine: 6 ms held
         (CORE_US_PER_TICK_MS * 6.0, 0.006),  # at the edge: still 6 ms
         (CORE_US_PER_TICK_MS * 6.0 + 1.0, 0.008),
-        (740.0, 0.008),  # round 14's machine: late at 6 ms, on time at 8 ms
+        (435.0, 0.008),  # round 14's machine: late at 6 ms, on time at 8 ms
+        (740.0, 0.008),
         (875.0, 0.008),
         (5000.0, 0.008),  # slower still: the longest tick that still trots
     ],
