@@ -392,6 +392,8 @@ class GaitNode(Node):
                 step_period=state.step_period,
                 duty_factor=state.duty_factor,
                 swing_height=config.swing_height,
+                swing_curve=plan.swing_curves,
+                touchdown_velocity=plan.touchdown_velocity,
             )
         )
         self._pub.publish(self._last_output)

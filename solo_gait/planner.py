@@ -38,6 +38,7 @@ DEFAULT_HORIZON_STEPS = 16  # MPC horizon length, steps
 DEFAULT_HORIZON_DT = 0.02  # s, MPC horizon step
 _MIN_SWING = 1e-3  # s, shortest swing handed to SwingTrajectory.start
 _ZERO3 = (0.0, 0.0, 0.0)
+_NO_CURVE = (0.0,) * 5  # a stance leg's swing curve (zero duration: none)
 # Stance width per template, as a factor on the lateral hip offsets (default 1). In a pace the
 # two feet of one side carry the body for half a cycle. With the feet under the hips (0.147 m
 # to the side, base 0.24 m high) holding the roll level against gravity takes a sideways force
@@ -58,7 +59,12 @@ class GaitPlan:
     ``foot_acceleration_ref`` (4, 3) [m/s^2]: world-frame foot references (stance legs: the
     latched stance point, zero velocity/acceleration); ``footholds`` (4, 3) [m] world (see the
     module docstring); ``base_velocity_cmd_world`` (3,) [m/s] the command rotated into the world
-    frame (z = 0); ``yaw_rate_cmd`` [rad/s]; ``status``: the gait state's status.
+    frame (z = 0); ``yaw_rate_cmd`` [rad/s]; ``status``: the gait state's status;
+    ``swing_curves`` (4, 5): per swinging leg the base vertical curve of its swing
+    (``SwingTrajectory.vertical_curve``) with s since lift-off in place of the lift-off time
+    (elapsed, duration, z0, z1, bump), zeros for a stance leg; ``touchdown_velocity`` [m/s] of
+    every swing (``SwingConfig``). With these a consumer can carry a swing foot's reference
+    along its own curve (``solo_msgs_py.extrapolate.plan_at``).
     """
 
     state: GaitState
@@ -70,6 +76,8 @@ class GaitPlan:
     base_velocity_cmd_world: np.ndarray
     yaw_rate_cmd: float
     status: str
+    swing_curves: np.ndarray
+    touchdown_velocity: float
 
 
 class GaitPlanner:
@@ -84,6 +92,7 @@ class GaitPlanner:
         self._scheduler = GaitScheduler(config)
         self._footsteps = FootstepPlanner(footstep_config)
         self._swings = [SwingTrajectory(swing_config) for _ in range(N_LEGS)]
+        self._touchdown_velocity = (swing_config or SwingConfig()).touchdown_velocity
         self._t: float | None = None  # s, sim time of the last step
         self._was_stance: list[bool] | None = None  # per leg, stance at the previous step
         # m, per leg the latched stance (touchdown) position, world frame
@@ -191,6 +200,7 @@ class GaitPlanner:
 
         # Rows of the four legs as float 3-tuples, stacked into (4, 3) arrays at the end.
         pos, vel, acc, footholds = [], [], [], []
+        curves = [_NO_CURVE] * N_LEGS
         for i, (stance, was_stance) in enumerate(zip(in_stance, self._was_stance, strict=True)):
             if stance:
                 if not was_stance:
@@ -212,6 +222,8 @@ class GaitPlanner:
             vel.append(velocity)
             acc.append(acceleration)
             footholds.append(swing._target)
+            start, duration, z0, z1, bump = swing.vertical_curve
+            curves[i] = (t - start, duration, z0, z1, bump)
         self._was_stance = in_stance
         return GaitPlan(
             state=state,
@@ -223,4 +235,6 @@ class GaitPlanner:
             base_velocity_cmd_world=v_cmd,
             yaw_rate_cmd=wz,
             status=state.status,
+            swing_curves=np.array(curves),
+            touchdown_velocity=self._touchdown_velocity,
         )

@@ -36,6 +36,7 @@ After touchdown time the reference holds the target horizontally and continues v
 
 from __future__ import annotations
 
+import functools
 import itertools
 import operator
 from collections.abc import Sequence
@@ -183,6 +184,92 @@ Vec3 = tuple[float, float, float]
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
+class VerticalCurve(NamedTuple):
+    """The base vertical curve ``z_b`` of one swing, as ``start`` built it: lift-off at sim time
+    ``start_time`` [s] from height ``z0`` [m] toward ``z1`` [m] (the target's height then) over
+    ``duration`` [s], with the bump's height ``bump`` [m] (``H`` of the module docstring)."""
+
+    start_time: float
+    duration: float
+    z0: float
+    z1: float
+    bump: float
+
+
+def _base_vertical_axis(z0: float, z1: float, bump: float, v_td: float, duration: float) -> _Axis:
+    """``_axis`` of ``z_b(s)`` (module docstring) for one swing."""
+    base = np.zeros(7)
+    base[0] = z0
+    base += (z1 - z0) * _MIN_JERK + bump * _BUMP + v_td * duration * _TOUCHDOWN_SLOPE
+    return _axis(base.tolist())
+
+
+def _base_vertical_state(
+    axis: _Axis, z1: float, v_td: float, duration: float, tau: float
+) -> tuple[float, float, float]:
+    """z_b, dz_b/dt, d2z_b/dt2 [m, m/s, m/s^2] at ``tau`` s after lift-off; past the curve's end
+    it goes on as ``z1 + v_td (tau - duration)`` (C2 there, since z_b''(1) = 0)."""
+    s = tau / duration
+    if s >= 1.0:
+        return z1 + v_td * (s - 1.0) * duration, v_td, 0.0
+    z, dz, ddz = _eval_axis(axis, s)
+    return z, dz / duration, ddz / duration**2
+
+
+@functools.lru_cache(maxsize=16)
+def _cached_base_vertical_axis(
+    z0: float, z1: float, bump: float, v_td: float, duration: float
+) -> _Axis:
+    """:func:`_base_vertical_axis` for :func:`vertical_state`, which sees the same curve on
+    every tick of a swing."""
+    return _base_vertical_axis(z0, z1, bump, v_td, duration)
+
+
+def vertical_state(
+    curve: VerticalCurve,
+    touchdown_velocity: float,
+    t: float,
+    state: tuple[float, float, float],
+    target_z: float,
+    touchdown_time: float,
+    t_eval: float,
+) -> tuple[float, float, float]:
+    """Height, vertical velocity and acceleration at ``t_eval`` of the vertical swing curve
+    whose reference at ``t`` was ``state`` (z, dz, ddz), re-fitted there, as ``update_target``
+    does, to reach ``target_z`` with ``touchdown_velocity`` and no acceleration at
+    ``touchdown_time`` (all times sim time, s; ``t <= t_eval``, ``t < touchdown_time``).
+
+    ``z_b`` comes from ``curve``; the correction is the quintic from the reference's own offset
+    from ``z_b`` at ``t``. A correction fitted earlier toward the same end values is the same
+    quintic, so between re-targets this is the trajectory itself
+    (:func:`solo_msgs_py.extrapolate.plan_at` carries a plan's swing feet with it)."""
+    axis = _cached_base_vertical_axis(
+        curve.z0, curve.z1, curve.bump, touchdown_velocity, curve.duration
+    )
+    z1, duration = curve.z1, curve.duration
+    zb, dzb, ddzb = _base_vertical_state(
+        axis, z1, touchdown_velocity, duration, t - curve.start_time
+    )
+    zb_end, dzb_end, ddzb_end = _base_vertical_state(
+        axis, z1, touchdown_velocity, duration, touchdown_time - curve.start_time
+    )
+    z, dz, ddz = state
+    correction = _quintic_axis(
+        z - zb,
+        dz - dzb,
+        ddz - ddzb,
+        target_z - zb_end,
+        touchdown_velocity - dzb_end,
+        -ddzb_end,
+        touchdown_time - t,
+    )
+    e, de, dde = _eval_axis(correction, t_eval - t)
+    zb, dzb, ddzb = _base_vertical_state(
+        axis, z1, touchdown_velocity, duration, t_eval - curve.start_time
+    )
+    return zb + e, dzb + de, ddzb + dde
+
+
 class SwingTrajectory:
     """One leg's swing reference; ``start`` at lift-off, ``update_target`` as the foothold moves,
     ``evaluate`` every tick."""
@@ -193,7 +280,9 @@ class SwingTrajectory:
         self._t0 = 0.0
         self._base_duration = 1.0  # s, T of the base vertical curve
         self._base_z = _axis((0.0,) * 7)  # z_b in s and its derivatives
+        self._base_z0 = 0.0  # m, z_b at s = 0 (the lift-off height)
         self._base_z1 = 0.0  # m, z_b at s = 1
+        self._base_bump = 0.0  # m, H of the module docstring
         self._t_end = 1.0  # s, current touchdown time
         self._target = (0.0, 0.0, 0.0)  # m, (x, y, z)
         self._t_xy = 0.0  # s, start of the current horizontal quintic
@@ -211,6 +300,15 @@ class SwingTrajectory:
     def target(self) -> np.ndarray:
         """(3,) current target [m], world frame."""
         return np.array(self._target)
+
+    @property
+    def vertical_curve(self) -> VerticalCurve:
+        """The base vertical curve of the current swing (zeros before ``start``)."""
+        if not self._started:
+            return VerticalCurve(0.0, 0.0, 0.0, 0.0, 0.0)
+        return VerticalCurve(
+            self._t0, self._base_duration, self._base_z0, self._base_z1, self._base_bump
+        )
 
     def start(
         self,
@@ -242,14 +340,13 @@ class SwingTrajectory:
         z0, z1 = float(p0[2]), float(goal[2])
         bump = max(z0, z1) + h - 0.5 * (z0 + z1)
         v_td = self._config.touchdown_velocity
-        base = np.zeros(7)
-        base[0] = z0
-        base += (z1 - z0) * _MIN_JERK + bump * _BUMP + v_td * duration * _TOUCHDOWN_SLOPE
         self._started = True
         self._t0 = t0
         self._base_duration = duration
-        self._base_z = _axis(base.tolist())
+        self._base_z = _base_vertical_axis(z0, z1, bump, v_td, duration)
+        self._base_z0 = z0
         self._base_z1 = z1
+        self._base_bump = bump
         self._t_end = t0 + duration
         x0, y0, _ = p0.tolist()
         gx, gy, gz = np.asarray(goal, dtype=float).tolist()
@@ -350,10 +447,10 @@ class SwingTrajectory:
 
     def _base_vertical(self, t: float) -> tuple[float, float, float]:
         """z_b, dz_b/dt, d2z_b/dt2 [m, m/s, m/s^2] of the base vertical curve at time ``t``."""
-        T = self._base_duration
-        s = (t - self._t0) / T
-        if s >= 1.0:
-            v_td = self._config.touchdown_velocity
-            return self._base_z1 + v_td * (s - 1.0) * T, v_td, 0.0
-        z, dz, ddz = _eval_axis(self._base_z, s)
-        return z, dz / T, ddz / T**2
+        return _base_vertical_state(
+            self._base_z,
+            self._base_z1,
+            self._config.touchdown_velocity,
+            self._base_duration,
+            t - self._t0,
+        )

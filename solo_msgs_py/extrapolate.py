@@ -14,13 +14,16 @@ such an input over the gap ``g`` between its stamp and tick k (one control perio
 - :func:`plan_at`: a swing foot's reference moves along its own trajectory. Horizontally that
   trajectory is the gait node's quintic from the reference's position, velocity and acceleration
   to the foothold at rest at touchdown (:mod:`solo_gait.swing_trajectory`), so it is
-  re-fitted here from the plan's own numbers and evaluated exactly; vertically (a bump, not a
-  quintic) and within ``QUINTIC_MIN_REMAINING_S`` of touchdown it moves to second order
-  (``p + v g + a g^2 / 2``, ``v + a g``). Second order alone was far off where the gap is long
-  and the feet fast: over 12 ms (realtime's 6 ms ticks, the plan one tick old) at 1.5 m/s the
-  swing feet's horizontal velocity references were 0.25 m/s off in the median (0.73 at p95)
-  and their accelerations 42 m/s^2 (135), against 0.012 and 3.7 for the quintic, what is left
-  being the gait node's own re-targeting. A leg whose ``time_to_switch`` falls inside the gap
+  re-fitted here from the plan's own numbers and evaluated exactly. Vertically it is the swing's
+  base curve (a bump, not a quintic) plus a quintic correction; the plan carries each swing's
+  base curve (``swing_curve``, round 14), so that too is re-fitted and evaluated exactly. Within
+  ``QUINTIC_MIN_REMAINING_S`` of touchdown, and vertically for a plan without the curve, the
+  reference moves to second order (``p + v g + a g^2 / 2``, ``v + a g``). Second order alone
+  was far off where the gap is long and the feet fast: over 12 ms (realtime's 6 ms ticks, the
+  plan one tick old) at 1.5 m/s the swing feet's horizontal velocity references were 0.25 m/s
+  off in the median (0.73 at p95) and their accelerations 42 m/s^2 (135), against 0.012 and 3.7
+  for the quintic, what is left being the gait node's own re-targeting; vertically 0.134 m/s
+  in the median. A leg whose ``time_to_switch`` falls inside the gap
   switches (lift-off: the swing starts at the stance point at rest; touchdown: the foot is at its
   foothold), and phase, progress and time to switch move on with the gait's nominal rates. The
   contact schedule's first row ("now") becomes the carried stance flags; the MPC solves with it,
@@ -37,7 +40,7 @@ import dataclasses
 
 import numpy as np
 
-from solo_gait.swing_trajectory import quintic_state
+from solo_gait.swing_trajectory import VerticalCurve, quintic_state, vertical_state
 from solo_msgs_py.convert import JointArrays, OdometryArrays
 from solo_msgs_py.gait_plan import GaitPlanData
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
@@ -139,12 +142,26 @@ def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
         ]
         if refit:
             acceleration = acceleration.copy()
+        curves = plan.swing_curve
         for leg, tts in refit:
             p, v, a, goal = position[leg], velocity[leg], acceleration[leg], plan.foothold[leg]
             for axis in (0, 1):
                 new_position[leg, axis], new_velocity[leg, axis], a[axis] = quintic_state(
                     float(p[axis]), float(v[axis]), float(a[axis]), float(goal[axis]), tts, gap
                 )
+            if curves is None or curves[leg, 1] <= 0.0:  # a plan without the vertical curve
+                continue
+            elapsed, duration, z0, z1, bump = curves[leg].tolist()
+            # Times from the plan's stamp: lift-off was ``elapsed`` ago, touchdown is in tts.
+            new_position[leg, 2], new_velocity[leg, 2], a[2] = vertical_state(
+                VerticalCurve(-elapsed, duration, z0, z1, bump),
+                plan.touchdown_velocity,
+                0.0,
+                (float(p[2]), float(v[2]), float(a[2])),
+                float(goal[2]),
+                tts,
+                gap,
+            )
         position, velocity = new_position, new_velocity
     if any(rests):
         still = np.array(rests)

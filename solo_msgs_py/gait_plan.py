@@ -31,6 +31,13 @@ _PER_LEG_VECTORS = ("foot_position_ref", "foot_velocity_ref", "foot_acceleration
 _SCALARS = ("horizon_dt", "body_height", "step_period", "duty_factor", "swing_height")
 _COMMAND = ("cmd/vx", "cmd/vy", "cmd/wz")
 _XYZ = ("x", "y", "z")
+# The base vertical curve of each leg's swing (solo_gait.swing_trajectory.VerticalCurve, with the
+# time since lift-off at the plan's stamp instead of the lift-off time), after the schedule:
+# plans recorded before round 14 end with the schedule and still decode (without the curve).
+_SWING_CURVE = ("elapsed", "duration", "z0", "z1", "bump")
+SWING_CURVE_LABELS: tuple[str, ...] = tuple(
+    f"{leg}/swing_curve/{c}" for leg in LEGS for c in _SWING_CURVE
+) + ("touchdown_velocity",)
 
 
 def gait_plan_labels(horizon_steps: int) -> list[str]:
@@ -40,7 +47,7 @@ def gait_plan_labels(horizon_steps: int) -> list[str]:
         labels += [f"{leg}/{s}" for s in _PER_LEG_SCALARS]
         labels += [f"{leg}/{v}/{a}" for v in _PER_LEG_VECTORS for a in _XYZ]
     labels += [f"schedule/k{k:02d}/{leg}" for k in range(horizon_steps) for leg in LEGS]
-    return labels
+    return labels + list(SWING_CURVE_LABELS)
 
 
 @dataclass(frozen=True)
@@ -53,7 +60,12 @@ class GaitPlanData:
     - ``foot_position_ref``/``foot_velocity_ref``/``foot_acceleration_ref``: (4, 3) world frame,
       m, m/s, m/s² (stance legs: their stance point and zeros); ``foothold``: (4, 3) world, m;
     - ``command``: (3,) vx, vy [m/s] in the heading frame, wz [rad/s];
-    - ``body_height`` [m], ``step_period`` [s], ``duty_factor`` [-], ``swing_height`` [m].
+    - ``body_height`` [m], ``step_period`` [s], ``duty_factor`` [-], ``swing_height`` [m];
+    - ``swing_curve``: (4, 5) per leg the base vertical curve of its swing: s since lift-off at
+      ``stamp_ns``, duration [s], lift-off height z0, target height z1 and bump [m]
+      (:class:`solo_gait.swing_trajectory.VerticalCurve`); a zero duration (stance legs, and
+      plans recorded without it, decoded as None) means none; ``touchdown_velocity`` [m/s] of
+      the swing curves.
     """
 
     stamp_ns: int
@@ -73,6 +85,8 @@ class GaitPlanData:
     step_period: float
     duty_factor: float
     swing_height: float
+    swing_curve: np.ndarray | None = None
+    touchdown_velocity: float = 0.0
 
     @property
     def horizon_steps(self) -> int:
@@ -112,13 +126,26 @@ def _gait_plan_vector(plan: GaitPlanData) -> tuple[int, tuple[str, ...], np.ndar
     legs = np.concatenate(
         [scalars_by_leg] + [per_leg_vectors[v] for v in _PER_LEG_VECTORS], axis=1
     )  # (4, 17)
-    values = np.concatenate((scalars, command, legs.ravel(), schedule.ravel()))  # float64
+    if plan.swing_curve is None:
+        curve = np.zeros((N_LEGS, len(_SWING_CURVE)))
+    else:
+        curve = as_array(plan.swing_curve, (N_LEGS, len(_SWING_CURVE)), "swing_curve")
+    touchdown_velocity = as_scalar(plan.touchdown_velocity, "touchdown_velocity")
+    values = np.concatenate(
+        (scalars, command, legs.ravel(), schedule.ravel(), curve.ravel(), [touchdown_velocity])
+    )  # float64
     return plan.stamp_ns, _labels_tuple(schedule.shape[0]), values
 
 
 @functools.cache
 def _labels_tuple(horizon_steps: int) -> tuple[str, ...]:
     return tuple(gait_plan_labels(horizon_steps))
+
+
+@functools.cache
+def _labels_without_curve(horizon_steps: int) -> tuple[str, ...]:
+    """The labels of a plan recorded before the swing curve was added."""
+    return _labels_tuple(horizon_steps)[: -len(SWING_CURVE_LABELS)]
 
 
 _N_HEAD = len(_SCALARS) + len(_COMMAND)
@@ -131,14 +158,23 @@ def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
     Labels in the order :func:`gait_plan_labels` writes them take a fast path (one slice per
     field); any other order is reordered by name first.
     """
-    n_schedule = len(msg.name) - _N_HEAD - N_LEGS * _N_PER_LEG
+    names = msg.name
+    n_curve = len(SWING_CURVE_LABELS)
+    last = SWING_CURVE_LABELS[-1]
+    with_curve = bool(names) and (names[-1] == last or last in names)
+    n_schedule = len(names) - _N_HEAD - N_LEGS * _N_PER_LEG - (n_curve if with_curve else 0)
     if n_schedule < N_LEGS or n_schedule % N_LEGS:
         raise ValueError(
             f"gait/plan.name: {n_schedule} schedule labels, not a multiple of 4 (and > 0)"
         )
     horizon = n_schedule // N_LEGS
-    labels = _labels_tuple(horizon)
+    labels = _labels_tuple(horizon) if with_curve else _labels_without_curve(horizon)
     stamp_ns, values = labelled_vector_from_msg(msg, labels, "gait/plan")
+    swing_curve, touchdown_velocity = None, 0.0
+    if with_curve:
+        swing_curve = values[-n_curve:-1].reshape(N_LEGS, len(_SWING_CURVE))
+        touchdown_velocity = float(values[-1])
+        values = values[:-n_curve]
     head = values[:_N_HEAD]
     legs = values[_N_HEAD : _N_HEAD + N_LEGS * _N_PER_LEG].reshape(N_LEGS, _N_PER_LEG)
     n_scalars = len(_PER_LEG_SCALARS)
@@ -162,6 +198,8 @@ def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
         step_period=float(head[2]),
         duty_factor=float(head[3]),
         swing_height=float(head[4]),
+        swing_curve=swing_curve,
+        touchdown_velocity=touchdown_velocity,
     )
 
 

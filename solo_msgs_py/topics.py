@@ -25,7 +25,8 @@ were computed from):
 ``gait/plan`` (sensor_msgs/JointState used as a *labelled vector*)
     The gait scheduler's output for one control tick: per-leg phase, stance flag, progress,
     time to the next switch, the contact schedule over the MPC horizon, swing-foot references
-    (position/velocity/acceleration, world frame) and footholds, and the base velocity command.
+    (position/velocity/acceleration, world frame) and footholds, the base velocity command, and
+    each swing's base vertical curve (so a consumer can carry the references along the curve).
     ``name`` holds one label per value and ``position`` the values, so a bag is self-describing;
     :mod:`solo_msgs_py.gait_plan` is the codec.
 ``swing/torques`` (sensor_msgs/JointState)

@@ -328,6 +328,13 @@ class SimBridgeNode(Node):
             return
         if stamp < self.stamp_ns:
             self.stats["commands_stale"] += 1
+            # A command for a tick already stepped on, after a missed tick: the controllers are
+            # back but slower than the degraded pace (one control period of wall time per tick).
+            # Wait for them again, or a controller restarted on a slow machine never catches
+            # up: seen, the sim stepped on every 2 ms for the rest of the run while the
+            # restarted controllers answered 4 ms late, and the robot sat in the watchdog's
+            # damping to the end.
+            self._missed_tick = False
             return
         if stamp > self.stamp_ns:
             self._reject(f"stamp {stamp} ns is ahead of the awaited tick {self.stamp_ns} ns")

@@ -38,6 +38,8 @@ def _data(plan, stamp_ns: int, duty_factor: float) -> GaitPlanData:
         step_period=state.step_period,
         duty_factor=duty_factor,
         swing_height=0.06,
+        swing_curve=plan.swing_curves,
+        touchdown_velocity=plan.touchdown_velocity,
     )
 
 

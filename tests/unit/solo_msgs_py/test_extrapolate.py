@@ -112,8 +112,10 @@ def test_the_joints_move_with_their_velocities() -> None:
     assert joints_at(joints, joints.stamp_ns - DT_NS) is joints
 
 
-def _swing_plan(plan, leg: int, reference, target, time_to_switch: float):
-    """``plan`` with leg ``leg`` swinging at ``reference`` toward ``target``."""
+def _swing_plan(plan, leg: int, swing, t: float, with_curve: bool = True):
+    """``plan`` with leg ``leg`` swinging along ``swing`` (a ``SwingTrajectory``) at time ``t``
+    (lift-off at 0), its base vertical curve in the plan unless ``with_curve`` is False."""
+    reference = swing.evaluate(t)
     arrays = {
         name: np.array(getattr(plan, name), dtype=float)
         for name in ("foot_position_ref", "foot_velocity_ref", "foot_acceleration_ref", "foothold")
@@ -121,43 +123,70 @@ def _swing_plan(plan, leg: int, reference, target, time_to_switch: float):
     arrays["foot_position_ref"][leg] = reference.position
     arrays["foot_velocity_ref"][leg] = reference.velocity
     arrays["foot_acceleration_ref"][leg] = reference.acceleration
-    arrays["foothold"][leg] = target
+    arrays["foothold"][leg] = swing.target
     in_stance = np.array(plan.in_stance, dtype=bool)
     in_stance[leg] = False
     switch = np.array(plan.time_to_switch, dtype=float)
-    switch[leg] = time_to_switch
-    return dataclasses.replace(plan, in_stance=in_stance, time_to_switch=switch, **arrays)
+    switch[leg] = swing.touchdown_time - t
+    curve = np.array(plan.swing_curve, dtype=float)
+    start, duration, z0, z1, bump = swing.vertical_curve
+    curve[leg] = (t - start, duration, z0, z1, bump)
+    return dataclasses.replace(
+        plan,
+        in_stance=in_stance,
+        time_to_switch=switch,
+        swing_curve=curve if with_curve else None,
+        **arrays,
+    )
 
 
-def test_a_swing_foot_moves_along_the_gait_nodes_own_quintic_horizontally(trot) -> None:
-    """Over a long gap (12 ms, realtime's) a fast swing foot's horizontal reference is the
-    gait's own trajectory evaluated there, where second order is far off."""
+def test_a_swing_foot_moves_along_the_gait_nodes_own_curve(trot) -> None:
+    """Over a long gap (12 ms, realtime's) a fast swing foot's reference is the gait's own
+    trajectory evaluated there, in all three axes, where second order is far off."""
     from solo_gait.swing_trajectory import SwingTrajectory
 
     swing = SwingTrajectory()
-    target = np.array([0.45, 0.1, 0.02])  # a 1.5 m/s stride
+    target = np.array([0.45, 0.1, 0.035])  # a 1.5 m/s stride onto a 1.5 cm step
     swing.start(np.array([0.0, 0.1, 0.02]), 0.0, 0.15, target)
     plan = trot[300]
-    for t in (0.02, 0.05, 0.08, 0.12):
-        gap = 0.012
-        carried = plan_at(
-            _swing_plan(plan, 1, swing.evaluate(t), target, 0.15 - t),
-            plan.stamp_ns + int(round(gap * 1e9)),
-        )
+    gap = 0.012
+    for t in (0.0, 0.02, 0.05, 0.08, 0.12):
+        carried = plan_at(_swing_plan(plan, 1, swing, t), plan.stamp_ns + int(round(gap * 1e9)))
         truth = swing.evaluate(t + gap)
-        np.testing.assert_allclose(carried.foot_position_ref[1, :2], truth.position[:2], atol=1e-9)
-        np.testing.assert_allclose(carried.foot_velocity_ref[1, :2], truth.velocity[:2], atol=1e-8)
-        np.testing.assert_allclose(
-            carried.foot_acceleration_ref[1, :2], truth.acceleration[:2], atol=1e-6
-        )
+        np.testing.assert_allclose(carried.foot_position_ref[1], truth.position, atol=1e-9)
+        np.testing.assert_allclose(carried.foot_velocity_ref[1], truth.velocity, atol=1e-8)
+        np.testing.assert_allclose(carried.foot_acceleration_ref[1], truth.acceleration, atol=1e-6)
         # what second order would have given: centimetres per second off at mid-swing
         now = swing.evaluate(t)
-        second_order = now.velocity[:2] + now.acceleration[:2] * gap
+        second_order = now.velocity + now.acceleration * gap
         if 0.04 < t < 0.11:
-            assert np.linalg.norm(second_order - truth.velocity[:2]) > 0.1
+            assert np.linalg.norm(second_order[:2] - truth.velocity[:2]) > 0.1
+            assert abs(second_order[2] - truth.velocity[2]) > 0.01
 
 
-def test_near_touchdown_and_vertically_a_swing_foot_moves_to_second_order(trot) -> None:
+def test_the_vertical_carry_follows_a_re_targeted_swing_too(trot) -> None:
+    """After the gait node re-targets a swing (new foothold, new touchdown time), the vertical
+    curve is the base curve plus a correction fitted then: carried exactly as well."""
+    from solo_gait.swing_trajectory import SwingTrajectory
+
+    swing = SwingTrajectory()
+    swing.start(np.array([0.0, 0.1, 0.02]), 0.0, 0.15, np.array([0.3, 0.1, 0.02]))
+    swing.evaluate(0.04)
+    assert swing.update_target(np.array([0.33, 0.12, 0.05]), 0.04, 0.16)
+    plan = trot[300]
+    gap = 0.016  # 8 ms realtime ticks, the plan one tick old
+    # the last ends past the base curve's own end (0.15 s), before the new touchdown (0.16 s)
+    for t in (0.05, 0.09, 0.13, 0.14):
+        carried = plan_at(_swing_plan(plan, 3, swing, t), plan.stamp_ns + int(round(gap * 1e9)))
+        truth = swing.evaluate(t + gap)
+        np.testing.assert_allclose(carried.foot_position_ref[3], truth.position, atol=1e-9)
+        np.testing.assert_allclose(carried.foot_velocity_ref[3], truth.velocity, atol=1e-8)
+        np.testing.assert_allclose(carried.foot_acceleration_ref[3], truth.acceleration, atol=1e-6)
+
+
+def test_near_touchdown_and_vertically_without_the_curve_a_foot_moves_to_second_order(
+    trot,
+) -> None:
     from solo_gait.swing_trajectory import SwingTrajectory
 
     swing = SwingTrajectory()
@@ -165,12 +194,13 @@ def test_near_touchdown_and_vertically_a_swing_foot_moves_to_second_order(trot) 
     swing.start(np.array([0.0, 0.1, 0.02]), 0.0, 0.15, target)
     plan = trot[300]
     gap = 0.004
-    for t, remaining in ((0.06, 0.09), (0.145, 0.005)):  # mid-swing, 5 ms before touchdown
+    # mid-swing in a plan without the curve (recorded before round 14), and 5 ms before
+    # touchdown (the gait node's target lock) in one with it
+    for t, with_curve, axes in ((0.06, False, [2]), (0.145, True, [0, 1, 2])):
         now = swing.evaluate(t)
         carried = plan_at(
-            _swing_plan(plan, 2, now, target, remaining), plan.stamp_ns + int(round(gap * 1e9))
+            _swing_plan(plan, 2, swing, t, with_curve), plan.stamp_ns + int(round(gap * 1e9))
         )
-        axes = [2] if remaining >= 0.01 else [0, 1, 2]
         expected = now.position + now.velocity * gap + 0.5 * now.acceleration * gap**2
         np.testing.assert_allclose(carried.foot_position_ref[2, axes], expected[axes], atol=1e-12)
         np.testing.assert_allclose(

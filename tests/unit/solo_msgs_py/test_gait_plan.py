@@ -47,6 +47,8 @@ def _plan(horizon: int = 8, seed: int = 0) -> GaitPlanData:
         step_period=0.3,
         duty_factor=0.5,
         swing_height=0.06,
+        swing_curve=rng.uniform(0, 0.3, (4, 5)),
+        touchdown_velocity=-0.05,
     )
 
 
@@ -56,6 +58,8 @@ def _assert_plans_equal(a: GaitPlanData, b: GaitPlanData) -> None:
         if isinstance(va, np.ndarray):
             np.testing.assert_array_equal(va, vb, err_msg=f.name)
             assert np.asarray(va).dtype.kind == np.asarray(vb).dtype.kind, f.name
+        elif isinstance(vb, np.ndarray):
+            raise AssertionError(f"{f.name}: {va!r}, expected an array")
         else:
             assert va == vb, f.name
 
@@ -121,12 +125,32 @@ def test_gait_plan_from_msg_reorders_by_label() -> None:
         ("contact_schedule", np.ones(4, dtype=bool)),
         ("contact_schedule", np.ones((0, 4), dtype=bool)),
         ("in_stance", np.ones(3, dtype=bool)),
+        ("swing_curve", np.zeros((4, 4))),
+        ("swing_curve", np.full((4, 5), np.nan)),
+        ("touchdown_velocity", np.nan),
     ],
 )
 def test_gait_plan_to_msg_rejects_bad_field(field: str, value: np.ndarray) -> None:
     plan = dataclasses.replace(_plan(), **{field: value})
     with pytest.raises(ValueError, match=f"^{field}"):
         gait_plan_to_msg(plan)
+
+
+def test_a_plan_without_swing_curves_sends_none_and_an_old_recording_decodes_without():
+    plan = dataclasses.replace(_plan(), swing_curve=None)
+    msg = gait_plan_to_msg(plan)
+    decoded = gait_plan_from_msg(msg)
+    np.testing.assert_array_equal(decoded.swing_curve, np.zeros((4, 5)))  # zero duration: none
+    # A plan as recorded before round 14: no curve labels after the schedule.
+    old = gait_plan_to_msg(plan)
+    keep = [
+        i for i, n in enumerate(msg.name) if "swing_curve" not in n and n != "touchdown_velocity"
+    ]
+    old.name = [msg.name[i] for i in keep]
+    old.position = [msg.position[i] for i in keep]
+    decoded = gait_plan_from_msg(old)
+    assert decoded.swing_curve is None and decoded.touchdown_velocity == 0.0
+    _assert_plans_equal(dataclasses.replace(decoded, touchdown_velocity=-0.05), plan)
 
 
 def test_gait_plan_from_msg_rejects_malformed() -> None:
@@ -138,8 +162,9 @@ def test_gait_plan_from_msg_rejects_malformed() -> None:
     with pytest.raises(ValueError, match=r"gait/plan\.name: 0 schedule labels"):
         gait_plan_from_msg(bad)
     bad = gait_plan_to_msg(_plan())
-    bad.name = list(msg.name)[:-1]
-    bad.position = list(msg.position)[:-1]
+    first_row = msg.name.index("schedule/k00/FL")
+    bad.name = [n for i, n in enumerate(msg.name) if i != first_row]
+    bad.position = [v for i, v in enumerate(msg.position) if i != first_row]
     with pytest.raises(ValueError, match=r"gait/plan\.name: .* not a multiple of 4"):
         gait_plan_from_msg(bad)
     bad = gait_plan_to_msg(_plan())
