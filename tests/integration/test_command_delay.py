@@ -134,3 +134,31 @@ def test_a_realtime_bridge_catches_up_at_most_50_ms(ros_context, behind_ticks, s
         assert bridge.realtime_stats.skipped_ticks == skipped
     finally:
         bridge.destroy_node()
+
+
+def test_a_late_answer_after_a_missed_tick_brings_back_the_lockstep_wait(ros_context):
+    """After a missed tick the bridge paces at one control period per tick; a command for a
+    tick already stepped on (a restarted controller, slower than that pace) ends it, so the
+    next tick waits for its command again instead of stepping on every 2 ms to the end."""
+    from solo_msgs_py import convert
+
+    bridge = SimBridgeNode(context=ros_context)
+    try:
+        steps = []
+        bridge._step_and_publish = lambda: steps.append(bridge.tick)
+        bridge._send_gait_changes = lambda: None
+        bridge.phase, bridge.tick = "running", 10
+        bridge._missed_tick = True
+        bridge._awaiting_since = time.monotonic() - 0.005  # 5 ms: past the degraded pace
+        bridge._supervise()
+        assert steps == [10]  # degraded: stepped on after one control period
+        bridge._missed_tick = True
+        stale = bridge.stats["commands_stale"]
+        bridge._on_command(convert.joint_command_to_cdr(7 * PERIOD_NS, np.zeros(12)))
+        assert bridge.stats["commands_stale"] == stale + 1
+        assert not bridge._missed_tick
+        bridge._awaiting_since = time.monotonic() - 0.005
+        bridge._supervise()
+        assert steps == [10]  # waits again, up to lockstep_timeout
+    finally:
+        bridge.destroy_node()
