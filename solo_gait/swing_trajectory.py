@@ -196,8 +196,11 @@ class VerticalCurve(NamedTuple):
     bump: float
 
 
+@functools.lru_cache(maxsize=16)
 def _base_vertical_axis(z0: float, z1: float, bump: float, v_td: float, duration: float) -> _Axis:
-    """``_axis`` of ``z_b(s)`` (module docstring) for one swing."""
+    """``_axis`` of ``z_b(s)`` (module docstring) for one swing. Cached: :func:`vertical_state`
+    sees the same curve on every tick of a swing (an ``_axis`` is immutable, so sharing is
+    safe)."""
     base = np.zeros(7)
     base[0] = z0
     base += (z1 - z0) * _MIN_JERK + bump * _BUMP + v_td * duration * _TOUCHDOWN_SLOPE
@@ -214,15 +217,6 @@ def _base_vertical_state(
         return z1 + v_td * (s - 1.0) * duration, v_td, 0.0
     z, dz, ddz = _eval_axis(axis, s)
     return z, dz / duration, ddz / duration**2
-
-
-@functools.lru_cache(maxsize=16)
-def _cached_base_vertical_axis(
-    z0: float, z1: float, bump: float, v_td: float, duration: float
-) -> _Axis:
-    """:func:`_base_vertical_axis` for :func:`vertical_state`, which sees the same curve on
-    every tick of a swing."""
-    return _base_vertical_axis(z0, z1, bump, v_td, duration)
 
 
 def vertical_state(
@@ -243,9 +237,7 @@ def vertical_state(
     from ``z_b`` at ``t``. A correction fitted earlier toward the same end values is the same
     quintic, so between re-targets this is the trajectory itself
     (:func:`solo_msgs_py.extrapolate.plan_at` carries a plan's swing feet with it)."""
-    axis = _cached_base_vertical_axis(
-        curve.z0, curve.z1, curve.bump, touchdown_velocity, curve.duration
-    )
+    axis = _base_vertical_axis(curve.z0, curve.z1, curve.bump, touchdown_velocity, curve.duration)
     z1, duration = curve.z1, curve.duration
     zb, dzb, ddzb = _base_vertical_state(
         axis, z1, touchdown_velocity, duration, t - curve.start_time
