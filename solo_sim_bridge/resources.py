@@ -20,12 +20,18 @@ SAMPLE_PERIOD_S = 1.0  # s wall between samples
 
 
 def rss_bytes(pid: int) -> int | None:
-    """Resident set size of ``pid`` in bytes, or None when the process is gone."""
+    """Resident set size of ``pid`` in bytes, or None when the process is gone.
+
+    A process that has exited but is not reaped yet (a zombie, as a child is for a moment while
+    the launcher stops it) still has its ``/proc`` entry, with 0 resident pages: that counts as
+    gone too, or a run's summary ends with that process at 0 MB (seen once in a realtime
+    run's test on a slow machine)."""
     try:
         with open(f"/proc/{pid}/statm") as f:
-            return int(f.read().split()[1]) * PAGE_BYTES
+            pages = int(f.read().split()[1])
     except (OSError, IndexError, ValueError):
         return None
+    return pages * PAGE_BYTES if pages > 0 else None
 
 
 @dataclass

@@ -12,6 +12,23 @@ def test_rss_of_this_process_and_of_a_missing_one():
     assert rss_bytes(2**22 + 12345) is None  # beyond pid_max: never a live process
 
 
+def test_an_exited_process_not_yet_reaped_counts_as_gone():
+    import subprocess
+    import time
+
+    child = subprocess.Popen(["true"])
+    try:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:  # until it has exited (a zombie: not waited for)
+            with open(f"/proc/{child.pid}/stat") as f:
+                if f.read().rsplit(")", 1)[1].split()[0] == "Z":
+                    break
+            time.sleep(0.01)
+        assert rss_bytes(child.pid) is None
+    finally:
+        child.wait()
+
+
 def test_growth_is_measured_from_the_settled_sample():
     monitor = ResourceMonitor(settle_s=30.0)
     for t, rss in [(0.0, 100e6), (10.0, 150e6), (30.0, 200e6), (60.0, 210e6)]:
