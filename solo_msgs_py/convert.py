@@ -8,8 +8,10 @@ Time is carried as integer nanoseconds of sim time (``stamp_ns``) so that stamps
 from __future__ import annotations
 
 import array
+import dataclasses
+import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -31,6 +33,9 @@ _REAL_KINDS = "biuf"  # numpy dtype kinds of real numbers: bool, int, unsigned i
 _FLOAT64 = np.dtype(np.float64)  # native byte order: a big-endian '>f8' does not compare equal
 _SUM_CHECK_MAX = 64  # values: up to this many, a Python sum checks finiteness fastest
 _PREVIEW_CHARS = 80  # characters of an offending value quoted in an error message
+# Payloads remembered per shared decoder (see decoded_once): a tick brings one message per
+# topic, so a few cover the nodes of a process reading the same tick in any order.
+DECODE_CACHE_SIZE = 4
 
 
 def _preview(value: object) -> str:
@@ -244,6 +249,52 @@ def _in_order(arr: np.ndarray, order: np.ndarray | None) -> np.ndarray:
     """``arr`` reindexed by ``order`` (from :func:`_reorder`), always as a new array: ``arr`` may
     be a view of a message's buffer, and the caller owns the result."""
     return arr.copy() if order is None else arr[order]
+
+
+# --------------------------------------------------------------------------- shared decoding
+def _read_only(value: object) -> None:
+    """Make every numpy array in ``value`` (an array, or a tuple or dataclass holding them,
+    nested) read-only."""
+    if isinstance(value, np.ndarray):
+        value.flags.writeable = False
+    elif isinstance(value, tuple):
+        for item in value:
+            _read_only(item)
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for field in dataclasses.fields(value):
+            _read_only(getattr(value, field.name))
+
+
+def decoded_once(decode: Callable[[bytes], object]) -> Callable[[bytes], object]:
+    """``decode`` shared by the nodes of one process: a payload seen before returns the result
+    decoded then.
+
+    With the controllers in one process (``--single-process``, and ``--layout controllers``,
+    realtime's default) each node still receives its own copy of each message over DDS, but
+    the copies are the same bytes: ``joint_states`` reaches four controllers, the estimate and
+    the plan three, and each used to parse and check them again (5 % of a single-process
+    tick). The result is shared, so its arrays are made read-only: a node that wrote into
+    one would change another's input, and now raises instead. A payload that fails to decode
+    is not remembered, so each node logs its own rejection. Only ``bytes`` (what a raw
+    subscription delivers) are looked up; another buffer type, mutable or not hashable, is
+    decoded each time.
+    """
+
+    @functools.lru_cache(maxsize=DECODE_CACHE_SIZE)
+    def remembered(data: bytes) -> object:
+        result = decode(data)
+        _read_only(result)
+        return result
+
+    @functools.wraps(decode)
+    def shared(data: bytes) -> object:
+        if type(data) is bytes:
+            return remembered(data)
+        return decode(data)
+
+    shared.cache_clear = remembered.cache_clear  # type: ignore[attr-defined]
+    shared.cache_info = remembered.cache_info  # type: ignore[attr-defined]
+    return shared
 
 
 # --------------------------------------------------------------------------- joint states
@@ -580,6 +631,7 @@ def odometry_from_msg(msg: Odometry) -> OdometryArrays:
     )
 
 
+@decoded_once
 def odometry_from_cdr(data: bytes) -> OdometryArrays:
     """:func:`odometry_from_msg` of a serialized ``Odometry`` (a raw subscription's bytes)."""
     if not cdr.is_little_endian_cdr(data):
@@ -735,6 +787,7 @@ def joint_state_fields(data: bytes) -> cdr.JointStateFields | JointState:
     return _deserialize(data, JointState)
 
 
+@decoded_once
 def joint_state_from_cdr(data: bytes) -> JointArrays:
     return joint_state_from_msg(joint_state_fields(data))
 

@@ -18,6 +18,7 @@ from solo_msgs_py.convert import (
     as_flags,
     as_scalar,
     as_vector,
+    decoded_once,
     joint_state_fields,
     labelled_vector_from_msg,
     labelled_vector_to_cdr,
@@ -203,6 +204,7 @@ def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
     )
 
 
+@decoded_once
 def gait_plan_from_cdr(data: bytes) -> GaitPlanData:
     """:func:`gait_plan_from_msg` of a serialized plan (a raw subscription's bytes)."""
     return gait_plan_from_msg(joint_state_fields(data))

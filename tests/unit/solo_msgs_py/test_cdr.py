@@ -95,12 +95,13 @@ def test_every_truncation_is_a_value_error(decode):
 
 def test_joint_state_converter_matches_the_typed_one():
     msg = joint_states_msg()
-    ours = convert.joint_state_from_cdr(serialize_message(msg))
+    ours = convert.joint_state_from_cdr.__wrapped__(serialize_message(msg))  # not shared
     theirs = convert.joint_state_from_msg(msg)
     assert ours.stamp_ns == theirs.stamp_ns
     for a, b in zip(ours[1:], theirs[1:], strict=True):
         np.testing.assert_array_equal(a, b)
         assert a.flags.writeable  # the caller owns the arrays, as with a deserialized message
+    # The shared decoder's result is the same, read-only (test_decoded_once.py).
 
 
 @pytest.mark.parametrize(
