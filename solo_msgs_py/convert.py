@@ -8,7 +8,6 @@ Time is carried as integer nanoseconds of sim time (``stamp_ns``) so that stamps
 from __future__ import annotations
 
 import array
-import dataclasses
 import functools
 import math
 from collections.abc import Callable, Sequence
@@ -252,17 +251,12 @@ def _in_order(arr: np.ndarray, order: np.ndarray | None) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- shared decoding
-def _read_only(value: object) -> None:
-    """Make every numpy array in ``value`` (an array, or a tuple or dataclass holding them,
-    nested) read-only."""
-    if isinstance(value, np.ndarray):
-        value.flags.writeable = False
-    elif isinstance(value, tuple):
-        for item in value:
-            _read_only(item)
-    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
-        for field in dataclasses.fields(value):
-            _read_only(getattr(value, field.name))
+def read_only(value: object) -> None:
+    """Make the numpy arrays of a decoded result (a tuple such as :class:`JointArrays`, or a
+    dataclass such as ``GaitPlanData``; their fields, one level deep) read-only."""
+    for item in value if isinstance(value, tuple) else vars(value).values():
+        if isinstance(item, np.ndarray):
+            item.flags.writeable = False
 
 
 def decoded_once(decode: Callable[[bytes], object]) -> Callable[[bytes], object]:
@@ -283,7 +277,7 @@ def decoded_once(decode: Callable[[bytes], object]) -> Callable[[bytes], object]
     @functools.lru_cache(maxsize=DECODE_CACHE_SIZE)
     def remembered(data: bytes) -> object:
         result = decode(data)
-        _read_only(result)
+        read_only(result)
         return result
 
     @functools.wraps(decode)

@@ -37,11 +37,14 @@ Pure numpy, no rclpy.
 from __future__ import annotations
 
 import dataclasses
+import functools
+from collections.abc import Callable
+from typing import TypeVar
 
 import numpy as np
 
 from solo_gait.swing_trajectory import VerticalCurve, quintic_state, vertical_state
-from solo_msgs_py.convert import JointArrays, OdometryArrays
+from solo_msgs_py.convert import JointArrays, OdometryArrays, read_only
 from solo_msgs_py.gait_plan import GaitPlanData
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 
@@ -57,6 +60,50 @@ SWITCH_TOLERANCE_S = 1e-6
 QUINTIC_MIN_REMAINING_S = 0.01
 
 
+# Carries remembered per function (see _carried_once): the nodes of a process ask for one or
+# two per tick (the swing node's latency compensation adds one ahead).
+CARRY_MEMORY = 4
+_Input = TypeVar("_Input", OdometryArrays, GaitPlanData)
+
+
+def _carried_once(
+    carry: Callable[[_Input, int], _Input],
+) -> Callable[[_Input, int], _Input]:
+    """``carry`` shared by the nodes of one process, for a shared input.
+
+    A decoded estimate or plan is one read-only object for every node of the process that
+    received it (:func:`solo_msgs_py.convert.decoded_once`), and the swing and stance nodes
+    carry it to the same tick. The first call carries it; a later one for the same object and
+    stamp returns that result, read-only as well. An input whose arrays can still be written
+    (a caller's own) is carried each time: it could change after the first carry.
+    """
+    memory: list[tuple[object, int, object]] = []  # (input, stamp_ns, result), newest first
+
+    @functools.wraps(carry)
+    def shared(value: _Input, stamp_ns: int) -> _Input:
+        if _writable(value):
+            return carry(value, stamp_ns)
+        for known, stamp, result in memory:
+            if known is value and stamp == stamp_ns:
+                return result
+        result = carry(value, stamp_ns)
+        if result is not value:
+            read_only(result)
+        memory.insert(0, (value, stamp_ns, result))
+        del memory[CARRY_MEMORY:]
+        return result
+
+    shared.memory = memory  # type: ignore[attr-defined]
+    return shared
+
+
+def _writable(value: OdometryArrays | GaitPlanData) -> bool:
+    """Whether any array of ``value`` can be written."""
+    items = value if isinstance(value, tuple) else vars(value).values()
+    return any(isinstance(a, np.ndarray) and a.flags.writeable for a in items)
+
+
+@_carried_once
 def estimate_at(estimate: OdometryArrays, stamp_ns: int) -> OdometryArrays:
     """``estimate`` carried forward to ``stamp_ns`` (unchanged when it is not older)."""
     gap = (stamp_ns - estimate.stamp_ns) * NS
@@ -75,6 +122,7 @@ def joints_at(joints: JointArrays, stamp_ns: int) -> JointArrays:
     return joints._replace(stamp_ns=stamp_ns, position=joints.position + joints.velocity * gap)
 
 
+@_carried_once
 def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
     """``plan`` carried forward to ``stamp_ns`` (unchanged when it is not older).
 

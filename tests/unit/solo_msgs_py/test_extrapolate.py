@@ -211,3 +211,60 @@ def test_near_touchdown_and_vertically_without_the_curve_a_foot_moves_to_second_
         np.testing.assert_array_equal(
             carried.foot_acceleration_ref[2, axes], now.acceleration[axes]
         )
+
+
+def _shared(value):
+    """A copy of ``value`` as a decoded message reaches the nodes of one process: read-only
+    (copied first: the ``trot`` fixture's plans are shared by the whole session)."""
+
+    def frozen(item):
+        if not isinstance(item, np.ndarray):
+            return item
+        item = item.copy()
+        item.flags.writeable = False
+        return item
+
+    if dataclasses.is_dataclass(value):
+        return dataclasses.replace(value, **{k: frozen(v) for k, v in vars(value).items()})
+    return type(value)(*(frozen(v) for v in value))
+
+
+def _estimate(stamp_ns: int) -> OdometryArrays:
+    return OdometryArrays(
+        stamp_ns, np.array([0.0, 0.0, 0.24]), np.array([0.0, 0.0, 0.0, 1.0]),
+        np.array([0.3, 0.1, 0.0]), np.array([0.0, 0.0, 0.2]),
+    )  # fmt: skip
+
+
+def test_a_shared_input_is_carried_once_per_stamp(trot) -> None:
+    plan = _shared(trot[300])
+    estimate = _shared(_estimate(plan.stamp_ns))
+    for carry, value in ((plan_at, plan), (estimate_at, estimate)):
+        first = carry(value, value.stamp_ns + DT_NS)  # the swing node's call
+        second = carry(value, value.stamp_ns + DT_NS)  # the stance node's, same tick
+        assert second is first
+        fresh = carry.__wrapped__(value, value.stamp_ns + DT_NS)
+        assert fresh is not first
+        for name in ("position",) if carry is estimate_at else ("foot_position_ref", "phase"):
+            np.testing.assert_array_equal(getattr(first, name), getattr(fresh, name))
+            assert not getattr(first, name).flags.writeable  # shared: nobody may write it
+        ahead = carry(value, value.stamp_ns + 2 * DT_NS)  # another stamp: its own carry
+        assert ahead is not first and ahead.stamp_ns == value.stamp_ns + 2 * DT_NS
+        assert carry(value, value.stamp_ns + DT_NS) is first
+
+
+def test_an_input_the_caller_can_write_is_carried_every_time(trot) -> None:
+    plan, estimate = trot[300], _estimate(trot[300].stamp_ns)
+    for carry, value in ((plan_at, plan), (estimate_at, estimate)):
+        first = carry(value, value.stamp_ns + DT_NS)
+        second = carry(value, value.stamp_ns + DT_NS)
+        assert second is not first  # it could have changed in between
+        assert second.stamp_ns == first.stamp_ns
+
+
+def test_the_carry_memory_is_bounded(trot) -> None:
+    plans = [_shared(trot[300 + k]) for k in range(12)]
+    for plan in plans:
+        plan_at(plan, plan.stamp_ns + DT_NS)
+    assert len(plan_at.memory) <= 4
+    assert plan_at.memory[0][0] is plans[-1]
