@@ -56,7 +56,7 @@ from solo_gait.planner import GaitPlanner
 from solo_gait.scheduler import GaitConfig, period_in_force
 from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at
-from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_to_cdr
+from solo_msgs_py.gait_plan import gait_plan_data, gait_plan_to_cdr
 from solo_msgs_py.params import described, field_comments
 from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
@@ -370,30 +370,14 @@ class GaitNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"no plan at t = {t:.3f} s: {exc}", throttle_duration_sec=1.0)
             return
-        state, config = plan.state, self.planner.config
         self._last_output = gait_plan_to_cdr(
-            GaitPlanData(
-                stamp_ns=stamp_ns,
-                phase=state.phase,
-                in_stance=state.in_stance,
-                stance_progress=state.stance_progress,
-                swing_progress=state.swing_progress,
-                time_to_switch=np.where(
-                    np.isfinite(state.time_to_switch), state.time_to_switch, -1.0
-                ),
-                contact_schedule=plan.contact_schedule,
+            gait_plan_data(
+                plan,
+                stamp_ns,
                 horizon_dt=self._horizon_dt,
-                foot_position_ref=plan.foot_position_ref,
-                foot_velocity_ref=plan.foot_velocity_ref,
-                foot_acceleration_ref=plan.foot_acceleration_ref,
-                foothold=plan.footholds,
                 command=command,
                 body_height=self._body_height,
-                step_period=state.step_period,
-                duty_factor=state.duty_factor,
-                swing_height=config.swing_height,
-                swing_curve=plan.swing_curves,
-                touchdown_velocity=plan.touchdown_velocity,
+                swing_height=self.planner.config.swing_height,
             )
         )
         self._pub.publish(self._last_output)

@@ -92,7 +92,6 @@ class GaitPlanner:
         self._scheduler = GaitScheduler(config)
         self._footsteps = FootstepPlanner(footstep_config)
         self._swings = [SwingTrajectory(swing_config) for _ in range(N_LEGS)]
-        self._touchdown_velocity = (swing_config or SwingConfig()).touchdown_velocity
         self._t: float | None = None  # s, sim time of the last step
         self._was_stance: list[bool] | None = None  # per leg, stance at the previous step
         # m, per leg the latched stance (touchdown) position, world frame
@@ -236,5 +235,5 @@ class GaitPlanner:
             yaw_rate_cmd=wz,
             status=state.status,
             swing_curves=np.array(curves),
-            touchdown_velocity=self._touchdown_velocity,
+            touchdown_velocity=self._swings[0].config.touchdown_velocity,  # one config for all
         )

@@ -284,6 +284,10 @@ class SwingTrajectory:
         self._t_last = 0.0  # s, last evaluate() time
 
     @property
+    def config(self) -> SwingConfig:
+        return self._config
+
+    @property
     def touchdown_time(self) -> float:
         """Current planned touchdown time [s]."""
         return self._t_end

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from sensor_msgs.msg import JointState
@@ -25,6 +26,9 @@ from solo_msgs_py.convert import (
     labelled_vector_to_msg,
 )
 from solo_msgs_py.robot import LEGS
+
+if TYPE_CHECKING:
+    from solo_gait.planner import GaitPlan
 
 N_LEGS = len(LEGS)
 _PER_LEG_SCALARS = ("phase", "in_stance", "stance_progress", "swing_progress", "time_to_switch")
@@ -92,6 +96,43 @@ class GaitPlanData:
     @property
     def horizon_steps(self) -> int:
         return int(self.contact_schedule.shape[0])
+
+
+def gait_plan_data(
+    plan: GaitPlan,
+    stamp_ns: int,
+    *,
+    horizon_dt: float,
+    command: np.ndarray,
+    body_height: float,
+    swing_height: float,
+) -> GaitPlanData:
+    """The message content of one ``solo_gait.planner.GaitPlan`` (the gait node's, and the test
+    fixtures' plans of an ideal trot): the planner's state and references, a leg without a
+    switch ahead (``inf``: held standing) with ``time_to_switch`` -1, and the tick's command,
+    body height and swing height, which the planner's output does not hold."""
+    state = plan.state
+    return GaitPlanData(
+        stamp_ns=stamp_ns,
+        phase=state.phase,
+        in_stance=state.in_stance,
+        stance_progress=state.stance_progress,
+        swing_progress=state.swing_progress,
+        time_to_switch=np.where(np.isfinite(state.time_to_switch), state.time_to_switch, -1.0),
+        contact_schedule=plan.contact_schedule,
+        horizon_dt=horizon_dt,
+        foot_position_ref=plan.foot_position_ref,
+        foot_velocity_ref=plan.foot_velocity_ref,
+        foot_acceleration_ref=plan.foot_acceleration_ref,
+        foothold=plan.footholds,
+        command=command,
+        body_height=body_height,
+        step_period=state.step_period,
+        duty_factor=state.duty_factor,
+        swing_height=swing_height,
+        swing_curve=plan.swing_curves,
+        touchdown_velocity=plan.touchdown_velocity,
+    )
 
 
 def gait_plan_to_msg(plan: GaitPlanData) -> JointState:

@@ -624,7 +624,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--cpu-wakeup-latency",
-        type=_option_type(parse_latency_us),
+        type=_option_type(parse_latency_us, "--cpu-wakeup-latency"),
         default=AUTO_WAKEUP_LATENCY,
         metavar="US|off",
         help="hold a PM QoS request (/dev/cpu_dma_latency, needs root) for at most US µs of CPU "
@@ -634,7 +634,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--realtime-priority",
-        type=_option_type(parse_priority),
+        type=_option_type(parse_priority, "--realtime-priority"),
         default=AUTO_PRIORITY,
         metavar="PRIO|off",
         help="run every thread of the sim bridge's and the controllers' processes under "
@@ -645,7 +645,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--realtime-period",
-        type=_option_type(parse_period),
+        type=_option_type(parse_period, "--realtime-period"),
         default=None,
         metavar="S|auto",
         help="s per control tick in realtime (a whole number of the sim's 1 ms steps); auto "
@@ -663,15 +663,19 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _option_type(parse: Callable[[str], Any]) -> Callable[[str], Any]:
-    """An argparse ``type`` from a parser that raises ``ValueError`` naming the option: the
-    message becomes the usage error."""
+def _option_type(parse: Callable[[str], Any], option: str) -> Callable[[str], Any]:
+    """An argparse ``type`` from a parser that raises ``ValueError`` naming ``option``: the
+    message becomes the usage error. Argparse names the option itself ("argument --x: ..."),
+    so the parser's own leading name is dropped."""
 
     def convert(text: str) -> Any:
         try:
             return parse(text)
         except ValueError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
+            message = str(exc)
+            for prefix in (f"{option}: ", f"{option} "):
+                message = message.removeprefix(prefix)
+            raise argparse.ArgumentTypeError(message) from None
 
     return convert
 
@@ -698,19 +702,19 @@ def realtime_period(args: argparse.Namespace, user_params: dict[str, dict[str, A
     "core_cost_us"}``. A ``--params`` sim_bridge control_period wins, then
     ``--realtime-period S``; else the walking graph's is measured here (``auto``,
     :mod:`solo_sim_bridge.realtime_period`) and the standing controller's is the default."""
+
+    def chosen(period_s: float, source: str, core_cost_us: float | None = None) -> dict:
+        return {"period_s": period_s, "source": source, "core_cost_us": core_cost_us}
+
     given = user_params.get(topics.SIM_BRIDGE_NODE, {}).get("control_period")
     if given is not None:
-        return {"period_s": given, "source": "--params", "core_cost_us": None}
+        return chosen(given, "--params")
     if args.realtime_period is not None:
-        return {
-            "period_s": args.realtime_period,
-            "source": "--realtime-period",
-            "core_cost_us": None,
-        }
+        return chosen(args.realtime_period, "--realtime-period")
     if args.graph != "walk":
-        return {"period_s": REALTIME_CONTROL_PERIOD_S, "source": "default", "core_cost_us": None}
+        return chosen(REALTIME_CONTROL_PERIOD_S, "default")
     cost = core_cost_us()
-    return {"period_s": period_for(cost), "source": "auto", "core_cost_us": round(cost, 1)}
+    return chosen(period_for(cost), "auto", round(cost, 1))
 
 
 def run(argv: list[str] | None = None) -> int:

@@ -98,6 +98,9 @@ def parse_period(text: str) -> float | None:
         )
     try:
         BridgeConfig(control_period=period)
-    except ValueError as exc:
-        raise ValueError(f"--realtime-period: {exc}") from None
+    except ValueError:  # its message names the bridge's parameter, not this option
+        raise ValueError(
+            f"--realtime-period must be a whole number of the sim's {physics_dt * 1e3:g} ms "
+            f"physics steps, got {text!r}"
+        ) from None
     return period

@@ -9,38 +9,12 @@ import pytest
 
 from solo_gait.footstep import DEFAULT_HIP_OFFSETS
 from solo_gait.planner import GaitPlanner
-from solo_msgs_py.gait_plan import GaitPlanData
+from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_data
 from solo_msgs_py.robot import FOOT_RADIUS
 
 TROT_DT = 0.002  # s, one control tick of the fixture's plans
 TROT_DT_NS = 2_000_000
 TROT_HEIGHT = 0.24  # m
-
-
-def _data(plan, stamp_ns: int, duty_factor: float) -> GaitPlanData:
-    """GaitPlan -> the message's GaitPlanData, as the gait node builds it."""
-    state = plan.state
-    return GaitPlanData(
-        stamp_ns=stamp_ns,
-        phase=state.phase,
-        in_stance=state.in_stance,
-        stance_progress=state.stance_progress,
-        swing_progress=state.swing_progress,
-        time_to_switch=np.where(np.isfinite(state.time_to_switch), state.time_to_switch, -1.0),
-        contact_schedule=plan.contact_schedule,
-        horizon_dt=0.02,
-        foot_position_ref=plan.foot_position_ref,
-        foot_velocity_ref=plan.foot_velocity_ref,
-        foot_acceleration_ref=plan.foot_acceleration_ref,
-        foothold=plan.footholds,
-        command=np.zeros(3),
-        body_height=TROT_HEIGHT,
-        step_period=state.step_period,
-        duty_factor=duty_factor,
-        swing_height=0.06,
-        swing_curve=plan.swing_curves,
-        touchdown_velocity=plan.touchdown_velocity,
-    )
 
 
 def trot_plans(seconds: float, cmd=(0.3, 0.0, 0.0)) -> list[GaitPlanData]:
@@ -56,7 +30,16 @@ def trot_plans(seconds: float, cmd=(0.3, 0.0, 0.0)) -> list[GaitPlanData]:
         )  # fmt: skip
         plan = planner.step(k * TROT_DT, p, yaw, v, np.array(cmd), feet)
         feet = np.where(plan.state.in_stance[:, None], feet, plan.foot_position_ref)
-        plans.append(_data(plan, k * TROT_DT_NS, planner.config.duty_factor))
+        plans.append(
+            gait_plan_data(
+                plan,
+                k * TROT_DT_NS,
+                horizon_dt=0.02,
+                command=np.zeros(3),
+                body_height=TROT_HEIGHT,
+                swing_height=0.06,
+            )
+        )
         p, yaw = p + v * TROT_DT, yaw + cmd[2] * TROT_DT
     return plans
 

@@ -46,7 +46,10 @@ def test_a_bad_option_value_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as exit_info:
         _parser().parse_args(ARGS + ["--cpu-wakeup-latency", "-3"])
     assert exit_info.value.code == 2
-    assert "--cpu-wakeup-latency must be in" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    # named once, by argparse (and in the usage line, in brackets)
+    assert "argument --cpu-wakeup-latency: must be in" in err
+    assert err.count("--cpu-wakeup-latency") == 1 + err.count("[--cpu-wakeup-latency")
 
 
 def test_the_hold_writes_one_native_int32_and_closes_its_descriptor(tmp_path):

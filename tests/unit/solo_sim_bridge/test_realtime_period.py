@@ -72,7 +72,7 @@ def test_the_option_reads_auto_or_seconds(text, value):
         ("0.2", r"in \[0.002, 0.05\]"),
         ("nan", r"in \[0.002, 0.05\]"),
         ("inf", r"in \[0.002, 0.05\]"),
-        ("0.0065", "whole multiple of physics_dt"),
+        ("0.0065", "whole number of the sim's 1 ms physics steps"),
     ],
 )
 def test_a_bad_period_is_refused_naming_the_option(text, match):
@@ -98,6 +98,15 @@ def test_auto_times_the_walking_graph_and_the_others_keep_their_period(monkeypat
     assert chosen == {"period_s": 0.01, "source": "--params", "core_cost_us": None}
     stand = launch.realtime_period(_args("--mode", "realtime", "--graph", "stand"), {})
     assert stand["period_s"] == REALTIME_CONTROL_PERIOD_S and stand["source"] == "default"
+
+
+def test_a_bad_period_is_a_usage_error_naming_the_option_once(capsys):
+    with pytest.raises(SystemExit) as info:
+        _args("--mode", "realtime", "--realtime-period", "0.0065")
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --realtime-period: must be a whole number of the sim's 1 ms" in err
+    assert "control_period" not in err  # the bridge's parameter: not what the user typed
 
 
 def test_the_option_outside_realtime_is_a_usage_error(capsys):

@@ -38,7 +38,10 @@ def test_a_bad_option_value_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as exit_info:
         _parser().parse_args(ARGS + ["--realtime-priority", "0"])
     assert exit_info.value.code == 2
-    assert "--realtime-priority must be in 1..99" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    # named once, by argparse (and in the usage line, in brackets)
+    assert "argument --realtime-priority: must be in 1..99" in err
+    assert err.count("--realtime-priority") == 1 + err.count("[--realtime-priority")
 
 
 @pytest.mark.parametrize("bad", [0, 100, 2.5, True, "10"])
