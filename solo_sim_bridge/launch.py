@@ -50,7 +50,13 @@ from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
 from solo_msgs_py.spinning import SPINNING_MESSAGE
 from solo_sim_bridge.bag import absolute_topic
 from solo_sim_bridge.cpu_wakeup import cpu_wakeup_latency, parse_latency_us
-from solo_sim_bridge.realtime_period import core_cost_us, parse_period, period_for
+from solo_sim_bridge.realtime_period import (
+    beyond_sizing,
+    core_cost_us,
+    parse_period,
+    period_for,
+    slow_machine_warning,
+)
 from solo_sim_bridge.realtime_priority import (
     REALTIME_FIFO_PRIORITY,
     FifoScheduling,
@@ -513,6 +519,8 @@ def format_summary(summary: dict[str, Any]) -> str:
         how = period["source"]
         if period.get("core_cost_us") is not None:
             how += f": the cores take {period['core_cost_us']:.0f} µs per tick on this machine"
+            if beyond_sizing(period["core_cost_us"]):
+                how += ", more than this tick is sized for"
         lines.append(f"  control period {period['period_s'] * 1e3:g} ms ({how})")
     wakeup = summary.get("cpu_wakeup_latency") or {}
     if wakeup.get("requested_us") is not None:
@@ -741,6 +749,10 @@ def run(argv: list[str] | None = None) -> int:
         print(f"solo-launch: {exc}", file=sys.stderr)
         return 2
     period = realtime_period(args, user_params) if args.mode == "realtime" else None
+    if period and period["core_cost_us"] is not None and beyond_sizing(period["core_cost_us"]):
+        print(
+            f"solo-launch: warning: {slow_machine_warning(period['core_cost_us'])}", file=sys.stderr
+        )
     configure_local_dds(domain_id=args.domain_id)
     # Every override in the params file is meant for its node: a name it lacks is a typo.
     os.environ[STRICT_PARAMETERS_VARIABLE] = "1"

@@ -15,7 +15,10 @@ machines differ by more than 2x (so does one VM from hour to hour):
   turns fell in one of those two runs. At 8 ms, with 700-919 µs, at most 10 of 1500 ticks were
   late (median 2.5-3.4 ms) and nothing fell. At 10 ms only 1 of 1200 was late, but the trot
   fell at 1.9 s: a 0.15 s swing gets too few ticks. So there is no longer tick to fall back to
-  than 8 ms; a machine too slow even for that gets it, and its summary counts the late ticks.
+  than 8 ms; a machine too slow even for that gets it, and its summary counts the late ticks;
+- round 15's machine, slower again in some minutes (a fifth of its CPU time taken by the host):
+  at 858 and 1119 µs the demo fell at 8 ms at 3.8-3.9 s with half of the commands late, so
+  beyond :data:`SLOW_MACHINE_US` the launcher warns before the run and the summary says so.
 
 A late command is not a small error: the swing and stance nodes compensate exactly one tick of
 latency (``latency_s``), so a command two ticks late acts on a state it was not computed for.
@@ -41,6 +44,11 @@ import numpy as np
 
 PERIODS_S = (0.006, 0.008)  # s, the realtime ticks to choose from, shortest first
 CORE_US_PER_TICK_MS = 63.0  # µs of the cores' per-tick cost one ms of the tick can carry
+# µs of the cores' per-tick cost beyond which even the longest tick may not hold: round 14's
+# machine held 8 ms ticks at 700-919 µs (at most 10 of 1500 ticks late); round 15's, at 858
+# and 1119 µs with a fifth of its CPU time taken by the host, fell in the demo at 3.8-3.9 s
+# with half of the commands late, on round 14's code and on its own.
+SLOW_MACHINE_US = 850.0
 CALLS = 150  # timed calls per core: a median steady to ~10 % in about 0.7 s on a slow machine
 
 
@@ -73,6 +81,23 @@ def period_for(cost_us: float) -> float:
         if cost_us <= CORE_US_PER_TICK_MS * period * 1e3:
             return period
     return PERIODS_S[-1]
+
+
+def beyond_sizing(cost_us: float) -> bool:
+    """Whether ``cost_us`` is more than the longest period in :data:`PERIODS_S` was seen to
+    carry (:data:`SLOW_MACHINE_US`). Such a machine still gets that period (see
+    :func:`period_for`), with a warning."""
+    return cost_us > SLOW_MACHINE_US
+
+
+def slow_machine_warning(cost_us: float) -> str:
+    """What ``solo-launch`` tells the user when :func:`beyond_sizing` holds."""
+    return (
+        f"the controllers' cores take {cost_us:.0f} µs per tick on this machine, more than the "
+        f"{PERIODS_S[-1] * 1e3:g} ms realtime tick is sized for ({SLOW_MACHINE_US:.0f} µs): "
+        "expect late commands, and a robot that may fall; --mode lockstep runs at the "
+        "machine's own pace"
+    )
 
 
 AUTO = "auto"  # --realtime-period's default: measure (core_cost_us, period_for)

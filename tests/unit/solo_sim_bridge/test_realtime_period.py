@@ -4,6 +4,7 @@ launcher resolves it (nothing of the graph is started)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -13,10 +14,14 @@ from solo_sim_bridge.launch import REALTIME_CONTROL_PERIOD_S, _parser, format_su
 from solo_sim_bridge.realtime_period import (
     CORE_US_PER_TICK_MS,
     PERIODS_S,
+    SLOW_MACHINE_US,
+    beyond_sizing,
     core_cost_us,
     parse_period,
     period_for,
 )
+
+SCENARIO = Path(__file__).parents[3] / "scenarios" / "trot_forward.yaml"
 
 
 @pytest.mark.parametrize(
@@ -46,6 +51,40 @@ def test_a_slower_machine_never_gets_a_shorter_tick():
 def test_a_cost_that_is_no_positive_number_is_refused(bad):
     with pytest.raises(ValueError, match="cost_us"):
         period_for(bad)
+
+
+def test_a_machine_slower_than_the_longest_tick_is_sized_for_is_warned_about(monkeypatch, capsys):
+    assert not beyond_sizing(SLOW_MACHINE_US) and beyond_sizing(SLOW_MACHINE_US + 1.0)
+    assert not beyond_sizing(338.0) and not beyond_sizing(812.0)  # rounds 12 and 14: held
+    assert beyond_sizing(1119.0)  # round 15: fell
+    monkeypatch.setattr(launch, "core_cost_us", lambda: 1119.0)
+    # The warning comes before anything starts: stop the run right after it.
+    monkeypatch.setattr(launch, "configure_local_dds", _stop)
+    with pytest.raises(_Stopped):
+        launch.run(["--scenario", str(SCENARIO), "--mode", "realtime"])
+    err = capsys.readouterr().err
+    assert "warning: the controllers' cores take 1119 µs per tick on this machine" in err
+    assert "sized for (850 µs)" in err and "--mode lockstep" in err
+    summary = {
+        "scenario": "s.yaml", "mode": "realtime", "layout": "controllers", "bridge": {},
+        "topic_counts": {}, "status": "completed",
+        "realtime_period": {"period_s": 0.008, "source": "auto", "core_cost_us": 1119.0},
+    }  # fmt: skip
+    assert "1119 µs per tick on this machine, more than this tick is sized for" in (
+        format_summary(summary)
+    )
+    monkeypatch.setattr(launch, "core_cost_us", lambda: 338.0)  # a fast machine: no warning
+    with pytest.raises(_Stopped):
+        launch.run(["--scenario", str(SCENARIO), "--mode", "realtime"])
+    assert "warning" not in capsys.readouterr().err
+
+
+class _Stopped(Exception):
+    pass
+
+
+def _stop(*args, **kwargs):
+    raise _Stopped
 
 
 def test_the_cores_are_timed_on_this_machine():
