@@ -10,7 +10,7 @@ from __future__ import annotations
 import array
 import functools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -251,12 +251,18 @@ def _in_order(arr: np.ndarray, order: np.ndarray | None) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- shared decoding
-def read_only(value: object) -> None:
-    """Make the numpy arrays of a decoded result (a tuple such as :class:`JointArrays`, or a
-    dataclass such as ``GaitPlanData``; their fields, one level deep) read-only."""
+def array_fields(value: object) -> Iterator[np.ndarray]:
+    """The numpy arrays among the fields of a decoded result (a tuple such as
+    :class:`JointArrays`, or a dataclass such as ``GaitPlanData``; one level deep)."""
     for item in value if isinstance(value, tuple) else vars(value).values():
         if isinstance(item, np.ndarray):
-            item.flags.writeable = False
+            yield item
+
+
+def read_only(value: object) -> None:
+    """Make the arrays of a decoded result (:func:`array_fields`) read-only."""
+    for item in array_fields(value):
+        item.flags.writeable = False
 
 
 def decoded_once(decode: Callable[[bytes], object]) -> Callable[[bytes], object]:

@@ -44,7 +44,7 @@ from typing import TypeVar
 import numpy as np
 
 from solo_gait.swing_trajectory import VerticalCurve, quintic_state, vertical_state
-from solo_msgs_py.convert import JointArrays, OdometryArrays, read_only
+from solo_msgs_py.convert import JointArrays, OdometryArrays, array_fields, read_only
 from solo_msgs_py.gait_plan import GaitPlanData
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 
@@ -99,8 +99,7 @@ def _carried_once(
 
 def _writable(value: OdometryArrays | GaitPlanData) -> bool:
     """Whether any array of ``value`` can be written."""
-    items = value if isinstance(value, tuple) else vars(value).values()
-    return any(isinstance(a, np.ndarray) and a.flags.writeable for a in items)
+    return any(a.flags.writeable for a in array_fields(value))
 
 
 @_carried_once
