@@ -608,8 +608,10 @@ class SimBridgeNode(Node):
             return
         # After a missed tick (a controller died or stalls) pace at real time instead of the
         # long wait, so the watchdog engages after 50 ms of sim time, not after 25 long waits.
-        degraded = self._watchdog_active or self._missed_tick
-        limit = self.config.control_period if degraded else self.config.lockstep_timeout
+        # A late answer ends that pace (see _on_command) even under the watchdog: keeping it
+        # while the watchdog damped left a restarted controllers process on a loaded machine
+        # answering every tick 2-4 ms late, the sim stepping on each time, to the end of the run.
+        limit = self.config.control_period if self._missed_tick else self.config.lockstep_timeout
         if now - self._awaiting_since > limit:
             self._missed_tick = True
             self.stats["lockstep_timeouts"] += 1

@@ -136,10 +136,16 @@ def test_a_realtime_bridge_catches_up_at_most_50_ms(ros_context, behind_ticks, s
         bridge.destroy_node()
 
 
-def test_a_late_answer_after_a_missed_tick_brings_back_the_lockstep_wait(ros_context):
+@pytest.mark.parametrize("watchdog_active", [False, True])
+def test_a_late_answer_after_a_missed_tick_brings_back_the_lockstep_wait(
+    ros_context, watchdog_active
+):
     """After a missed tick the bridge paces at one control period per tick; a command for a
     tick already stepped on (a restarted controller, slower than that pace) ends it, so the
-    next tick waits for its command again instead of stepping on every 2 ms to the end."""
+    next tick waits for its command again instead of stepping on every 2 ms to the end. Also
+    while the watchdog damps the joints: the outage that engaged it is what the restart ends
+    (seen: with the watchdog keeping the pace, a restarted controllers process on a loaded
+    machine never got a command in on time and the robot fell)."""
     from solo_msgs_py import convert
 
     bridge = SimBridgeNode(context=ros_context)
@@ -149,6 +155,7 @@ def test_a_late_answer_after_a_missed_tick_brings_back_the_lockstep_wait(ros_con
         bridge._send_gait_changes = lambda: None
         bridge.phase, bridge.tick = "running", 10
         bridge._missed_tick = True
+        bridge._watchdog_active = watchdog_active
         bridge._awaiting_since = time.monotonic() - 0.005  # 5 ms: past the degraded pace
         bridge._supervise()
         assert steps == [10]  # degraded: stepped on after one control period
