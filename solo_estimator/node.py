@@ -42,7 +42,7 @@ from solo_estimator.estimator import (
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_cdr
 from solo_msgs_py.params import described
-from solo_msgs_py.qos import CONTROL_QOS, RECENT_IMU_QOS, declare_input_qos
+from solo_msgs_py.qos import CONTROL_QOS, RECENT_IMU_QOS, declare_input_qos, offered
 from solo_msgs_py.spinning import run_node_process
 from solo_msgs_py.sync import DEFAULT_KEEP, StampSync, drop_oldest
 
@@ -75,7 +75,9 @@ class EstimatorNode(Node):
         self.passthrough = bool(self.get_parameter("ground_truth_passthrough").value)
         self._period_ns = convert.seconds_to_ns(self.get_parameter("control_period").value)
         self.estimator = StateEstimator(config)
-        self._pub = self.create_publisher(Odometry, topics.STATE_ESTIMATE.name, control_qos)
+        self._pub = self.create_publisher(
+            Odometry, topics.STATE_ESTIMATE.name, offered(control_qos)
+        )
         self._sync = StampSync(("joints", "imu"))
         self._recent_imu: dict[int, convert.ImuArrays] = {}  # stamp -> sample not yet fused
         self._plans: dict[int, GaitPlanData] = {}

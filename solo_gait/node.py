@@ -58,7 +58,7 @@ from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at
 from solo_msgs_py.gait_plan import gait_plan_data, gait_plan_to_cdr
 from solo_msgs_py.params import described, field_comments
-from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos
+from solo_msgs_py.qos import COMMAND_QOS, CONTROL_QOS, declare_input_qos, offered
 from solo_msgs_py.rotations import quat_xyzw_to_matrix, quat_xyzw_yaw
 from solo_msgs_py.spinning import run_node_process
 from solo_msgs_py.sync import StampSync, previous_window
@@ -201,7 +201,7 @@ class GaitNode(Node):
             previous=("estimate",),
             previous_window_ns=previous_window(input_qos is not control_qos),
         )
-        self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, control_qos)
+        self._pub = self.create_publisher(JointState, topics.GAIT_PLAN.name, offered(control_qos))
         # Raw subscriptions, decoded by solo_msgs_py.cdr (see there why).
         self.create_subscription(
             JointState, topics.JOINT_STATES.name, self._on_joints, input_qos, raw=True

@@ -62,7 +62,7 @@ from solo_msgs_py.gait_plan import (
     stance_forces_to_cdr,
 )
 from solo_msgs_py.params import declare_config, described
-from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
+from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos, offered
 from solo_msgs_py.robot import JOINTS_PER_LEG, TORQUE_LIMIT_NM
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import run_node_process
@@ -138,9 +138,11 @@ class StanceNode(Node):
         self.governor = declare_config(self, SpeedGovernorConfig, prefix="speed_governor.")
         self.knee_guard = declare_config(self, KneeGuardConfig, prefix="knee_guard.")
         self._pub_command = self.create_publisher(
-            JointState, topics.JOINT_COMMANDS.name, control_qos
+            JointState, topics.JOINT_COMMANDS.name, offered(control_qos)
         )
-        self._pub_forces = self.create_publisher(JointState, topics.STANCE_FORCES.name, control_qos)
+        self._pub_forces = self.create_publisher(
+            JointState, topics.STANCE_FORCES.name, offered(control_qos)
+        )
         # In ``mpc`` mode the estimate and the plan are the previous tick's (see the module
         # docstring): the stance part of tick k is computed as soon as its joints come, and
         # merged with the swing node's torques of tick k when those come.

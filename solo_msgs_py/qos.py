@@ -84,11 +84,12 @@ COMMAND_QOS = QoSProfile(
 
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=500,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-"""``clock`` publisher; rclpy's own time source subscribes best-effort, which matches."""
+"""``clock`` publisher (offered transient-local like the other per-tick topics, with the same
+1 s of history); rclpy's own time source subscribes best-effort, which matches."""
 
 RECORDER_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -97,3 +98,25 @@ RECORDER_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 """The recorder keeps everything: deep, reliable queues so a slow disk loses nothing."""
+
+
+def offered(profile: QoSProfile) -> QoSProfile:
+    """``profile`` as a writer offers it: transient-local, so a reader that matches late gets
+    the writer's history (its ``depth`` samples) first. Every per-tick publisher of the graph
+    offers this. A volatile reader (every controller) matches it and gets no history; the
+    recorder asks for it (:func:`with_history`), so a recording does not depend on how fast
+    discovery was: seen, under load, a recorder matched the stance controller only after the
+    command of tick 0 was sent, and that command was missing from the file."""
+    return QoSProfile(
+        history=profile.history,
+        depth=profile.depth,
+        reliability=profile.reliability,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
+def with_history(profile: QoSProfile) -> QoSProfile:
+    """A reader's ``profile`` asking for the writer's history (transient-local). It matches only
+    writers that offer it (:func:`offered`): the recorder falls back to ``profile`` for a topic
+    with a volatile writer (an outside tool), see ``solo_sim_bridge.recorder``."""
+    return offered(profile)

@@ -39,7 +39,7 @@ def _graph(context, recorder: str, ticks: int):
     from solo_msgs_py import topics
     from solo_msgs_py.definitions import message_class
     from solo_msgs_py.gait_plan import gait_plan_labels
-    from solo_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, RECORDER_QOS
+    from solo_msgs_py.qos import CLOCK_QOS, CONTROL_QOS, RECORDER_QOS, offered, with_history
     from solo_msgs_py.robot import FOOT_NAMES, JOINT_NAMES
 
     def joint_state(names, fields=("position", "velocity", "effort")) -> JointState:
@@ -57,7 +57,7 @@ def _graph(context, recorder: str, ticks: int):
             super().__init__(name, context=context, parameter_overrides=sim_time)
             self.inputs, self.latest = tuple(t for t, _ in inputs), {}
             self.outputs = [
-                (self.create_publisher(type(m), t, CONTROL_QOS), m) for t, m in publishes
+                (self.create_publisher(type(m), t, offered(CONTROL_QOS)), m) for t, m in publishes
             ]
             for topic, msg_type in inputs:
                 self.create_subscription(
@@ -75,22 +75,23 @@ def _graph(context, recorder: str, ticks: int):
         def __init__(self, ticks):
             super().__init__("bench_bridge", context=context)
             self.ticks, self.tick, self.done = ticks, 0, False
+            out_qos = offered(CONTROL_QOS)  # as the graph's publishers
             self.pubs = [
-                (self.create_publisher(Imu, topics.IMU.name, CONTROL_QOS), Imu()),
+                (self.create_publisher(Imu, topics.IMU.name, out_qos), Imu()),
                 (
-                    self.create_publisher(JointState, topics.FOOT_CONTACTS.name, CONTROL_QOS),
+                    self.create_publisher(JointState, topics.FOOT_CONTACTS.name, out_qos),
                     joint_state(FOOT_NAMES, ("effort",)),
                 ),
                 (
-                    self.create_publisher(Odometry, topics.GROUND_TRUTH.name, CONTROL_QOS),
+                    self.create_publisher(Odometry, topics.GROUND_TRUTH.name, out_qos),
                     Odometry(),
                 ),
                 (
-                    self.create_publisher(JointState, topics.JOINT_STATES.name, CONTROL_QOS),
+                    self.create_publisher(JointState, topics.JOINT_STATES.name, out_qos),
                     joint_state(JOINT_NAMES),
                 ),
             ]
-            self.clock = self.create_publisher(Clock, topics.CLOCK.name, CLOCK_QOS)
+            self.clock = self.create_publisher(Clock, topics.CLOCK.name, offered(CLOCK_QOS))
             self.create_subscription(
                 JointState, topics.JOINT_COMMANDS.name, self.on_command, CONTROL_QOS
             )
@@ -151,7 +152,11 @@ def _graph(context, recorder: str, ticks: int):
         for spec in topics.ALL_TOPICS:
             callback = len if raw else serialize_message  # what the real recorder does per message
             rec.create_subscription(
-                message_class(spec.type_name), spec.name, callback, RECORDER_QOS, raw=raw
+                message_class(spec.type_name),
+                spec.name,
+                callback,
+                with_history(RECORDER_QOS),
+                raw=raw,
             )
         nodes.append(rec)
     nodes.append(Bridge(ticks))

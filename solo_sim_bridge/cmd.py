@@ -51,7 +51,7 @@ from rosgraph_msgs.msg import Clock
 from solo_msgs_py import topics
 from solo_msgs_py.convert import MAX_COMMAND, VelocityCommand, stamp_ns_of, twist_to_msg
 from solo_msgs_py.local_dds import configure_local_dds
-from solo_msgs_py.qos import COMMAND_QOS, MONITOR_QOS
+from solo_msgs_py.qos import COMMAND_QOS, MONITOR_QOS, offered
 from solo_msgs_py.spinning import SPIN_TIMEOUT_S, make_executor
 
 PROG = "solo-cmd"
@@ -332,7 +332,7 @@ class CmdNode(Node):
     def __init__(self, *, sim_time: bool = False, node_name: str = CMD_NODE, **kwargs) -> None:
         overrides = [Parameter("use_sim_time", Parameter.Type.BOOL, True)] if sim_time else []
         super().__init__(node_name, parameter_overrides=overrides, **kwargs)
-        self._publisher = self.create_publisher(Twist, topics.CMD_VEL.name, COMMAND_QOS)
+        self._publisher = self.create_publisher(Twist, topics.CMD_VEL.name, offered(COMMAND_QOS))
         self.topic = self._publisher.topic_name  # resolved (namespace, remapping)
         self.sim_now_s: float | None = None
         self.clock_wall_s: float | None = None

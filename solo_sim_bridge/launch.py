@@ -1072,7 +1072,8 @@ def recorder_caught_up(log_dir: Path, latest_stamp_ns: int | None) -> bool:
 
 def recorded_counts(log_dir: Path) -> dict[str, int]:
     """Messages per topic the recorder processes of a run wrote, summed over restarts (a killed
-    one's last status is at most one flush interval old); empty when there is none."""
+    one's last status is at most one flush interval old; a restarted one's file begins with the
+    writers' history, which may repeat what the killed one wrote); empty when there is none."""
     total: dict[str, int] = {}
     for status in recorder_statuses(log_dir):
         for topic, n in status["counts"].items():

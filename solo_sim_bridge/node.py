@@ -68,7 +68,7 @@ from sensor_msgs.msg import JointState
 
 from solo_msgs_py import convert, topics
 from solo_msgs_py.params import declare_config
-from solo_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, CONTROL_QOS, declare_input_qos
+from solo_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, CONTROL_QOS, declare_input_qos, offered
 from solo_msgs_py.robot import TORQUE_LIMIT_NM
 from solo_msgs_py.spinning import run_node_process
 from solo_sim_bridge.config import SENSOR_NOISE, BridgeConfig
@@ -141,15 +141,14 @@ class SimBridgeNode(Node):
         self.duration = cfg.duration or (scenario.duration if scenario else 0.0)
         self._period_ns = cfg.control_period_ns
 
+        # Offered with history (transient-local): a recorder that matches late still records
+        # every tick (solo_msgs_py.qos.offered).
+        out_qos, clock_qos, command_qos = map(offered, (control_qos, clock_qos, command_qos))
         self._pub_clock = self.create_publisher(convert.Clock, topics.CLOCK.name, clock_qos)
-        self._pub_joints = self.create_publisher(JointState, topics.JOINT_STATES.name, control_qos)
-        self._pub_imu = self.create_publisher(convert.Imu, topics.IMU.name, control_qos)
-        self._pub_truth = self.create_publisher(
-            convert.Odometry, topics.GROUND_TRUTH.name, control_qos
-        )
-        self._pub_contacts = self.create_publisher(
-            JointState, topics.FOOT_CONTACTS.name, control_qos
-        )
+        self._pub_joints = self.create_publisher(JointState, topics.JOINT_STATES.name, out_qos)
+        self._pub_imu = self.create_publisher(convert.Imu, topics.IMU.name, out_qos)
+        self._pub_truth = self.create_publisher(convert.Odometry, topics.GROUND_TRUTH.name, out_qos)
+        self._pub_contacts = self.create_publisher(JointState, topics.FOOT_CONTACTS.name, out_qos)
         self._pub_cmd_vel = self.create_publisher(convert.Twist, topics.CMD_VEL.name, command_qos)
         # Raw: decoded by solo_msgs_py.cdr (see there why).
         self.create_subscription(
@@ -174,6 +173,7 @@ class SimBridgeNode(Node):
         self._awaiting_since = time.monotonic()
         self._startup_began = time.monotonic()
         self._last_tick0_publish = 0.0
+        self._tick_messages: list[tuple[object, object]] = []  # (publisher, message) last sent
         self._graph_complete_since: float | None = None
         self._missed_tick = False
         self._last_reading: SimReading = self.sim.read()
@@ -261,35 +261,46 @@ class SimBridgeNode(Node):
         )
         # The controllers' inputs first: every node starts on the tick when its joint_states
         # come, so the topics only the recorder and the launcher read go out after them.
+        messages = []
         if self._drop_sensors:
             self.stats["sensor_ticks_dropped"] += 1
         else:
-            self._pub_joints.publish(
-                convert.joint_state_to_cdr(
-                    stamp, reading.joint_positions, reading.joint_velocities, reading.joint_torques
-                )
+            joints = convert.joint_state_to_cdr(
+                stamp, reading.joint_positions, reading.joint_velocities, reading.joint_torques
             )
-            self._pub_imu.publish(
-                convert.imu_to_cdr(
-                    stamp,
-                    reading.imu_quaternion_xyzw,
-                    reading.imu_angular_velocity,
-                    reading.imu_linear_acceleration,
-                )
-            )
-        self._pub_clock.publish(convert.clock_to_msg(stamp))
-        self._pub_contacts.publish(convert.foot_contacts_to_cdr(stamp, reading.foot_contact_forces))
-        self._pub_truth.publish(
-            convert.odometry_to_cdr(
+            imu = convert.imu_to_cdr(
                 stamp,
-                topics.WORLD_FRAME,
-                reading.base_position,
-                reading.base_quaternion_xyzw,
-                reading.base_linear_velocity_body,
-                reading.base_angular_velocity_body,
+                reading.imu_quaternion_xyzw,
+                reading.imu_angular_velocity,
+                reading.imu_linear_acceleration,
             )
-        )
+            messages += [(self._pub_joints, joints), (self._pub_imu, imu)]
+        messages += [
+            (self._pub_clock, convert.clock_to_msg(stamp)),
+            (self._pub_contacts, convert.foot_contacts_to_cdr(stamp, reading.foot_contact_forces)),
+            (
+                self._pub_truth,
+                convert.odometry_to_cdr(
+                    stamp,
+                    topics.WORLD_FRAME,
+                    reading.base_position,
+                    reading.base_quaternion_xyzw,
+                    reading.base_linear_velocity_body,
+                    reading.base_angular_velocity_body,
+                ),
+            ),
+        ]
+        for publisher, message in messages:
+            publisher.publish(message)
+        self._tick_messages = messages
         self._track_fall(reading)
+
+    def _publish_state_again(self) -> None:
+        """Start-up: the state of tick 0 once more, the very messages sent before. A new
+        ``read`` would draw new sensor noise, so how often tick 0 went out (how fast the
+        controllers came up) would change the noise of the whole run, and the recording."""
+        for publisher, message in self._tick_messages:
+            publisher.publish(message)
 
     def _track_fall(self, reading: SimReading) -> None:
         z = float(reading.base_position[2])
@@ -588,8 +599,11 @@ class SimBridgeNode(Node):
                     return
                 self._publish_due_commands()
             if now - self._last_tick0_publish > STARTUP_REPUBLISH_S:
+                if self._last_tick0_publish == 0.0:
+                    self._publish_state()
+                else:
+                    self._publish_state_again()
                 self._last_tick0_publish = now
-                self._publish_state()
             if self.config.mode == "realtime" and self._last_tick0_publish and not self._warming_up:
                 # Realtime does not wait for a command: the watchdog protects the start.
                 self._begin_running()

@@ -18,6 +18,14 @@ published every tick, so a topic that stays silent for ``STALL_CHECK_S`` while o
 the graph still lists a publisher for it is re-subscribed (a new reader matches afresh), with
 a warning; ``resubscriptions`` counts them.
 
+History: every publisher of the graph offers its recent samples to a reader that matches late
+(transient-local, :func:`solo_msgs_py.qos.offered`), and the recorder asks for them, so what it
+records does not hang on how fast discovery was (a reader matched after tick 0's command was
+sent used to miss it). A topic with a writer that offers no history (an outside tool such as
+``ros2 topic pub``) is subscribed again without asking for it (the incompatible-QoS event), so
+that writer is recorded too. A sample that comes twice (tick 0 sent again at start-up, history
+given once more to a new reader) is recorded once: same topic, same stamp, same bytes.
+
 Status file: with ``status_path`` set the node writes its counts and the latest ``clock`` stamp
 there as JSON (replaced atomically) with every flush and when it closes. ``solo-launch`` reads
 it instead of subscribing to every topic a second time when a separate recorder process runs.
@@ -29,19 +37,22 @@ import functools
 import json
 import os
 import time
+from collections import OrderedDict
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import serialize_message
 
 from solo_msgs_py import topics
 from solo_msgs_py.definitions import message_class
-from solo_msgs_py.qos import RECORDER_QOS
+from solo_msgs_py.qos import RECORDER_QOS, with_history
 from solo_msgs_py.spinning import run_node_process
 from solo_sim_bridge.bag import (
     DEFAULT_FLUSH_INTERVAL_S,
+    STAMPED_TYPES,
     BagWriter,
     absolute_topic,
     stamp_ns_from_cdr,
@@ -50,6 +61,9 @@ from solo_sim_bridge.bag import (
 FLUSH_TIMER_S = DEFAULT_FLUSH_INTERVAL_S  # s wall: flush even when no message arrives
 STALL_CHECK_S = 1.0  # s wall: a per-tick topic silent this long (others flowing) is re-subscribed
 EVENT_TOPICS = (topics.CMD_VEL.name,)  # published only now and then: silence is normal
+# stamps per topic remembered to spot a sample that comes twice: more than a writer's history
+# (500 samples, solo_msgs_py.qos), all of which a new reader may be given
+REPEAT_MEMORY = 1024
 
 
 class RecorderNode(Node):
@@ -75,7 +89,12 @@ class RecorderNode(Node):
         self.writer = BagWriter(path) if path else None
         self.counts: dict[str, int] = {}
         self.resubscriptions = 0
+        self.repeats = 0  # samples that came twice, recorded once
         self._readers: dict[str, tuple] = {}  # topic -> (subscription, how to make it)
+        # stamped topics: stamp -> the bytes recorded for it, the newest REPEAT_MEMORY
+        self._recent: dict[str, OrderedDict[int, bytes]] = {}
+        self._without_history: set[str] = set()  # topics re-subscribed without asking for it
+        self._fallback_due: set[str] = set()  # topics with a writer that offers no history
         self._counts_at_check: dict[str, int] = {}
         self.latest_stamp_ns: int | None = None  # sim time of the last /clock seen
         self._clock_topic = absolute_topic(self.resolve_topic_name(topics.CLOCK.name))
@@ -88,13 +107,12 @@ class RecorderNode(Node):
                 callback = functools.partial(self._on_message, name)
             else:
                 callback = functools.partial(self._on_typed_message, name)
+            if spec.type_name in STAMPED_TYPES:
+                self._recent[name] = OrderedDict()
             make = (message_class(spec.type_name), spec.name, callback, qos)
-            self._readers[name] = (self.create_subscription(*make, raw=raw), make, raw)
-        self._watched = [
-            name
-            for name in self._readers
-            if name not in {absolute_topic(self.resolve_topic_name(t)) for t in EVENT_TOPICS}
-        ]
+            self._readers[name] = (self._subscribe(name, make, raw), make, raw)
+        self._event_topics = {absolute_topic(self.resolve_topic_name(t)) for t in EVENT_TOPICS}
+        self._watched = [name for name in self._readers if name not in self._event_topics]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(FLUSH_TIMER_S, self._flush, clock=steady)
         self.create_timer(STALL_CHECK_S, self._resubscribe_stalled, clock=steady)
@@ -102,15 +120,53 @@ class RecorderNode(Node):
             f"recording {len(topic_specs)} topics to {path}" if path else "counting messages"
         )
 
+    def _subscribe(self, topic: str, make: tuple, raw: bool):
+        """A reader for ``topic`` asking for the writers' history, unless one of them offered
+        none; then without (``make`` holds the profile)."""
+        msg_type, name, callback, qos = make
+        if topic in self._without_history or qos.durability != DurabilityPolicy.VOLATILE:
+            return self.create_subscription(msg_type, name, callback, qos, raw=raw)
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=lambda status, t=topic: self._fallback_due.add(t)
+        )
+        return self.create_subscription(
+            msg_type, name, callback, with_history(qos), raw=raw, event_callbacks=events
+        )
+
+    def _resubscribe_without_history(self) -> None:
+        """A writer that offers no history does not match a reader asking for it: subscribe
+        that topic again without asking (outside the event callback, which runs on it)."""
+        while self._fallback_due:
+            topic = self._fallback_due.pop()
+            if topic in self._without_history:
+                continue
+            self._without_history.add(topic)
+            subscription, make, raw = self._readers[topic]
+            self.destroy_subscription(subscription)
+            self._readers[topic] = (self._subscribe(topic, make, raw), make, raw)
+            self.get_logger().info(
+                f"{topic}: a writer offers no history; recording it without (a reader that "
+                "matches late misses what came before)"
+            )
+
     def _on_typed_message(self, topic: str, msg: object) -> None:
         self._on_message(topic, serialize_message(msg))
 
     def _on_message(self, topic: str, data: bytes) -> None:
+        recent = self._recent.get(topic)
+        stamp = None if recent is None else stamp_ns_from_cdr(data)
+        if stamp is not None:
+            if recent.get(stamp) == data:
+                self.repeats += 1
+                return
+            recent[stamp] = data
+            if len(recent) > REPEAT_MEMORY:
+                recent.popitem(last=False)
         self.counts[topic] += 1
         if topic == self._clock_topic:
-            self.latest_stamp_ns = stamp_ns_from_cdr(data)
+            self.latest_stamp_ns = stamp
         if self.writer is not None and not self.writer.closed:
-            self.writer.write(topic, data, receive_time_ns=time.time_ns())
+            self.writer.write(topic, data, receive_time_ns=time.time_ns(), log_time_ns=stamp)
 
     def stalled_topics(self, publishers: dict[str, int]) -> list[str]:
         """Per-tick topics without a message since the last check while others got some and
@@ -128,7 +184,7 @@ class RecorderNode(Node):
         for topic in self.stalled_topics(publishers):
             subscription, make, raw = self._readers[topic]
             self.destroy_subscription(subscription)
-            self._readers[topic] = (self.create_subscription(*make, raw=raw), make, raw)
+            self._readers[topic] = (self._subscribe(topic, make, raw), make, raw)
             self.resubscriptions += 1
             self.get_logger().warning(
                 f"{topic}: no message for {STALL_CHECK_S} s although "
@@ -137,6 +193,7 @@ class RecorderNode(Node):
             )
 
     def _flush(self) -> None:
+        self._resubscribe_without_history()
         if self.writer is not None and not self.writer.closed:
             self.writer.flush()
         self.write_status()
@@ -147,7 +204,11 @@ class RecorderNode(Node):
             return
         path = Path(self._status_path)
         scratch = path.with_name(path.name + ".tmp")
-        status = {"counts": self.counts, "latest_stamp_ns": self.latest_stamp_ns}
+        status = {
+            "counts": self.counts,
+            "latest_stamp_ns": self.latest_stamp_ns,
+            "repeats": self.repeats,
+        }
         scratch.write_text(json.dumps(status))
         os.replace(scratch, path)
 

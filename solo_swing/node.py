@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from solo_msgs_py import convert, topics
 from solo_msgs_py.gait_plan import gait_plan_from_cdr
 from solo_msgs_py.params import declare_config, described
-from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos
+from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos, offered
 from solo_msgs_py.robot import JOINTS_PER_LEG
 from solo_msgs_py.rotations import quat_xyzw_to_matrix
 from solo_msgs_py.spinning import run_node_process
@@ -102,7 +102,9 @@ class SwingNode(Node):
         )
         self._last_t: float | None = None
         self._last_output: bytes | None = None  # serialized, republished for a repeat
-        self._pub = self.create_publisher(JointState, topics.SWING_TORQUES.name, control_qos)
+        self._pub = self.create_publisher(
+            JointState, topics.SWING_TORQUES.name, offered(control_qos)
+        )
         # Raw subscriptions, decoded by solo_msgs_py.cdr (see there why).
         for msg_type, topic, key, decoder in (
             (JointState, topics.JOINT_STATES.name, "joints", convert.joint_state_from_cdr),

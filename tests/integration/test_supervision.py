@@ -21,6 +21,8 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from solo_msgs_py.qos import CLOCK_QOS
+
 RUN_TIMEOUT_S = 240.0  # s wall for the whole launch on a loaded machine
 START_TIMEOUT_S = 90.0  # s wall until the simulation runs
 
@@ -173,16 +175,20 @@ def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path
     # came after the kill: a bound on the loss from above.
     clocks_before_kill = int(kill["sim_time_s"] / 0.002) + 1
 
-    partial_clock = 0
+    partial_clocks = set()
     with open(bag, "rb") as f:
         # The official reader in streaming mode (a killed file has no footer or summary, so the
         # seeking reader cannot open it); file order, so nothing waits for the end to sort.
         try:
-            for _, channel, _ in NonSeekingReader(f).iter_messages(log_time_order=False):
-                partial_clock += channel.topic == "/clock"
+            for _, channel, message in NonSeekingReader(f).iter_messages(log_time_order=False):
+                if channel.topic == "/clock":
+                    partial_clocks.add(message.log_time)
         except McapError:
             pass  # EndOfFile: the cut at the end of the killed file
-    assert partial_clock >= 0.9 * clocks_before_kill, (partial_clock, clocks_before_kill)
+    assert len(partial_clocks) >= 0.9 * clocks_before_kill, (
+        len(partial_clocks),
+        clocks_before_kill,
+    )
 
     # The run goes on in run.1.mcap, or in a later file if the launcher had to restart a
     # recorder that DDS never matched with the sim bridge (the fault list then says so).
@@ -193,7 +199,9 @@ def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path
         with open(path, "rb") as f:
             reader = make_reader(f)
             counts.append(reader.get_summary().statistics.message_count)
-            clocks += [m.log_time for _, _, m in reader.iter_messages(topics=["/clock"])]
+            in_file = [m.log_time for _, _, m in reader.iter_messages(topics=["/clock"])]
+            assert len(set(in_file)) == len(in_file), f"a clock recorded twice in {path.name}"
+            clocks += in_file
     deaf = [f for f in result["nodes"]["faults"] if "heard no clock" in f.get("reason", "")]
     assert len(continued) <= 1 + len(deaf)
     # Only a recorder restarted for hearing nothing may leave an empty (but complete) file
@@ -201,4 +209,10 @@ def test_recorder_killed_mid_run_keeps_its_file_and_a_new_one_continues(tmp_path
     # file always holds the rest of the run.
     assert counts.count(0) <= len(deaf), (counts, deaf)
     assert counts[-1] > 0, counts
-    assert clocks and min(clocks) / 1e9 >= kill["sim_time_s"] - 1e-9
+    # The restarted recorder starts with the writers' history (CLOCK_QOS.depth clocks, 1 s of
+    # sim time): it may overlap the killed file, by the very same samples, and fill in what the
+    # kill cut off; it holds nothing older.
+    history_s = CLOCK_QOS.depth * 0.002
+    assert clocks and min(clocks) / 1e9 >= kill["sim_time_s"] - history_s - 1e-9
+    overlap = [c for c in clocks if c <= max(partial_clocks)]
+    assert set(overlap) <= partial_clocks, "history holds samples the killed file did not"
