@@ -1,9 +1,15 @@
-"""How every entry point spins: ``EventsExecutor.spin_once`` in a loop.
+"""How every entry point spins: :func:`spin_some` (``EventsExecutor`` runs its callbacks for a
+while) in a loop that checks its stop condition in between.
 
 Measured here (rclpy 7.1.6 from PyPI): ``EventsExecutor.spin()`` busy-waits at 100 % of a core
-while idle and does not return on SIGINT/SIGTERM, while a loop of ``spin_once(timeout_sec)``
-sleeps when idle and sees the shutdown that rclpy's signal handler triggers. Two cores cannot
-afford an idle executor burning one, so nothing here calls ``spin()``.
+while idle and does not return on SIGINT/SIGTERM, so nothing here calls it. A loop of
+``spin_once(timeout_sec)`` sleeps when idle and sees the shutdown, but returns to Python after
+every callback: the loop's own checks and the GIL hand-over cost about 7 µs per callback, and a
+2 ms tick of the single-process graph has about 28 of them. ``spin_until_future_complete(future,
+timeout_sec)`` runs every callback due within ``timeout_sec`` in one call, also sleeps when idle
+(0.2 % of a core, as ``spin_once``), and returns at the timeout or once ``future`` is done: an
+in-process ping-pong (two callbacks per round trip) took 35-37 µs per round trip that way
+against 49-53 µs with ``spin_once``.
 """
 
 from __future__ import annotations
@@ -12,7 +18,7 @@ import gc
 from collections.abc import Callable, Sequence
 from typing import Any
 
-SPIN_TIMEOUT_S = 0.1  # s: longest idle wait before the loop re-checks its stop condition
+SPIN_TIMEOUT_S = 0.1  # s: longest spin (busy or idle) before the loop re-checks its stop condition
 # Logged by spin_until(..., announce=node) once a node process is built and starts spinning; the
 # launcher's supervisor reads it in the node's log to time how long a restarted node has been up.
 SPINNING_MESSAGE = "up and spinning"
@@ -23,6 +29,17 @@ def make_executor(context: Any = None) -> Any:
     from rclpy.experimental import EventsExecutor
 
     return EventsExecutor(context=context) if context is not None else EventsExecutor()
+
+
+def spin_some(executor: Any, timeout_sec: float, until: Any = None) -> None:
+    """Run ``executor``'s callbacks for ``timeout_sec`` of wall time, or until ``until`` (an
+    ``rclpy.task.Future``) is done. Raises ``ExternalShutdownException`` once the context
+    has shut down (Ctrl-C, SIGTERM), as ``spin_once`` does."""
+    from rclpy.task import Future
+
+    executor.spin_until_future_complete(
+        until if until is not None else Future(), timeout_sec=timeout_sec
+    )
 
 
 def freeze_startup_heap() -> None:
@@ -53,7 +70,7 @@ def spin_until(
     if announce is not None:
         announce.get_logger().info(SPINNING_MESSAGE)
     while rclpy.ok(context=context) and not stop():
-        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        spin_some(executor, SPIN_TIMEOUT_S)
 
 
 def run_node_process(

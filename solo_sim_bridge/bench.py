@@ -45,7 +45,7 @@ STARTUP_TICKS_SKIPPED = 1  # ticks: the first interval includes discovery and st
 WALL_BUDGET_PER_SIM_S = 20.0  # s wall per s of sim: a run slower than this is a failure
 WALL_BUDGET_BASE_S = 60.0  # s wall on top (process start, discovery)
 DRAIN_S = 0.3  # s wall: spin after the run so the last messages reach the recorder
-SPIN_STEP_S = 0.05  # s wall: longest single spin_once
+SPIN_STEP_S = 0.05  # s wall: longest single spin (solo_msgs_py.spinning.spin_some)
 P99 = 99.0  # percentile of the per-tick wall time
 MODES = ("single_process", "multi_process")
 LOG_TAIL_CHARS = 2000  # characters of a failed launcher's output shown in the error
@@ -92,7 +92,7 @@ def run_single_process(sim_seconds: float, domain_id: int, workdir: Path) -> Run
     from rclpy.parameter import Parameter
 
     from solo_mpc.node import StanceNode
-    from solo_msgs_py.spinning import make_executor
+    from solo_msgs_py.spinning import make_executor, spin_some
     from solo_sim_bridge.node import SimBridgeNode
     from solo_sim_bridge.recorder import RecorderNode
 
@@ -120,10 +120,8 @@ def run_single_process(sim_seconds: float, domain_id: int, workdir: Path) -> Run
             executor.add_node(node)
         deadline = time.monotonic() + WALL_BUDGET_BASE_S + WALL_BUDGET_PER_SIM_S * sim_seconds
         while not bridge.done and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=SPIN_STEP_S)
-        drain_end = time.monotonic() + DRAIN_S
-        while time.monotonic() < drain_end:
-            executor.spin_once(timeout_sec=SPIN_STEP_S)
+            spin_some(executor, SPIN_STEP_S, until=bridge.finished)
+        spin_some(executor, DRAIN_S)
         if not bridge.done:
             raise BenchError(f"single-process run did not finish: {bridge.summary()}")
         summary = bridge.summary()

@@ -33,6 +33,7 @@ def _graph(context, recorder: str, ticks: int):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.serialization import serialize_message
+    from rclpy.task import Future
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu, JointState
 
@@ -75,6 +76,7 @@ def _graph(context, recorder: str, ticks: int):
         def __init__(self, ticks):
             super().__init__("bench_bridge", context=context)
             self.ticks, self.tick, self.done = ticks, 0, False
+            self.finished = Future()
             out_qos = offered(CONTROL_QOS)  # as the graph's publishers
             self.pubs = [
                 (self.create_publisher(Imu, topics.IMU.name, out_qos), Imu()),
@@ -109,6 +111,7 @@ def _graph(context, recorder: str, ticks: int):
             self.tick += 1
             if self.tick >= self.ticks:
                 self.done = True
+                self.finished.set_result(True)
             else:
                 self.publish_tick()
 
@@ -168,7 +171,7 @@ def measure(recorder: str, ticks: int, domain_id: int) -> float:
     import rclpy
     from rclpy.context import Context
 
-    from solo_msgs_py.spinning import make_executor
+    from solo_msgs_py.spinning import make_executor, spin_some
 
     configure_local_dds(domain_id=domain_id)
     context = Context()
@@ -179,13 +182,11 @@ def measure(recorder: str, ticks: int, domain_id: int) -> float:
         executor = make_executor(context=context)
         for node in nodes:
             executor.add_node(node)
-        end = time.monotonic() + SETTLE_S
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.01)
+        spin_some(executor, SETTLE_S)
         start = time.perf_counter()
         bridge.publish_tick()
-        while not bridge.done:
-            executor.spin_once(timeout_sec=1.0)
+        while not bridge.done:  # as the graph spins (solo_msgs_py.spinning)
+            spin_some(executor, 1.0, until=bridge.finished)
         elapsed = time.perf_counter() - start
         executor.shutdown()
         for node in nodes:

@@ -47,7 +47,7 @@ from solo_msgs_py.params import (
     reject_undeclared_parameters,
 )
 from solo_msgs_py.qos import LATEST_INPUTS_PARAMETER
-from solo_msgs_py.spinning import SPINNING_MESSAGE
+from solo_msgs_py.spinning import SPINNING_MESSAGE, spin_some
 from solo_sim_bridge.bag import absolute_topic
 from solo_sim_bridge.cpu_wakeup import cpu_wakeup_latency, parse_latency_us
 from solo_sim_bridge.realtime_period import (
@@ -861,8 +861,8 @@ def _overrides(values: dict[str, Any]) -> list[Any]:
 
 def _spin_for(executor: Any, seconds: float) -> None:
     end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=POLL_S)
+    while (remaining := end - time.monotonic()) > 0.0:
+        spin_some(executor, min(POLL_S, remaining))
 
 
 def _run_single(
@@ -899,7 +899,7 @@ def _run_single(
         me = {"graph (single process)": os.getpid()}
         freeze_startup_heap()
         while rclpy.ok() and not bridge.done:
-            executor.spin_once(timeout_sec=POLL_S)
+            spin_some(executor, POLL_S, until=bridge.finished)
             resources.poll(me)
             fifo.apply(me)  # the whole graph is in this process
         if not bridge.done:
@@ -1129,7 +1129,7 @@ class MonitorThread:
             self._ready.set()
         with contextlib.suppress(ExternalShutdownException):
             while rclpy.ok(context=self._context) and not self._stop.is_set():
-                executor.spin_once(timeout_sec=POLL_S)
+                spin_some(executor, POLL_S)
 
     def drain(self, caught_up: Callable[[], bool] = lambda: True) -> None:
         """After the run: wait ``DRAIN_S``, then until no message came for ``DRAIN_QUIET_S``

@@ -64,6 +64,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from solo_msgs_py import convert, topics
@@ -160,6 +161,7 @@ class SimBridgeNode(Node):
         self.tick = 0
         self.phase = "startup"  # startup -> running -> done
         self.done = False
+        self.finished = Future()  # done with ``done``: an executor can spin until then
         self._torques = np.zeros(12)  # last valid command, Nm
         # Delayed transport (test options): commands on their way as
         # (index of the accept they reach the motors at, index accepted at, torques).
@@ -689,6 +691,8 @@ class SimBridgeNode(Node):
             f"run finished at t = {self.sim_time:.3f} s ({'fell' if self.fell else 'no fall'})"
         )
         self.done = True
+        if not self.finished.done():
+            self.finished.set_result(True)
 
 
 def main(args: list[str] | None = None) -> None:
