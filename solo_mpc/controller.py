@@ -36,7 +36,12 @@ from solo_mpc.reference import (
     _reference_trajectory,
     add_flight_arcs,
 )
-from solo_mpc.stance import StanceTorqueMapper, StanceTorques, check_stance_mask
+from solo_mpc.stance import (
+    StanceKinematics,
+    StanceTorqueMapper,
+    StanceTorques,
+    check_stance_mask,
+)
 from solo_msgs_py.robot import FOOT_RADIUS, N_JOINTS, TORQUE_LIMIT_NM, load_pinocchio_model
 
 SOLVE_TIME_SLACK = 0.5  # fraction of a control tick tolerated early when deciding to solve
@@ -549,8 +554,20 @@ class StanceController:
         mask = check_stance_mask(stance_mask)
         if not mask.any() or self.config.late_touchdown_height == np.inf:
             return np.zeros(N_FEET, dtype=bool)
+        return self.airborne_feet_at(self.kinematics(q, base_pos, base_quat_xyzw), mask)
+
+    def kinematics(
+        self, q: np.ndarray, base_pos: np.ndarray, base_quat_xyzw: np.ndarray
+    ) -> StanceKinematics:
+        """The stance legs' kinematics at this configuration, computed once for a tick's
+        :meth:`airborne_feet_at` and :meth:`torques_at`. Arguments as for :meth:`torques`."""
         q_pin = self.pin_configuration(base_pos, base_quat_xyzw, q)
-        feet_z = self.mapper._foot_positions_unchecked(q_pin)[:, 2]
+        return self.mapper._kinematics_at_unchecked(q_pin)
+
+    def airborne_feet_at(self, kinematics: StanceKinematics, stance_mask: np.ndarray) -> np.ndarray:
+        """:meth:`airborne_feet` at :meth:`kinematics`."""
+        mask = check_stance_mask(stance_mask)
+        feet_z = kinematics.feet[:, 2]
         return mask & (feet_z > FOOT_RADIUS + self.config.late_touchdown_height)
 
     def torques(
@@ -564,7 +581,11 @@ class StanceController:
 
         q: (12,) rad. base_pos: (3,) world m. base_quat_xyzw: (4,). stance_mask: (4,) bool.
         """
-        q_pin = self.pin_configuration(base_pos, base_quat_xyzw, q)
+        return self.torques_at(self.kinematics(q, base_pos, base_quat_xyzw), stance_mask)
+
+    def torques_at(self, kinematics: StanceKinematics, stance_mask: np.ndarray) -> StanceTorques:
+        """:meth:`torques` at :meth:`kinematics` (of this tick: the held forces may have
+        changed since, the configuration not)."""
         mask = check_stance_mask(stance_mask)
         # The held forces are the MPC's own (4, 3) finite output: no re-check per tick.
-        return self.mapper._torques_unchecked(q_pin, self.forces, mask)
+        return self.mapper._torques_from(kinematics, self.forces, mask)

@@ -268,9 +268,12 @@ class StanceNode(Node):
         in_stance = np.asarray(plan.in_stance, dtype=bool)
         schedule = plan.contact_schedule
         try:
-            airborne = self.stance.airborne_feet(
-                joints.position, estimate.position, estimate.orientation_xyzw, in_stance
+            # The joints and the base pose of this tick: the kinematics once, for the touchdown
+            # check and the torques (the MPC solve in between uses its own).
+            kinematics = self.stance.kinematics(
+                joints.position, estimate.position, estimate.orientation_xyzw
             )
+            airborne = self.stance.airborne_feet_at(kinematics, in_stance)
             if airborne.any():
                 # A late touchdown: the schedule says stance, the foot is still in the air.
                 # No force on it now (the MPC's later steps still count on it), and its leg
@@ -290,9 +293,7 @@ class StanceNode(Node):
                 plan.command,
                 plan.body_height,
             )
-            stance = self.stance.torques(
-                joints.position, estimate.position, estimate.orientation_xyzw, in_stance
-            )
+            stance = self.stance.torques_at(kinematics, in_stance)
         except ValueError as exc:
             self.mpc_failures += 1
             self.get_logger().warning(

@@ -47,6 +47,22 @@ class StanceTorques:
     status: str
 
 
+@dataclasses.dataclass(frozen=True)
+class StanceKinematics:
+    """What the stance torques need at one configuration, copied out of pinocchio's data (a
+    later computation at another configuration leaves it as it is), so that one tick computes
+    it once (:meth:`StanceTorqueMapper.kinematics_at`).
+
+    feet: (4, 3) foot ball centres, world m. jacobians: (4, 3, 3) ``J_leg,i``, each foot's
+    linear Jacobian (LOCAL_WORLD_ALIGNED) in its own leg's joints. gravity: (12,) the legs'
+    generalized gravity, Nm (zeros without gravity compensation).
+    """
+
+    feet: np.ndarray
+    jacobians: np.ndarray
+    gravity: np.ndarray
+
+
 class StanceTorqueMapper:
     """Map world-frame foot forces to stance-leg joint torques with pinocchio Jacobians."""
 
@@ -131,16 +147,35 @@ class StanceTorqueMapper:
             raise ValueError(f"forces_world must be finite with shape (4, 3), got {forces.shape}")
         return self._torques_unchecked(q_pin, forces, check_stance_mask(stance_mask))
 
+    def kinematics_at(self, q_pin: np.ndarray) -> StanceKinematics:
+        """:class:`StanceKinematics` at pinocchio q (19,)."""
+        return self._kinematics_at_unchecked(self._check_q(q_pin))
+
+    def _kinematics_at_unchecked(self, q_pin: np.ndarray) -> StanceKinematics:
+        """:meth:`kinematics_at` of a validated ``q_pin``."""
+        gravity = self._kinematics(q_pin)  # (pinocchio returns its results as copies)
+        return StanceKinematics(
+            feet=np.array([self.data.oMf[fid].translation for fid in self._foot_ids]),
+            jacobians=np.stack([self._leg_jacobian(leg) for leg in range(N_FEET)]),
+            gravity=gravity,
+        )
+
     def _torques_unchecked(
         self, q_pin: np.ndarray, forces: np.ndarray, mask: np.ndarray
     ) -> StanceTorques:
         """:meth:`torques` on validated inputs (``mask`` a (4,) bool array)."""
-        gravity = self._kinematics(q_pin)
+        return self._torques_from(self._kinematics_at_unchecked(q_pin), forces, mask)
+
+    def _torques_from(
+        self, kinematics: StanceKinematics, forces: np.ndarray, mask: np.ndarray
+    ) -> StanceTorques:
+        """:meth:`torques` at ``kinematics`` (validated forces, ``mask`` a (4,) bool array)."""
+        gravity, jacobians = kinematics.gravity, kinematics.jacobians
         tau = np.zeros(self.model.nv - BASE_DOF)
         for leg, in_stance in enumerate(mask.tolist()):
             if in_stance:
                 joints = self._leg_joints[leg]
-                tau[joints] = gravity[joints] - self._leg_jacobian(leg).T @ forces[leg]
+                tau[joints] = gravity[joints] - jacobians[leg].T @ forces[leg]
         # np.minimum/np.maximum: np.clip's Python wrapper costs more than the clip itself.
         clipped_tau = np.minimum(np.maximum(tau, -self.torque_limit), self.torque_limit)
         clipped = np.count_nonzero(clipped_tau != tau) > 0

@@ -134,3 +134,53 @@ def test_rejects_bad_input(mapper, args, match):
 def test_rejects_bad_torque_limit():
     with pytest.raises(ValueError, match="torque_limit"):
         StanceTorqueMapper(torque_limit=0.0)
+
+
+def test_kinematics_at_is_pinocchios_and_keeps_its_values(mapper):
+    """One tick's kinematics (feet, leg Jacobians, gravity) equal pinocchio's own at that
+    configuration, and stay so after the mapper computed at another one (copied out)."""
+    q_pin = standing_configuration()
+    q_pin[7:] += np.random.default_rng(3).uniform(-0.3, 0.3, 12)
+    kinematics = mapper.kinematics_at(q_pin)
+    model = load_pinocchio_model()
+    data = model.createData()
+    pin.computeJointJacobians(model, data, q_pin)
+    pin.updateFramePlacements(model, data)
+    gravity = pin.computeGeneralizedGravity(model, data, q_pin)[6:].copy()
+    for leg, name in enumerate(FOOT_NAMES):
+        frame = model.getFrameId(name)
+        np.testing.assert_allclose(kinematics.feet[leg], data.oMf[frame].translation, atol=1e-12)
+        jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        cols = slice(6 + 3 * leg, 9 + 3 * leg)
+        np.testing.assert_allclose(kinematics.jacobians[leg], jac[:3, cols], atol=1e-12)
+    np.testing.assert_allclose(kinematics.gravity, gravity, atol=1e-12)
+    np.testing.assert_allclose(kinematics.feet, mapper.foot_positions(q_pin), atol=1e-12)
+
+    snapshot = (kinematics.feet.copy(), kinematics.jacobians.copy(), kinematics.gravity.copy())
+    other = standing_configuration()
+    other[2] += 0.05
+    other[7:] -= 0.2
+    mapper.torques(other, np.zeros((4, 3)), np.ones(4, dtype=bool))  # reuses the mapper's data
+    for kept, before in zip(
+        (kinematics.feet, kinematics.jacobians, kinematics.gravity), snapshot, strict=True
+    ):
+        np.testing.assert_array_equal(kept, before)
+
+
+def test_torques_at_one_ticks_kinematics_equal_torques(mapper):
+    from solo_mpc.controller import StanceController
+
+    controller = StanceController()
+    base, quat = np.array([0.01, -0.02, 0.24]), np.array([0.02, -0.01, 0.1, 1.0])
+    quat /= np.linalg.norm(quat)
+    q = standing_configuration()[7:] + np.random.default_rng(4).uniform(-0.2, 0.2, 12)
+    kinematics = controller.kinematics(q, base, quat)
+    for mask in ([True] * 4, [True, False, False, True], [False] * 4):
+        mask = np.array(mask)
+        expected = controller.torques(q, base, quat, mask)
+        got = controller.torques_at(kinematics, mask)
+        np.testing.assert_array_equal(got.tau, expected.tau)
+        np.testing.assert_array_equal(
+            controller.airborne_feet_at(kinematics, mask),
+            controller.airborne_feet(q, base, quat, mask),
+        )
