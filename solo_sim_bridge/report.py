@@ -21,7 +21,7 @@ import json
 import math
 import sys
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -101,7 +101,10 @@ class Recording:
       linear/angular (E, 3) in base_link;
     - ``plan_*``: /gait/plan duty factor (P,), phase (P, 4), in_stance (P, 4) bool, swing
       progress (P, 4), swing-foot position reference (P, 4, 3) m odom;
-    - ``mpc_*``: /stance/forces forces (F, 4, 3) N world, status (F,), solve time (F,) ms.
+    - ``mpc_*``: /stance/forces forces (F, 4, 3) N world, status (F,), solve time (F,) ms;
+    - ``truth_receive_t``: when the recorder received each /sim/ground_truth message [s, wall
+      clock], from the MCAP publish time (``solo-launch`` writes the receive time there; a bag
+      copied without it has publish time = log time, see :func:`real_time_from_recording`).
     """
 
     truth_t: np.ndarray
@@ -132,6 +135,7 @@ class Recording:
     mpc_forces: np.ndarray
     mpc_status: np.ndarray
     mpc_solve_ms: np.ndarray
+    truth_receive_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     truncated: bool = False  # the file ended early (writer killed); read up to its last record
 
     @property
@@ -147,7 +151,8 @@ ProgressCallback = Callable[[float], None]  # fraction done in [0, 1]
 
 
 class _BagReader:
-    """Iterates (topic, log time [ns], decoded message) over ``topics`` of an MCAP file.
+    """Iterates (topic, log time [ns], publish time [ns], decoded message) over ``topics`` of
+    an MCAP file.
 
     Reads record by record (:func:`solo_sim_bridge.bag.iter_raw_messages`), so a file cut short
     by a killed recorder is read up to its last complete record (``truncated`` is then set).
@@ -160,7 +165,7 @@ class _BagReader:
         self.truncated = False
         self.fraction = 0.0  # of the file read so far
 
-    def __iter__(self) -> Iterator[tuple[str, int, Any]]:
+    def __iter__(self) -> Iterator[tuple[str, int, int, Any]]:
         from mcap.exceptions import McapError
         from mcap.records import Schema
         from mcap_ros2.decoder import DecoderFactory
@@ -186,7 +191,7 @@ class _BagReader:
                             raise ValueError(f"bag: no CDR decoder for {raw.type_name}")
                         decoders[raw.type_name] = decoder
                     self.fraction = f.tell() / size
-                    yield raw.topic, raw.log_time_ns, decoder(raw.data)
+                    yield raw.topic, raw.log_time_ns, raw.publish_time_ns, decoder(raw.data)
             except McapError:
                 self.truncated = True
 
@@ -219,10 +224,11 @@ def read_recording(path: str | Path, progress: ProgressCallback | None = None) -
         cols.setdefault(key, []).append(value)
 
     reader = _BagReader(path, topics)
-    for topic, log_time_ns, msg in reader:
+    for topic, log_time_ns, publish_time_ns, msg in reader:
         if topic == "/" + GROUND_TRUTH.name:
             odo = odometry_from_msg(msg)
             add("truth_t", odo.stamp_ns)
+            add("truth_receive_t", publish_time_ns)
             add("truth_position", odo.position)
             add("truth_quaternion", odo.orientation_xyzw)
             add("truth_linear", odo.linear_velocity_body)
@@ -904,6 +910,33 @@ def find_launcher_summary(bag: Path) -> dict[str, Any] | None:
     return None
 
 
+def real_time_from_recording(rec: Recording) -> dict[str, Any] | None:
+    """The run's real-time factor from the bag alone: sim time over wall time between the
+    first and the last /sim/ground_truth message, the wall times being the recorder's receive
+    times (MCAP publish time). ``None`` where the bag has no receive times: fewer than two
+    samples, or publish time = log time (a bag copied or written without them), which would
+    give exactly 1.0 whatever the run's pace.
+
+    A launcher summary (``solo-launch --summary-json``) is preferred where there is one: the
+    bridge times its own stepping, while this also counts how late the recorder received the
+    first and the last message (a few ms).
+    """
+    receive, stamps = rec.truth_receive_t, rec.truth_t
+    if receive.size < 2 or receive.size != stamps.size or np.array_equal(receive, stamps):
+        return None
+    wall = float(receive[-1] - receive[0])
+    sim = float(stamps[-1] - stamps[0])
+    if not (wall > 0.0 and sim > 0.0):
+        return None
+    return {
+        "real_time_factor": round(sim / wall, 3),
+        "wall_time_s": round(wall, 3),
+        "sim_time_s": round(sim, 3),
+        "mode": None,  # not in the bag
+        "source": "recording",
+    }
+
+
 def compute_metrics(
     rec: Recording, config: ReportConfig, summary: dict[str, Any] | None = None
 ) -> dict[str, Any]:
@@ -943,7 +976,10 @@ def compute_metrics(
                 "wall_time_s": bridge.get("wall_time_s"),
                 "sim_time_s": bridge.get("sim_time_s"),
                 "mode": bridge.get("mode"),
+                "source": "launcher summary",
             }
+    if real_time is None:
+        real_time = real_time_from_recording(rec)
     metrics: dict[str, Any] = {
         "sim_time_start_s": rec.t_start,
         "sim_time_end_s": rec.t_end,
@@ -1100,7 +1136,7 @@ def summary_lines(metrics: dict[str, Any]) -> list[str]:
         )
     rt = metrics.get("real_time")
     if rt:
-        lines.append(f"real-time factor {rt['real_time_factor']}")
+        lines.append(f"real-time factor {rt['real_time_factor']} (from the {rt['source']})")
     return lines
 
 

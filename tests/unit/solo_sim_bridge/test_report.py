@@ -24,6 +24,7 @@ from solo_sim_bridge.report import (
     gait_segments,
     heading_frame_velocity,
     main,
+    real_time_from_recording,
     swing_tracking,
     torque_jumps,
     torque_statistics,
@@ -310,6 +311,10 @@ def test_report_on_the_fixture_bag(tmp_path: Path, capsys: pytest.CaptureFixture
     assert metrics["swing_tracking"]["samples"] > 100
     assert 0.0 < metrics["swing_tracking"]["rms_m"] < 0.01  # 2.0 mm measured
     assert metrics["video"]["status"] == "skipped"
+    # No launcher summary next to it: the real-time factor from the recorder's receive times
+    # (1.2 s of sim time received over 3.785 s of wall time).
+    assert metrics["real_time"]["source"] == "recording"
+    np.testing.assert_allclose(metrics["real_time"]["real_time_factor"], 0.317, atol=0.001)
     for name in PLOTS:
         assert (tmp_path / name).stat().st_size > 10_000, name
     page = (tmp_path / "report.html").read_text()
@@ -343,7 +348,48 @@ def test_report_reads_the_launcher_summary_and_a_truncated_bag(tmp_path: Path) -
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["bag_truncated"] is True
     assert 0.1 < metrics["duration_s"] < 1.0
-    assert metrics["real_time"]["real_time_factor"] == 0.29
+    assert metrics["real_time"]["real_time_factor"] == 0.29  # the bridge's, not the bag's
+    assert metrics["real_time"]["source"] == "launcher summary"
+
+
+def _truth_only_recording(stamps: np.ndarray, receive: np.ndarray) -> Recording:
+    fields = {f.name: np.zeros((0,)) for f in Recording.__dataclass_fields__.values()}
+    del fields["truncated"]
+    fields.update(truth_t=stamps, truth_receive_t=receive)
+    return Recording(**fields)
+
+
+def test_real_time_from_the_receive_times() -> None:
+    stamps = np.arange(101) * DT  # 0.2 s of sim time
+    half_speed = _truth_only_recording(stamps, 1.8e9 + 2.0 * stamps)
+    result = real_time_from_recording(half_speed)
+    assert result is not None
+    assert (result["real_time_factor"], result["wall_time_s"], result["sim_time_s"]) == (
+        0.5,
+        0.4,
+        0.2,
+    )
+    # Publish time = log time (a bag written without receive times): no factor rather than
+    # a made-up 1.0; nor from fewer than two samples or a wall clock that did not advance.
+    assert real_time_from_recording(_truth_only_recording(stamps, stamps.copy())) is None
+    assert real_time_from_recording(_truth_only_recording(stamps[:1], stamps[:1] + 5.0)) is None
+    assert real_time_from_recording(_truth_only_recording(stamps, np.full(101, 1.8e9))) is None
+    assert real_time_from_recording(_truth_only_recording(stamps, np.zeros(0))) is None
+
+
+def test_report_of_a_bag_without_receive_times_has_no_real_time_factor(tmp_path: Path) -> None:
+    from solo_sim_bridge.bag import BagWriter, iter_raw_messages
+
+    copy = tmp_path / "copy.mcap"
+    writer = BagWriter(copy)
+    with open(FIXTURE, "rb") as f:
+        for raw in iter_raw_messages(f):
+            writer.add_topic(raw.topic, raw.type_name)
+            writer.write(raw.topic, raw.data, log_time_ns=raw.log_time_ns)  # publish = log
+    writer.close()
+    out = tmp_path / "report"
+    assert main([str(copy), "--out", str(out), "--no-video"]) == 0
+    assert json.loads((out / "metrics.json").read_text())["real_time"] is None
 
 
 def test_report_refuses_a_bag_without_ground_truth(tmp_path: Path) -> None:
