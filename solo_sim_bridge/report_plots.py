@@ -40,20 +40,38 @@ LEG_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 
 
 class ProgressBar:
-    """A one-line text progress bar on stderr: ``update(fraction)``, then ``close()``."""
+    """Progress on stderr: ``update(fraction)``, then ``close()``.
+
+    On a terminal, one line redrawn in place (at most every ``PROGRESS_MIN_INTERVAL_S``). Into
+    a file or a pipe, where carriage returns would leave every redraw in the log, one line per
+    quarter done instead (0, 25, 50, 75 and 100 %).
+    """
 
     def __init__(self, label: str, stream: TextIO | None = None) -> None:
         self.label = label
         self.stream = sys.stderr if stream is None else stream
+        isatty = getattr(self.stream, "isatty", None)
+        self.interactive = bool(isatty()) if callable(isatty) else False
         self._last_draw = -float("inf")
         self._fraction = 0.0
+        self._quarters_logged = -1  # non-interactive: the last quarter written
 
     def update(self, fraction: float) -> None:
         self._fraction = min(max(float(fraction), 0.0), 1.0)
+        if not self.interactive:
+            self._log_quarters()
+            return
         now = time.monotonic()
         if now - self._last_draw >= PROGRESS_MIN_INTERVAL_S:
             self._last_draw = now
             self._draw()
+
+    def _log_quarters(self) -> None:
+        quarter = int(self._fraction * 4.0)
+        if quarter > self._quarters_logged:
+            self._quarters_logged = quarter
+            self.stream.write(f"{self.label}: {25 * quarter} %\n")
+            self.stream.flush()
 
     def _draw(self) -> None:
         filled = int(round(self._fraction * PROGRESS_WIDTH))
@@ -62,6 +80,9 @@ class ProgressBar:
         self.stream.flush()
 
     def close(self) -> None:
+        if not self.interactive:
+            self._log_quarters()  # the last update's quarter, if not written yet
+            return
         self._draw()
         self.stream.write("\n")
         self.stream.flush()

@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from pathlib import Path
@@ -409,3 +410,32 @@ def test_report_names_a_file_that_is_not_mcap(
     junk.write_bytes(content)
     assert main([str(junk), "--out", str(tmp_path / "r"), "--no-video"]) == 2
     assert f"{junk} is not an MCAP file" in capsys.readouterr().err
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_redraws_on_a_terminal_and_logs_quarters_elsewhere() -> None:
+    from solo_sim_bridge.report_plots import ProgressBar
+
+    log = io.StringIO()  # a file or a pipe: not a terminal
+    bar = ProgressBar("reading bag", log)
+    for k in range(101):
+        bar.update(k / 100)
+    bar.close()
+    assert "\r" not in log.getvalue()
+    assert log.getvalue().splitlines() == [f"reading bag: {p} %" for p in (0, 25, 50, 75, 100)]
+    short = io.StringIO()
+    cut = ProgressBar("rendering", short)
+    cut.update(0.6)
+    cut.close()  # stopped at 60 %: no 100 % line
+    assert short.getvalue().splitlines() == ["rendering: 50 %"]
+
+    terminal = _Terminal()
+    bar = ProgressBar("rendering", terminal)
+    bar.update(0.5)
+    bar.close()
+    assert terminal.getvalue().startswith("\rrendering    [###############...............]  50.0 %")
+    assert terminal.getvalue().endswith("\n")
