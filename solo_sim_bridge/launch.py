@@ -488,9 +488,16 @@ def format_summary(summary: dict[str, Any]) -> str:
         lines.append("  the sim bridge wrote no summary (it failed to start or was killed)")
     else:
         sim, wall = run["sim_time_s"], run["wall_time_s"]
+        paced = run.get("paced")
         lines.append(
             f"  sim time {sim:.3f} s   wall time {wall:.2f} s   "
             f"real-time factor {run['real_time_factor']:.2f}"
+            + (
+                f" (paced by the wall clock from {paced['from_sim_time_s']:.1f} s: "
+                f"{paced['real_time_factor']:.3f})"
+                if paced
+                else ""
+            )
         )
         fell = f"FELL at t = {run['fall_time_s']:.3f} s" if run["fell"] else "no fall"
         lo, hi = run.get("base_height_min_m"), run.get("base_height_max_m")

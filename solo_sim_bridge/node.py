@@ -217,6 +217,7 @@ class SimBridgeNode(Node):
         self.realtime_stats: RealtimeStats | None = None
         self._newest_command_ns = -1  # realtime: stamp of the newest command accepted
         self._realtime_origin = 0.0  # realtime: wall time [s] at which sim time was 0
+        self._paced_start: tuple[float, float] | None = None  # realtime: (wall, sim) [s]
         self._behind_window = (time.monotonic(), 0, 0)  # (wall s, steps, misses) at its start
         # realtime: step like lockstep until realtime_warmup s of sim time have passed
         self._warming_up = cfg.mode == "realtime" and cfg.realtime_warmup > 0.0
@@ -413,6 +414,7 @@ class SimBridgeNode(Node):
                 f"realtime warm-up done at t = {self.sim_time:.3f} s: paced by the wall clock"
             )
         self._realtime_origin = time.monotonic() - self.tick * self.config.control_period
+        self._paced_start = (time.monotonic(), self.sim_time)
         self._realtime_timer.reset()
 
     def _between_ticks(self) -> None:
@@ -665,6 +667,7 @@ class SimBridgeNode(Node):
             "sim_time_s": round(self.sim_time, 6),
             "wall_time_s": round(wall, 3),
             "real_time_factor": round(self.sim_time / wall, 3),
+            "paced": self._paced_summary(wall_end),
             "fell": self.fell,
             "fall_time_s": self.fall_time,
             "base_height_min_m": lo if math.isfinite(lo) else None,
@@ -674,6 +677,21 @@ class SimBridgeNode(Node):
             "config": asdict(self.config),
             **self.stats,
             "realtime": self.realtime_stats.summary() if self.realtime_stats else None,
+        }
+
+    def _paced_summary(self, wall_end: float) -> dict | None:
+        """Realtime: the real-time factor from the end of the warm-up on, where the wall clock
+        paced the ticks (``real_time_factor`` also counts the warm-up, stepped as fast as the
+        nodes answer, so it can exceed 1). ``None`` in lockstep or before pacing began."""
+        if self._paced_start is None:
+            return None
+        wall_start, sim_start = self._paced_start
+        wall = max(wall_end - wall_start, 1e-9)
+        return {
+            "from_sim_time_s": round(sim_start, 6),
+            "sim_time_s": round(self.sim_time - sim_start, 6),
+            "wall_time_s": round(wall, 3),
+            "real_time_factor": round((self.sim_time - sim_start) / wall, 3),
         }
 
     def _finish(self) -> None:

@@ -43,6 +43,13 @@ def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_
     assert realtime["steps"] <= 1.01 * paced / REALTIME_CONTROL_PERIOD_S
     assert 0 <= realtime["deadline_misses"] <= realtime["steps"]
     assert sum(realtime["command_age_ticks"].values()) == realtime["steps"]
+    # The paced part's own real-time factor: the wall clock set the pace, so about 1 (a tick
+    # more than 50 ms late is given up, which only lowers it), from the end of the warm-up.
+    paced_part = result["bridge"]["paced"]
+    assert paced_part["from_sim_time_s"] == BridgeConfig().realtime_warmup
+    assert abs(paced_part["sim_time_s"] - paced) < 0.01
+    assert 0.5 < paced_part["real_time_factor"] <= 1.01
+    assert f"paced by the wall clock from {BridgeConfig().realtime_warmup:.1f} s" in proc.stdout
     latency = realtime["command_latency_ms"]
     assert 0.0 < latency["median"] <= latency["p99"] <= latency["max"] + 0.05
     assert "deadline misses" in proc.stdout and "memory:" in proc.stdout
