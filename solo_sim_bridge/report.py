@@ -933,6 +933,7 @@ def real_time_from_recording(rec: Recording) -> dict[str, Any] | None:
         "wall_time_s": round(wall, 3),
         "sim_time_s": round(sim, 3),
         "mode": None,  # not in the bag
+        "paced": None,
         "source": "recording",
     }
 
@@ -976,6 +977,7 @@ def compute_metrics(
                 "wall_time_s": bridge.get("wall_time_s"),
                 "sim_time_s": bridge.get("sim_time_s"),
                 "mode": bridge.get("mode"),
+                "paced": bridge.get("paced"),  # realtime: after the warm-up (solo_sim_bridge.node)
                 "source": "launcher summary",
             }
     if real_time is None:
@@ -1136,7 +1138,11 @@ def summary_lines(metrics: dict[str, Any]) -> list[str]:
         )
     rt = metrics.get("real_time")
     if rt:
-        lines.append(f"real-time factor {rt['real_time_factor']} (from the {rt['source']})")
+        paced = rt.get("paced")
+        lines.append(
+            f"real-time factor {rt['real_time_factor']} (from the {rt['source']})"
+            + (f", paced part {paced['real_time_factor']}" if paced else "")
+        )
     return lines
 
 

@@ -342,7 +342,20 @@ def test_report_reads_the_launcher_summary_and_a_truncated_bag(tmp_path: Path) -
     bag = tmp_path / "run.mcap"
     data = FIXTURE.read_bytes()
     bag.write_bytes(data[: len(data) // 2])  # the recorder was killed half way
-    summary = {"bridge": {"real_time_factor": 0.29, "wall_time_s": 48.4, "sim_time_s": 14.0}}
+    paced = {
+        "from_sim_time_s": 3.0,
+        "sim_time_s": 11.0,
+        "wall_time_s": 44.0,
+        "real_time_factor": 0.25,
+    }
+    summary = {
+        "bridge": {
+            "real_time_factor": 0.29,
+            "wall_time_s": 48.4,
+            "sim_time_s": 14.0,
+            "paced": paced,
+        }
+    }
     (tmp_path / "run.json").write_text(json.dumps(summary))
     out = tmp_path / "report"
     assert main([str(bag), "--out", str(out), "--no-video"]) == 0
@@ -351,6 +364,7 @@ def test_report_reads_the_launcher_summary_and_a_truncated_bag(tmp_path: Path) -
     assert 0.1 < metrics["duration_s"] < 1.0
     assert metrics["real_time"]["real_time_factor"] == 0.29  # the bridge's, not the bag's
     assert metrics["real_time"]["source"] == "launcher summary"
+    assert metrics["real_time"]["paced"] == paced
 
 
 def _truth_only_recording(stamps: np.ndarray, receive: np.ndarray) -> Recording:
