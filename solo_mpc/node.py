@@ -140,8 +140,12 @@ class StanceNode(Node):
         self._pub_command = self.create_publisher(
             JointState, topics.JOINT_COMMANDS.name, offered(control_qos)
         )
-        self._pub_forces = self.create_publisher(
-            JointState, topics.STANCE_FORCES.name, offered(control_qos)
+        # The MPC's forces: only the ``mpc`` mode has any. A publisher that never publishes
+        # would make the recorder take the topic for a stalled one and subscribe again.
+        self._pub_forces = (
+            self.create_publisher(JointState, topics.STANCE_FORCES.name, offered(control_qos))
+            if self.mode == "mpc"
+            else None
         )
         # In ``mpc`` mode the estimate and the plan are the previous tick's (see the module
         # docstring): the stance part of tick k is computed as soon as its joints come, and

@@ -125,9 +125,15 @@ def test_robot_stands_and_everything_is_recorded(
         _run(ros_context, nodes, bridge, ros_spin_until)
         nodes[1].close()
         summary = bridge.summary()
+        # The standing controller computes no forces: it offers no /stance/forces, which the
+        # recorder would otherwise take for a stalled topic and subscribe to again and again.
+        forces_writers = nodes[0].count_publishers("/stance/forces")
+        resubscriptions = nodes[1].resubscriptions
     finally:
         _destroy(nodes)
 
+    assert forces_writers == 0
+    assert resubscriptions == 0
     n_ticks = round(duration * 1e9 / TICK_NS)
     assert summary["ticks"] == n_ticks
     assert summary["sim_time_s"] == pytest.approx(duration)
