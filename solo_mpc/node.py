@@ -34,6 +34,13 @@ deterministic.
 
 In ``stand`` mode only ``joint_states`` and ``imu`` are needed, so the robot stands with nothing
 but the sim bridge and this node running.
+
+**Solve times.** ``stance/forces`` carries each tick's wall time of the stance computation
+(MPC update and solve, kinematics, torques) in realtime. In lockstep it carries
+:data:`solo_msgs_py.gait_plan.SOLVE_TIME_NOT_MEASURED` (-1) instead, by default
+(``solve_time_in_forces``): a wall-clock figure is the one thing in a lockstep recording that
+would differ between two runs of one scenario. ``python -m solo_mpc.bench`` measures the solve
+times; ``solve_time_in_forces: true`` records them in lockstep too.
 """
 
 from __future__ import annotations
@@ -56,6 +63,7 @@ from solo_msgs_py import convert, topics
 from solo_msgs_py.extrapolate import estimate_at, plan_at
 from solo_msgs_py.gait_plan import (
     MPC_STATUS_CODES,
+    SOLVE_TIME_NOT_MEASURED,
     GaitPlanData,
     StanceForcesData,
     gait_plan_from_cdr,
@@ -115,6 +123,19 @@ class StanceNode(Node):
         self.mode = self.get_parameter("controller").value
         if self.mode not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {self.mode!r}")
+        self.declare_parameter(
+            "solve_time_in_forces",
+            self._latest_inputs_only,
+            described(
+                "publish each tick's wall time of the stance computation in stance/forces "
+                "(default: in realtime only; in lockstep -1, so that two runs record the same)"
+            ),
+        )
+        self._solve_time_in_forces = self.get_parameter("solve_time_in_forces").value
+        if not isinstance(self._solve_time_in_forces, bool):
+            raise ValueError(
+                f"solve_time_in_forces must be true or false, got {self._solve_time_in_forces!r}"
+            )
         self.standing = StandingController(
             declare_config(self, StandingConfig, defaults=standing, prefix="standing.")
         )
@@ -362,7 +383,11 @@ class StanceNode(Node):
                     stamp_ns=stamp_ns,
                     forces=part.update.forces,
                     status=MPC_STATUS_CODES["fallback" if mpc.used_fallback else "solved"],
-                    solve_time_ms=part.solve_time_ms,
+                    solve_time_ms=(
+                        part.solve_time_ms
+                        if self._solve_time_in_forces
+                        else SOLVE_TIME_NOT_MEASURED
+                    ),
                     used_fallback=bool(mpc.used_fallback),
                 )
             )

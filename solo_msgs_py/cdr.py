@@ -23,6 +23,12 @@ rclpy converts and serializes it. The nodes publish the bytes of :func:`write_jo
 :func:`write_odometry` and :func:`write_imu` instead (``Publisher.publish`` takes bytes), built
 by the ``*_to_cdr`` converters after the same checks as their ``*_to_msg`` twins. The writers
 zero their padding, so equal messages are equal bytes.
+
+Recording is the third use: a recorder that deserializes what it receives (a typed
+subscription) must serialize it again, and rclpy's ``serialize_message`` leaves the padding
+bytes uninitialised, so two runs that published the very same values recorded different
+bytes. :func:`canonical_bytes` serializes the graph's padded types (``JointState``,
+``Odometry``, ``Imu``) with the writers here instead, so what is recorded is what was published.
 """
 
 from __future__ import annotations
@@ -317,15 +323,77 @@ def write_imu(
     orientation: tuple[float, ...],
     angular_velocity: tuple[float, ...],
     linear_acceleration: tuple[float, ...],
+    covariances: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> bytes:
-    """A serialized ``sensor_msgs/Imu`` with zero covariances."""
+    """A serialized ``sensor_msgs/Imu``; ``covariances`` (orientation, angular velocity,
+    linear acceleration: (9,) float64 each) are zeros when ``None``."""
     buffer = bytearray(_LITTLE_ENDIAN_HEADER)
     _put_header(buffer, sec, nanosec, frame_id)
     _pad(buffer, 8)
+    blocks = (
+        (_ZERO_COVARIANCE3,) * 3
+        if covariances is None
+        else tuple(np.ascontiguousarray(c, dtype="<f8").tobytes() for c in covariances)
+    )
     buffer.extend(struct.pack("<4d", *orientation))
-    buffer.extend(_ZERO_COVARIANCE3)
+    buffer.extend(blocks[0])
     buffer.extend(struct.pack("<3d", *angular_velocity))
-    buffer.extend(_ZERO_COVARIANCE3)
+    buffer.extend(blocks[1])
     buffer.extend(struct.pack("<3d", *linear_acceleration))
-    buffer.extend(_ZERO_COVARIANCE3)
+    buffer.extend(blocks[2])
     return bytes(buffer)
+
+
+def _float64(values) -> np.ndarray:
+    """A message's float64 sequence or array (``array('d')``, numpy, list) as float64."""
+    return np.asarray(values, dtype="<f8")
+
+
+def canonical_bytes(msg) -> bytes | None:
+    """``msg`` (a deserialized ``sensor_msgs/JointState``, ``nav_msgs/Odometry`` or
+    ``sensor_msgs/Imu``) serialized by this module's writers, with zero padding; ``None`` for
+    any other type (no padding in the graph's others: ``Clock``, ``Twist``), which the caller
+    serializes as usual."""
+    kind = type(msg).__name__
+    module = type(msg).__module__
+    if kind == "JointState" and module.startswith("sensor_msgs"):
+        stamp = msg.header.stamp
+        return write_joint_state(
+            stamp.sec,
+            stamp.nanosec,
+            msg.header.frame_id,
+            tuple(msg.name),
+            _float64(msg.position),
+            _float64(msg.velocity),
+            _float64(msg.effort),
+        )
+    if kind == "Odometry" and module.startswith("nav_msgs"):
+        stamp, pose, twist = msg.header.stamp, msg.pose.pose, msg.twist.twist
+        p, o, v, w = pose.position, pose.orientation, twist.linear, twist.angular
+        return write_odometry(
+            stamp.sec,
+            stamp.nanosec,
+            msg.header.frame_id,
+            msg.child_frame_id,
+            (p.x, p.y, p.z, o.x, o.y, o.z, o.w),
+            (v.x, v.y, v.z, w.x, w.y, w.z),
+            _float64(msg.pose.covariance),
+            _float64(msg.twist.covariance),
+        )
+    if kind == "Imu" and module.startswith("sensor_msgs"):
+        stamp, o, w = msg.header.stamp, msg.orientation, msg.angular_velocity
+        a = msg.linear_acceleration
+        return write_imu(
+            stamp.sec,
+            stamp.nanosec,
+            msg.header.frame_id,
+            (o.x, o.y, o.z, o.w),
+            (w.x, w.y, w.z),
+            (a.x, a.y, a.z),
+            (
+                _float64(msg.orientation_covariance),
+                _float64(msg.angular_velocity_covariance),
+                _float64(msg.linear_acceleration_covariance),
+            ),
+        )
+    return None

@@ -258,11 +258,16 @@ STANCE_FORCE_LABELS: tuple[str, ...] = tuple(f"{leg}/f{a}" for leg in LEGS for a
     "mpc/used_fallback",
 )
 MPC_STATUS_CODES = {"solved": 0.0, "fallback": 1.0, "stand": 2.0}
+SOLVE_TIME_NOT_MEASURED = -1.0  # solve_time_ms of a lockstep run (see solo_mpc.node)
 
 
 @dataclass(frozen=True)
 class StanceForcesData:
-    """Ground reaction forces (4, 3) [N, world frame] the stance node applies, and MPC status."""
+    """Ground reaction forces (4, 3) [N, world frame] the stance node applies, and MPC status.
+
+    ``solve_time_ms``: wall time of the tick's stance computation [ms], or
+    :data:`SOLVE_TIME_NOT_MEASURED` (-1) where it was not measured (lockstep, by default).
+    """
 
     stamp_ns: int
     forces: np.ndarray

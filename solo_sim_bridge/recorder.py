@@ -1,7 +1,9 @@
 """The recorder node: every topic of the graph into one MCAP file (see :mod:`.bag`).
 
 By default messages are written as CDR, serialised again from the received message (decoded
-values are what is recorded; rclpy leaves CDR padding bytes undefined anyway). Raw
+values are what is recorded, with zero padding: :func:`solo_msgs_py.cdr.canonical_bytes`, the
+very bytes the graph's nodes publish, where rclpy's serializer leaves the padding undefined and
+two identical runs recorded different bytes). Raw
 subscriptions (``raw=True``: the CDR bytes as they came, no deserialisation) cost far less — in
 the single-process graph they cut 0.4 ms of a 2 ms tick — but with rclpy 7.1.6 / Fast DDS 2.14
 from PyPI they now and then received nothing at all from one writer *in another process* for a
@@ -47,6 +49,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import serialize_message
 
 from solo_msgs_py import topics
+from solo_msgs_py.cdr import canonical_bytes
 from solo_msgs_py.definitions import message_class
 from solo_msgs_py.qos import RECORDER_QOS, with_history
 from solo_msgs_py.spinning import run_node_process
@@ -150,7 +153,10 @@ class RecorderNode(Node):
             )
 
     def _on_typed_message(self, topic: str, msg: object) -> None:
-        self._on_message(topic, serialize_message(msg))
+        # The padded types through solo_msgs_py.cdr's writers: serialize_message leaves the
+        # padding uninitialised, and two identical runs would record different bytes.
+        data = canonical_bytes(msg)
+        self._on_message(topic, serialize_message(msg) if data is None else data)
 
     def _on_message(self, topic: str, data: bytes) -> None:
         recent = self._recent.get(topic)

@@ -766,6 +766,7 @@ def force_statistics(rec: Recording, threshold_n: float) -> dict[str, Any]:
         loaded = fz > threshold_n
         ratio = np.where(loaded, np.hypot(f[:, :, 0], f[:, :, 1]) / np.maximum(fz, 1e-9), 0.0)
         codes, counts = np.unique(rec.mpc_status.round().astype(int), return_counts=True)
+        measured = rec.mpc_solve_ms[rec.mpc_solve_ms >= 0.0]
         out["mpc"] = {
             "max_fz_n": dict(zip(LEGS, fz.max(axis=0).tolist(), strict=True)),
             "mean_fz_in_stance_n": {
@@ -778,8 +779,9 @@ def force_statistics(rec: Recording, threshold_n: float) -> dict[str, Any]:
                 MPC_STATUS_NAMES.get(int(c), str(int(c))): float(n / len(rec.mpc_t))
                 for c, n in zip(codes, counts, strict=True)
             },
-            "solve_time_ms_mean": float(rec.mpc_solve_ms.mean()),
-            "solve_time_ms_max": float(rec.mpc_solve_ms.max()),
+            # Measured in realtime only by default (-1 in lockstep, see solo_mpc.node): None.
+            "solve_time_ms_mean": float(measured.mean()) if measured.size else None,
+            "solve_time_ms_max": float(measured.max()) if measured.size else None,
         }
     if len(rec.contact_t):
         fn = rec.contact_force

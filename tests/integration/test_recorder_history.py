@@ -104,6 +104,38 @@ def test_a_sample_that_comes_twice_is_recorded_once(ros_context, tmp_path):
     assert _recorded_stamps(bag, "/joint_commands") == [0, 0, PERIOD_NS]
 
 
+def test_a_typed_recorder_records_the_bytes_published_and_knows_a_repeat(ros_context, tmp_path):
+    """The default (typed) recorder serializes what it received again, with zero padding: the
+    very bytes the node sent, so a sample sent twice is recognised as a repeat (rclpy's own
+    serializer leaves the padding undefined: the two copies differed, both were recorded, and
+    two identical runs recorded different bytes)."""
+    bag = tmp_path / "typed.mcap"
+    recorder = RecorderNode(str(bag), context=ros_context)
+    writer = Node("typed_writer", context=ros_context)
+    publisher = writer.create_publisher(
+        JointState, topics.JOINT_COMMANDS.name, offered(CONTROL_QOS)
+    )
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(recorder)
+    sent = [_command(0, 0.25), _command(0, 0.25), _command(1, -0.5)]
+    try:
+        assert _spin_until(executor, lambda: publisher.get_subscription_count() >= 1)
+        for data in sent:
+            publisher.publish(data)
+        assert _spin_until(
+            executor, lambda: recorder.counts["/joint_commands"] + recorder.repeats >= 3
+        )
+    finally:
+        recorder.close()
+        executor.shutdown()
+        recorder.destroy_node()
+        writer.destroy_node()
+    assert recorder.repeats == 1
+    with open(bag, "rb") as f:
+        recorded = [m.data for _, _, m in make_reader(f).iter_messages(topics=["/joint_commands"])]
+    assert recorded == [sent[0], sent[2]]
+
+
 def test_tick_0_is_sent_again_as_the_same_messages_without_new_noise(ros_context):
     """With sensor noise on, sending tick 0 again must neither draw new noise (that would
     shift the noise of the whole run by how fast the controllers came up) nor send other

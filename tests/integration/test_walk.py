@@ -64,17 +64,31 @@ def test_trot_moves_forward_on_estimated_state(run_walk_graph, tmp_path):
     assert np.all(unloaded > 0.2), f"fraction of time each foot is in the air: {unloaded}"
 
 
+def _every_message(path: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """(log time, serialized data) of every message, per topic, in the file's order."""
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(log_time_order=True):
+            out.setdefault(channel.topic, []).append((message.log_time, message.data))
+    return out
+
+
 def test_walk_is_deterministic_in_lockstep(run_walk_graph, tmp_path):
+    """Two runs record the same bytes on every topic, the internal ones (gait plan, swing
+    torques, stance forces) included."""
     scenario = _write_scenario(tmp_path / "trot.yaml", duration=0.8, vx=0.3)
     runs = []
     for k in range(2):
         bag = tmp_path / f"run{k}.mcap"
         run_walk_graph(scenario, bag)
-        runs.append(
-            [(t, tuple(m.position), tuple(m.effort)) for t, m in _read(bag, "/joint_states")]
-        )
-    assert len(runs[0]) == len(runs[1]) > 300
-    assert runs[0] == runs[1]
+        runs.append(_every_message(bag))
+    assert len(runs[0]["/joint_states"]) > 300
+    assert set(runs[0]) == set(runs[1])
+    for topic in sorted(runs[0]):
+        assert len(runs[0][topic]) == len(runs[1][topic]), topic
+        assert runs[0][topic] == runs[1][topic], topic
+    for name in ("gait/plan", "swing/torques", "stance/forces", "joint_commands", "clock"):
+        assert len(runs[0]["/" + name]) > 300, name
 
 
 @contextlib.contextmanager

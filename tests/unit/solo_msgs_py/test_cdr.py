@@ -337,3 +337,71 @@ def test_written_messages_read_back_through_the_fast_path():
     )
     assert stamp == 6_000_000
     np.testing.assert_array_equal(values, np.arange(140.0))
+
+
+# --------------------------------------------------------------------------- canonical bytes
+def _published_messages() -> list[tuple[type, bytes]]:
+    """Bytes as the graph's nodes publish them, one of each padded type."""
+    q = STANDING_JOINT_POSITIONS
+    return [
+        (JointState, convert.joint_state_to_cdr(2_000_000, q, q * 0.5, q * 0.1)),
+        (JointState, convert.partial_torques_to_cdr(4_000_000, q, np.arange(12) % 3 == 0)),
+        (JointState, convert.labelled_vector_to_cdr(6_000_000, ("a/b", "cd", "é"), [1.0, 2, 3])),
+        (
+            Odometry,
+            convert.odometry_to_cdr(
+                8_000_000, "world", [1, 2, 0.24], [0, 0, 0.6, 0.8], [0.3, 0, 0], [0, 0, 0.5]
+            ),
+        ),
+        (Imu, convert.imu_to_cdr(10_000_000, [0, 0, 0.6, 0.8], [0.1, 0, 0], [0, 0, 9.8])),
+    ]
+
+
+@pytest.mark.parametrize(("msg_type", "published"), _published_messages())
+def test_canonical_bytes_of_a_received_message_are_the_bytes_published(msg_type, published):
+    """A typed reader's message serialized again gives back what the node sent, byte for byte
+    (rclpy's serializer does not: its padding and a tail of 8 bytes are left uninitialised)."""
+    received = deserialize_message(published, msg_type)
+    assert cdr.canonical_bytes(received) == published
+
+
+@settings(max_examples=100, deadline=None)
+@given(STAMPS, st.text(max_size=10), NAMES, VALUES, VALUES, VALUES)
+def test_canonical_bytes_of_any_joint_state_read_back_the_same(
+    stamp, frame_id, names, position, velocity, effort
+):
+    msg = deserialize_message(
+        serialize_message(joint_state(stamp, frame_id, names, position, velocity, effort)),
+        JointState,
+    )
+    data = cdr.canonical_bytes(msg)
+    assert data == cdr.canonical_bytes(msg)  # no undefined byte in it
+    back = deserialize_message(data, JointState)
+    assert (back.header, list(back.name)) == (msg.header, list(msg.name))
+    received = (back.position, back.velocity, back.effort)
+    for got, sent in zip(received, (position, velocity, effort), strict=True):
+        assert same_floats(got, sent)
+
+
+def test_canonical_bytes_keep_the_covariances():
+    imu = Imu()
+    imu.header.frame_id = "imu_link"
+    imu.orientation.w = 1.0
+    imu.orientation_covariance = [float(i) for i in range(9)]
+    imu.angular_velocity_covariance[4] = 0.5
+    imu.linear_acceleration_covariance[8] = -2.0
+    odometry = Odometry(child_frame_id="base_link")
+    odometry.pose.covariance = [float(i) for i in range(36)]
+    odometry.twist.covariance[35] = 7.0
+    for msg in (imu, odometry):
+        data = cdr.canonical_bytes(msg)
+        assert deserialize_message(data, type(msg)) == msg
+        assert len(data) == len(serialize_message(msg))
+
+
+def test_canonical_bytes_leave_the_unpadded_types_to_rclpy():
+    from geometry_msgs.msg import Twist
+    from rosgraph_msgs.msg import Clock
+
+    assert cdr.canonical_bytes(Twist()) is None
+    assert cdr.canonical_bytes(Clock()) is None
