@@ -119,9 +119,8 @@ class RecorderNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(FLUSH_TIMER_S, self._flush, clock=steady)
         self.create_timer(STALL_CHECK_S, self._resubscribe_stalled, clock=steady)
-        self.get_logger().info(
-            f"recording {len(topic_specs)} topics to {path}" if path else "counting messages"
-        )
+        if path:  # a counter alone (the launcher's monitor) says nothing on the user's terminal
+            self.get_logger().info(f"recording {len(topic_specs)} topics to {path}")
 
     def _subscribe(self, topic: str, make: tuple, raw: bool):
         """A reader for ``topic`` asking for the writers' history, unless one of them offered
