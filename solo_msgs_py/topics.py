@@ -32,7 +32,9 @@ were computed from):
 ``swing/torques`` (sensor_msgs/JointState)
     Torques [Nm] of the legs in swing only: ``name`` lists just the joints it commands.
 ``stance/forces`` (sensor_msgs/JointState used as a labelled vector)
-    The stance MPC's ground reaction forces [N, world frame] per foot and its solve status.
+    The stance MPC's ground reaction forces [N, world frame] per foot and its solve status,
+    and the tick's stance computation time [ms] in realtime (-1 in lockstep, which records
+    nothing wall-clock: see :mod:`solo_mpc.node`). Published by the ``mpc`` controller only.
 
 Which tick each node computes from: the joints (and, for the estimator, the IMU) of tick k; the
 gait, swing and stance nodes take the state estimate, and the swing and stance nodes the gait
