@@ -131,11 +131,8 @@ class StanceNode(Node):
                 "(default: in realtime only; in lockstep -1, so that two runs record the same)"
             ),
         )
+        # (rclpy refuses a value that is no bool, naming the parameter: the default is one)
         self._solve_time_in_forces = self.get_parameter("solve_time_in_forces").value
-        if not isinstance(self._solve_time_in_forces, bool):
-            raise ValueError(
-                f"solve_time_in_forces must be true or false, got {self._solve_time_in_forces!r}"
-            )
         self.standing = StandingController(
             declare_config(self, StandingConfig, defaults=standing, prefix="standing.")
         )

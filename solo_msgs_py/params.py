@@ -30,6 +30,9 @@ T = TypeVar("T")
 # The exit code (sysexits' EX_CONFIG) of a node process whose parameters were rejected at
 # start-up: the launcher's supervisor does not restart it, since it would fail the same way.
 CONFIG_ERROR_EXIT = 78
+# How a node process logs a parameter value its node refused while being built (a range check,
+# a wrong type): the launcher quotes what follows in its status line.
+CONFIG_ERROR_MARK = "refused its parameters:"
 # Set to 1 by solo-launch for its node processes: reject parameters a node does not declare.
 STRICT_PARAMETERS_VARIABLE = "SOLO_STRICT_PARAMETERS"
 

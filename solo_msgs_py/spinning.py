@@ -88,11 +88,13 @@ def run_node_process(
     error, and ``rclpy.try_shutdown()``. ``announce`` logs :data:`SPINNING_MESSAGE` from the
     last node (the supervisor reads it)."""
     import rclpy
+    from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
     from solo_msgs_py.local_dds import configure_local_dds
     from solo_msgs_py.params import (
         CONFIG_ERROR_EXIT,
+        CONFIG_ERROR_MARK,
         reject_undeclared_parameters,
         strict_parameters,
     )
@@ -102,7 +104,16 @@ def run_node_process(
     nodes: list[Any] = []
     try:
         for factory in factories:
-            nodes.append(factory())
+            try:
+                node = factory()
+            except (ValueError, ParameterException) as exc:
+                # A parameter value the node refuses (out of range, of the wrong type): one
+                # line that names it, and the exit code after which the launcher does not
+                # restart the process, which would only fail the same way again.
+                name = getattr(factory, "__name__", "node")
+                rclpy.logging.get_logger(name).error(f"{CONFIG_ERROR_MARK} {exc}")
+                raise SystemExit(CONFIG_ERROR_EXIT) from exc
+            nodes.append(node)
             try:
                 if strict_parameters():  # under solo-launch (see solo_msgs_py.params)
                     reject_undeclared_parameters(nodes[-1])

@@ -43,6 +43,7 @@ from solo_msgs_py import topics
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import (
     CONFIG_ERROR_EXIT,
+    CONFIG_ERROR_MARK,
     STRICT_PARAMETERS_VARIABLE,
     reject_undeclared_parameters,
 )
@@ -872,6 +873,21 @@ def _spin_for(executor: Any, seconds: float) -> None:
         spin_some(executor, min(POLL_S, remaining))
 
 
+class _RefusedParameters(Exception):
+    """A node of the single process refused a parameter value (the status line says which)."""
+
+
+def _build(spec: Any, params: dict[str, dict[str, Any]]) -> Any:
+    """Node ``spec`` of the single process with its ``--params``; a value it refuses (out of
+    range, of the wrong type) ends the run with the node's name and the reason."""
+    from rclpy.exceptions import ParameterException
+
+    try:
+        return spec.factory(parameter_overrides=_overrides(params[spec.name]))
+    except (ValueError, ParameterException) as exc:
+        raise _RefusedParameters(f"node {spec.name}: {exc}") from exc
+
+
 def _run_single(
     args: argparse.Namespace,
     scenario: Scenario,
@@ -895,9 +911,9 @@ def _run_single(
         recorder = _make_recorder(args, raw=True)  # every writer is in this process
         nodes.append(recorder)
         for spec in graph_nodes(args.graph):
-            nodes.append(spec.factory(parameter_overrides=_overrides(params[spec.name])))
+            nodes.append(_build(spec, params))
             reject_undeclared_parameters(nodes[-1])
-        bridge = BRIDGE.factory(parameter_overrides=_overrides(params[BRIDGE.name]))
+        bridge = _build(BRIDGE, params)
         nodes.append(bridge)
         reject_undeclared_parameters(bridge)
         executor = make_executor()
@@ -914,6 +930,8 @@ def _run_single(
         _spin_for(executor, DRAIN_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         status = "interrupted"
+    except _RefusedParameters as exc:
+        status = f"error: {exc}"
     except Exception as exc:  # noqa: BLE001 - reported in the summary, not a traceback
         status = f"error: {type(exc).__name__}: {exc}"
     finally:
@@ -1004,7 +1022,7 @@ def _run_multi(
         children = [*supervisor.children, *supervisor.retired, bridge]
         faults = supervisor.faults
         if status == "completed" and bridge.poll() == CONFIG_ERROR_EXIT:
-            status = f"error: {_config_error(bridge.log_path)}"
+            status = f"error: {_config_error(bridge.log_path, BRIDGE.name)}"
         elif status == "completed" and bridge.poll() not in (0, None):
             status = f"error: the sim bridge exited with {bridge.poll()}"
         monitor.drain(lambda: recorder_caught_up(log_dir, monitor_node.latest_stamp_ns))
@@ -1033,14 +1051,16 @@ def _run_multi(
     return status, info, counts
 
 
-def _config_error(log_path: Path) -> str:
-    """The reason a node process gave for rejecting its parameters: the last line of its log
-    that names an unknown parameter, else where its log is."""
+def _config_error(log_path: Path, name: str) -> str:
+    """The reason node process ``name`` gave for rejecting its parameters: the last line of
+    its log that names an unknown parameter or a refused value, else where its log is."""
     with contextlib.suppress(OSError):
-        lines = [line for line in log_path.read_text().splitlines() if "unknown parameter" in line]
-        if lines:
-            return lines[-1].split("]: ", 1)[-1]
-    return f"a node rejected its parameters (see {log_path})"
+        for line in reversed(log_path.read_text().splitlines()):
+            if "unknown parameter" in line:
+                return line.split("]: ", 1)[-1]
+            if CONFIG_ERROR_MARK in line:
+                return f"node {name}: {line.split(CONFIG_ERROR_MARK, 1)[1].strip()}"
+    return f"node {name} rejected its parameters (see {log_path})"
 
 
 def recorder_status_path(log_dir: Path, incarnation: int | str) -> Path:
@@ -1332,7 +1352,7 @@ class Supervisor:
             self.faults.append(fault)
             if code == CONFIG_ERROR_EXIT:  # it would fail the same way again
                 fault["restart"] = None
-                return _config_error(child.log_path)
+                return _config_error(child.log_path, name)
             if n >= RESPAWN_LIMIT:
                 return f"node {name} died {n + 1} times (exit {code}); giving up"
             delay = RESPAWN_BACKOFF_S[min(n, len(RESPAWN_BACKOFF_S) - 1)]

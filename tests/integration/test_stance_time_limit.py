@@ -5,6 +5,7 @@ height's, the knee guard's and the speed governor's parameters."""
 from __future__ import annotations
 
 import pytest
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.parameter import Parameter
 
 from solo_mpc.convex_mpc import MpcConfig
@@ -66,4 +67,35 @@ def test_mux_guard_parameters(ros_context):
         StanceNode(
             context=ros_context,
             parameter_overrides=[Parameter("speed_governor.damping", value=-1.0)],
+        )
+
+
+@pytest.mark.parametrize(
+    ("overrides", "expected"),
+    [
+        ((), False),  # lockstep: nothing wall-clock in the recording
+        ((Parameter(LATEST_INPUTS_PARAMETER, value=True),), True),  # realtime
+        ((Parameter("solve_time_in_forces", value=True),), True),  # the user's choice wins
+        (
+            (
+                Parameter(LATEST_INPUTS_PARAMETER, value=True),
+                Parameter("solve_time_in_forces", value=False),
+            ),
+            False,
+        ),
+    ],
+)
+def test_solve_time_in_forces_by_mode(ros_context, overrides, expected):
+    node = StanceNode(
+        context=ros_context,
+        parameter_overrides=[Parameter("controller", value="mpc"), *overrides],
+    )
+    try:
+        assert node._solve_time_in_forces is expected
+    finally:
+        node.destroy_node()
+    with pytest.raises(InvalidParameterTypeException, match="solve_time_in_forces"):
+        StanceNode(
+            context=ros_context,
+            parameter_overrides=[Parameter("solve_time_in_forces", value="yes")],
         )

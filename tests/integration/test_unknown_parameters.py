@@ -176,3 +176,31 @@ def test_solo_launch_refuses_a_wildcard_section_naming_it(tmp_path: Path):
     proc = _launch_stand(tmp_path, "/**: {ros__parameters: {adapt: false}}\n")
     assert proc.returncode == 2
     assert "/**: solo-launch takes one section per node name" in proc.stderr
+
+
+@pytest.mark.parametrize("layout", ["single", "nodes"])
+@pytest.mark.parametrize(
+    ("params_yaml", "reason"),
+    [
+        (
+            "stance_controller: {ros__parameters: {input_timeout: -1.0}}\n",
+            "node stance_controller: input_timeout must be in (0, 10) s, got -1.0",
+        ),
+        (  # a value of the wrong type: rclpy refuses it, naming the parameter
+            "stance_controller: {ros__parameters: {solve_time_in_forces: 'yes'}}\n",
+            "node stance_controller: Trying to set parameter 'solve_time_in_forces' to 'yes'",
+        ),
+    ],
+    ids=["out-of-range", "wrong-type"],
+)
+def test_solo_launch_stops_at_once_on_a_refused_value(
+    tmp_path: Path, layout: str, params_yaml: str, reason: str
+):
+    """A value the node refuses while it is built ends the run with one status line that says
+    which node and why; no restarts (it would fail the same way again), no traceback."""
+    proc = _launch_stand(tmp_path, params_yaml, "--layout", layout)
+    assert proc.returncode == EXIT_ERROR, proc.stdout + proc.stderr
+    status = [line for line in proc.stdout.splitlines() if "status:" in line]
+    assert status and reason in status[0], proc.stdout
+    assert "restarting" not in proc.stderr
+    assert "Traceback" not in proc.stderr

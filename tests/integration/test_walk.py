@@ -16,10 +16,13 @@ from mcap_ros2.decoder import DecoderFactory
 from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
 
 from solo_gait.node import GaitNode
 from solo_gait.scheduler import period_in_force
 from solo_msgs_py import topics
+from solo_msgs_py.gait_plan import SOLVE_TIME_NOT_MEASURED, stance_forces_from_msg
 from solo_msgs_py.robot import TORQUE_LIMIT_NM
 from solo_msgs_py.spinning import make_executor
 from solo_sim_bridge.node import _parameter_msg
@@ -89,6 +92,12 @@ def test_walk_is_deterministic_in_lockstep(run_walk_graph, tmp_path):
         assert runs[0][topic] == runs[1][topic], topic
     for name in ("gait/plan", "swing/torques", "stance/forces", "joint_commands", "clock"):
         assert len(runs[0]["/" + name]) > 300, name
+    # The one wall-clock figure, the stance computation time, is not recorded in lockstep.
+    solve_times = {
+        stance_forces_from_msg(deserialize_message(data, JointState)).solve_time_ms
+        for _, data in runs[0]["/stance/forces"]
+    }
+    assert solve_times == {SOLVE_TIME_NOT_MEASURED}
 
 
 @contextlib.contextmanager
