@@ -330,11 +330,7 @@ def write_imu(
     buffer = bytearray(_LITTLE_ENDIAN_HEADER)
     _put_header(buffer, sec, nanosec, frame_id)
     _pad(buffer, 8)
-    blocks = (
-        (_ZERO_COVARIANCE3,) * 3
-        if covariances is None
-        else tuple(np.ascontiguousarray(c, dtype="<f8").tobytes() for c in covariances)
-    )
+    blocks = (_ZERO_COVARIANCE3,) * 3 if covariances is None else [c.tobytes() for c in covariances]
     buffer.extend(struct.pack("<4d", *orientation))
     buffer.extend(blocks[0])
     buffer.extend(struct.pack("<3d", *angular_velocity))
@@ -349,51 +345,71 @@ def _float64(values) -> np.ndarray:
     return np.asarray(values, dtype="<f8")
 
 
+def _joint_state_bytes(msg) -> bytes:
+    stamp = msg.header.stamp
+    return write_joint_state(
+        stamp.sec,
+        stamp.nanosec,
+        msg.header.frame_id,
+        tuple(msg.name),
+        _float64(msg.position),
+        _float64(msg.velocity),
+        _float64(msg.effort),
+    )
+
+
+def _odometry_bytes(msg) -> bytes:
+    stamp, pose, twist = msg.header.stamp, msg.pose.pose, msg.twist.twist
+    p, o, v, w = pose.position, pose.orientation, twist.linear, twist.angular
+    return write_odometry(
+        stamp.sec,
+        stamp.nanosec,
+        msg.header.frame_id,
+        msg.child_frame_id,
+        (p.x, p.y, p.z, o.x, o.y, o.z, o.w),
+        (v.x, v.y, v.z, w.x, w.y, w.z),
+        _float64(msg.pose.covariance),
+        _float64(msg.twist.covariance),
+    )
+
+
+def _imu_bytes(msg) -> bytes:
+    stamp, o = msg.header.stamp, msg.orientation
+    w, a = msg.angular_velocity, msg.linear_acceleration
+    return write_imu(
+        stamp.sec,
+        stamp.nanosec,
+        msg.header.frame_id,
+        (o.x, o.y, o.z, o.w),
+        (w.x, w.y, w.z),
+        (a.x, a.y, a.z),
+        (
+            _float64(msg.orientation_covariance),
+            _float64(msg.angular_velocity_covariance),
+            _float64(msg.linear_acceleration_covariance),
+        ),
+    )
+
+
+# The graph's padded types; the others (Clock, Twist) have no padding.
+_CANONICAL_WRITERS = {
+    "sensor_msgs/msg/JointState": _joint_state_bytes,
+    "nav_msgs/msg/Odometry": _odometry_bytes,
+    "sensor_msgs/msg/Imu": _imu_bytes,
+}
+
+
+def canonical_writer(type_name: str):
+    """The function that serializes a deserialized message of ``type_name`` (``pkg/msg/Name``)
+    with this module's writers, zero padding included; ``None`` for a type without one, which
+    the caller serializes as usual. A recorder looks it up once per topic."""
+    return _CANONICAL_WRITERS.get(type_name)
+
+
 def canonical_bytes(msg) -> bytes | None:
     """``msg`` (a deserialized ``sensor_msgs/JointState``, ``nav_msgs/Odometry`` or
-    ``sensor_msgs/Imu``) serialized by this module's writers, with zero padding; ``None`` for
-    any other type (no padding in the graph's others: ``Clock``, ``Twist``), which the caller
-    serializes as usual."""
-    kind = type(msg).__name__
-    module = type(msg).__module__
-    if kind == "JointState" and module.startswith("sensor_msgs"):
-        stamp = msg.header.stamp
-        return write_joint_state(
-            stamp.sec,
-            stamp.nanosec,
-            msg.header.frame_id,
-            tuple(msg.name),
-            _float64(msg.position),
-            _float64(msg.velocity),
-            _float64(msg.effort),
-        )
-    if kind == "Odometry" and module.startswith("nav_msgs"):
-        stamp, pose, twist = msg.header.stamp, msg.pose.pose, msg.twist.twist
-        p, o, v, w = pose.position, pose.orientation, twist.linear, twist.angular
-        return write_odometry(
-            stamp.sec,
-            stamp.nanosec,
-            msg.header.frame_id,
-            msg.child_frame_id,
-            (p.x, p.y, p.z, o.x, o.y, o.z, o.w),
-            (v.x, v.y, v.z, w.x, w.y, w.z),
-            _float64(msg.pose.covariance),
-            _float64(msg.twist.covariance),
-        )
-    if kind == "Imu" and module.startswith("sensor_msgs"):
-        stamp, o, w = msg.header.stamp, msg.orientation, msg.angular_velocity
-        a = msg.linear_acceleration
-        return write_imu(
-            stamp.sec,
-            stamp.nanosec,
-            msg.header.frame_id,
-            (o.x, o.y, o.z, o.w),
-            (w.x, w.y, w.z),
-            (a.x, a.y, a.z),
-            (
-                _float64(msg.orientation_covariance),
-                _float64(msg.angular_velocity_covariance),
-                _float64(msg.linear_acceleration_covariance),
-            ),
-        )
-    return None
+    ``sensor_msgs/Imu``) serialized by :func:`canonical_writer`'s function for its type;
+    ``None`` for any other type."""
+    cls = type(msg)
+    writer = canonical_writer(f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}")
+    return None if writer is None else writer(msg)

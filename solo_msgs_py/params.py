@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException
 
 T = TypeVar("T")
 
@@ -33,6 +34,9 @@ CONFIG_ERROR_EXIT = 78
 # How a node process logs a parameter value its node refused while being built (a range check,
 # a wrong type): the launcher quotes what follows in its status line.
 CONFIG_ERROR_MARK = "refused its parameters:"
+# What a node's constructor raises for a parameter value it refuses: its own range checks
+# (ValueError) and rclpy's (a value of the wrong type, ...).
+REFUSED_PARAMETER_ERRORS: tuple[type[Exception], ...] = (ValueError, ParameterException)
 # Set to 1 by solo-launch for its node processes: reject parameters a node does not declare.
 STRICT_PARAMETERS_VARIABLE = "SOLO_STRICT_PARAMETERS"
 

@@ -88,13 +88,13 @@ def run_node_process(
     error, and ``rclpy.try_shutdown()``. ``announce`` logs :data:`SPINNING_MESSAGE` from the
     last node (the supervisor reads it)."""
     import rclpy
-    from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
     from solo_msgs_py.local_dds import configure_local_dds
     from solo_msgs_py.params import (
         CONFIG_ERROR_EXIT,
         CONFIG_ERROR_MARK,
+        REFUSED_PARAMETER_ERRORS,
         reject_undeclared_parameters,
         strict_parameters,
     )
@@ -106,7 +106,7 @@ def run_node_process(
         for factory in factories:
             try:
                 node = factory()
-            except (ValueError, ParameterException) as exc:
+            except REFUSED_PARAMETER_ERRORS as exc:
                 # A parameter value the node refuses (out of range, of the wrong type): one
                 # line that names it, and the exit code after which the launcher does not
                 # restart the process, which would only fail the same way again.

@@ -44,6 +44,7 @@ from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.params import (
     CONFIG_ERROR_EXIT,
     CONFIG_ERROR_MARK,
+    REFUSED_PARAMETER_ERRORS,
     STRICT_PARAMETERS_VARIABLE,
     reject_undeclared_parameters,
 )
@@ -880,11 +881,9 @@ class _RefusedParameters(Exception):
 def _build(spec: Any, params: dict[str, dict[str, Any]]) -> Any:
     """Node ``spec`` of the single process with its ``--params``; a value it refuses (out of
     range, of the wrong type) ends the run with the node's name and the reason."""
-    from rclpy.exceptions import ParameterException
-
     try:
         return spec.factory(parameter_overrides=_overrides(params[spec.name]))
-    except (ValueError, ParameterException) as exc:
+    except REFUSED_PARAMETER_ERRORS as exc:
         raise _RefusedParameters(f"node {spec.name}: {exc}") from exc
 
 

@@ -1,7 +1,7 @@
 """The recorder node: every topic of the graph into one MCAP file (see :mod:`.bag`).
 
 By default messages are written as CDR, serialised again from the received message (decoded
-values are what is recorded, with zero padding: :func:`solo_msgs_py.cdr.canonical_bytes`, the
+values are what is recorded, with zero padding: :func:`solo_msgs_py.cdr.canonical_writer`, the
 very bytes the graph's nodes publish, where rclpy's serializer leaves the padding undefined and
 two identical runs recorded different bytes). Raw
 subscriptions (``raw=True``: the CDR bytes as they came, no deserialisation) cost far less — in
@@ -49,7 +49,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import serialize_message
 
 from solo_msgs_py import topics
-from solo_msgs_py.cdr import canonical_bytes
+from solo_msgs_py.cdr import canonical_writer
 from solo_msgs_py.definitions import message_class
 from solo_msgs_py.qos import RECORDER_QOS, with_history
 from solo_msgs_py.spinning import run_node_process
@@ -109,7 +109,11 @@ class RecorderNode(Node):
             if raw:
                 callback = functools.partial(self._on_message, name)
             else:
-                callback = functools.partial(self._on_typed_message, name)
+                # The padded types through solo_msgs_py.cdr's writers: serialize_message
+                # leaves the padding uninitialised, and two identical runs would record
+                # different bytes.
+                serialize = canonical_writer(spec.type_name) or serialize_message
+                callback = functools.partial(self._on_typed_message, name, serialize)
             if spec.type_name in STAMPED_TYPES:
                 self._recent[name] = OrderedDict()
             make = (message_class(spec.type_name), spec.name, callback, qos)
@@ -151,11 +155,8 @@ class RecorderNode(Node):
                 "matches late misses what came before)"
             )
 
-    def _on_typed_message(self, topic: str, msg: object) -> None:
-        # The padded types through solo_msgs_py.cdr's writers: serialize_message leaves the
-        # padding uninitialised, and two identical runs would record different bytes.
-        data = canonical_bytes(msg)
-        self._on_message(topic, serialize_message(msg) if data is None else data)
+    def _on_typed_message(self, topic: str, serialize, msg: object) -> None:
+        self._on_message(topic, serialize(msg))
 
     def _on_message(self, topic: str, data: bytes) -> None:
         recent = self._recent.get(topic)

@@ -80,8 +80,7 @@ class ProgressBar:
         self.stream.flush()
 
     def close(self) -> None:
-        if not self.interactive:
-            self._log_quarters()  # the last update's quarter, if not written yet
+        if not self.interactive:  # every quarter reached was written by update
             return
         self._draw()
         self.stream.write("\n")
