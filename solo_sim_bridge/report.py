@@ -1,11 +1,13 @@
 """``solo-report``: metrics, plots, an HTML page and a video of one recorded run.
 
     solo-report BAG [--out DIR] [--scenario FILE] [--no-video] [--video-fps 30]
-                    [--video-seconds S] [--json]
+                    [--video-seconds S] [--compare OTHER_BAG] [--json]
 
 (also ``python -m solo_sim_bridge.report``). Reads the MCAP written by ``solo-launch`` and writes
 into DIR (default ``reports/<bag name>``): ``metrics.json``, the PNG plots, ``report.html``,
 ``video.mp4`` and ``frame.png``. ``--json`` prints the metrics as the last stdout line.
+``--compare OTHER_BAG`` adds ``transition_comparison``: each gait change beside the same change in
+another run of the scenario, both measured over one window (:func:`transition_comparison`).
 
 This module holds the bag reader and the metrics, all pure numpy on arrays so they can be tested
 on synthetic data; plots, HTML and video live in :mod:`solo_sim_bridge.report_plots`.
@@ -56,6 +58,8 @@ MIN_COMMAND_NORM = 1e-3  # m/s or rad/s: below this a relative error is undefine
 GAIT_SIGNATURE_TOLERANCE = 1e-6  # -, change of duty factor / phase offset that counts as a change
 MPC_STATUS_NAMES = {0: "solved", 1: "fallback", 2: "stand"}  # codes of stance/forces mpc/status
 SUMMARY_SUFFIXES = (".json", ".summary.json", "_summary.json")  # launcher summary next to a bag
+PAIR_TOLERANCE_S = 0.1  # s, gait changes of two bags this close in sim time are the same change
+SWITCH_TICKS = 1.5  # a change done within this many plan ticks is a switch, not a blend
 
 
 # =========================================================================== configuration
@@ -741,6 +745,122 @@ def transition_metrics(
     return rows
 
 
+def _rms(t: np.ndarray, x: np.ndarray, t0: float, t1: float) -> float | None:
+    mask = (t >= t0) & (t <= t1)
+    return float(np.sqrt(np.mean(np.square(x[mask])))) if np.any(mask) else None
+
+
+@dataclass(frozen=True)
+class TransitionSignals:
+    """One recording's signals the transition figures are taken from.
+
+    ``truth_t`` (N,) s with ``angular_acceleration`` (N,) rad/s², the norm of the base's;
+    ``tau_t`` (M,) s with ``tau_jump`` (M - 1,) Nm (jump k at ``tau_t[k + 1]``); ``tick_s`` the
+    plan's median interval (NaN with fewer than two plans).
+    """
+
+    truth_t: np.ndarray
+    angular_acceleration: np.ndarray
+    tau_t: np.ndarray
+    tau_jump: np.ndarray
+    tick_s: float
+
+
+def transition_signals(rec: Recording, config: ReportConfig) -> TransitionSignals:
+    """The :class:`TransitionSignals` of ``rec``."""
+    alpha = np.linalg.norm(
+        angular_acceleration(rec.truth_t, rec.truth_angular, config.angular_filter_s), axis=1
+    )
+    jumps = torque_jumps(rec.joint_tau) if len(rec.joint_t) else np.zeros(0)
+    tick = float(np.median(np.diff(rec.plan_t))) if len(rec.plan_t) > 1 else math.nan
+    return TransitionSignals(rec.truth_t, alpha, rec.joint_t, jumps, tick)
+
+
+def gait_events(rec: Recording, config: ReportConfig) -> tuple[list[GaitEvent], list[GaitWindow]]:
+    """The gait changes and the constant-gait windows of ``rec``'s plan (:func:`gait_segments`)."""
+    if not len(rec.plan_t):
+        return [], []
+    return gait_segments(
+        rec.plan_t,
+        rec.plan_duty,
+        rec.plan_phase,
+        config.gait_change_merge_s,
+        config.min_gait_window_s,
+    )
+
+
+def _transition_side(event: GaitEvent, signals: TransitionSignals, t0: float, t1: float) -> dict:
+    duration = event.t_end - event.t_start
+    kind = None
+    if math.isfinite(signals.tick_s):
+        kind = "switch" if duration <= SWITCH_TICKS * signals.tick_s else "blend"
+    jump_t = np.asarray(signals.tau_t, dtype=float)[1:]
+    return {
+        "t_start": event.t_start,
+        "t_end": event.t_end,
+        "duration_s": duration,
+        "kind": kind,
+        "duty_before": event.duty_before,
+        "duty_after": event.duty_after,
+        "peak_angular_acceleration": _peak(signals.truth_t, signals.angular_acceleration, t0, t1),
+        "rms_angular_acceleration": _rms(signals.truth_t, signals.angular_acceleration, t0, t1),
+        "peak_torque_jump_nm": _peak(jump_t, signals.tau_jump, t0, t1),
+    }
+
+
+def transition_comparison(
+    events: Sequence[GaitEvent],
+    signals: TransitionSignals,
+    other_events: Sequence[GaitEvent],
+    other_signals: TransitionSignals,
+    half_window_s: float,
+    pair_tolerance_s: float = PAIR_TOLERANCE_S,
+) -> dict[str, Any]:
+    """Each gait change of one run beside the same change in another run of the same scenario
+    (say ``transition: continuous`` against ``discrete``), both measured over ONE window.
+
+    :func:`transition_metrics` takes each run's peaks over its own change ± ``half_window_s``,
+    so a blend of 0.4 s is searched over a window 0.4 s longer than a switch, and a peak is the
+    likelier the longer the window. Here a change is paired with the other run's change that
+    starts within ``pair_tolerance_s`` of it (the nearest one, each used once) and both runs'
+    figures come from ``[earlier start - h, later end + h]``: peak and RMS of the base angular
+    acceleration [rad/s²] and peak per-tick torque jump [Nm]. ``kind`` says whether a change
+    was a ``switch`` (done within ``SWITCH_TICKS`` plan ticks) or a ``blend``.
+
+    Returns ``{"rows": [{"window", "this", "other"}, ...], "unpaired_this": n, "unpaired_other":
+    m}``, rows in the order of ``events``.
+    """
+    rows = []
+    used: set[int] = set()
+    unpaired = 0
+    for event in events:
+        candidates = [
+            (abs(o.t_start - event.t_start), j)
+            for j, o in enumerate(other_events)
+            if j not in used and abs(o.t_start - event.t_start) <= pair_tolerance_s
+        ]
+        if not candidates:
+            unpaired += 1
+            continue
+        _, j = min(candidates)
+        used.add(j)
+        other = other_events[j]
+        t0 = min(event.t_start, other.t_start) - half_window_s
+        t1 = max(event.t_end, other.t_end) + half_window_s
+        rows.append(
+            {
+                "window": [t0, t1],
+                "this": _transition_side(event, signals, t0, t1),
+                "other": _transition_side(other, other_signals, t0, t1),
+            }
+        )
+    return {
+        "rows": rows,
+        "unpaired_this": unpaired,
+        "unpaired_other": len(other_events) - len(used),
+    }
+
+
 def torque_statistics(tau: np.ndarray, limit_nm: float, tolerance_nm: float) -> dict[str, Any]:
     """Per joint max |tau| [Nm] and fraction of samples at the limit; (M, 12) tau in Nm."""
     tau = _check_array(tau, (N_JOINTS,), "tau")
@@ -955,21 +1075,9 @@ def compute_metrics(
         rec.truth_quaternion, rec.truth_linear, rec.truth_angular
     )
     windows = command_windows(rec.cmd_t, rec.cmd, rec.t_end) if len(rec.cmd_t) else []
-    events, gait_windows = (
-        gait_segments(
-            rec.plan_t,
-            rec.plan_duty,
-            rec.plan_phase,
-            config.gait_change_merge_s,
-            config.min_gait_window_s,
-        )
-        if len(rec.plan_t)
-        else ([], [])
-    )
-    alpha = np.linalg.norm(
-        angular_acceleration(rec.truth_t, rec.truth_angular, config.angular_filter_s), axis=1
-    )
-    jumps = torque_jumps(rec.joint_tau) if len(rec.joint_t) else np.zeros(0)
+    events, gait_windows = gait_events(rec, config)
+    signals = transition_signals(rec, config)
+    alpha, jumps = signals.angular_acceleration, signals.tau_jump
     real_time = None
     if summary is not None:
         bridge = summary.get("bridge", {})
@@ -1075,6 +1183,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--video-seconds", type=_positive_float, help="render only the first S s of sim time"
     )
     parser.add_argument(
+        "--compare",
+        type=Path,
+        metavar="OTHER_BAG",
+        help=(
+            "another recording of the same scenario (e.g. with the gait node's transition: "
+            "discrete): its gait changes beside this bag's, each pair measured over one shared "
+            "window"
+        ),
+    )
+    parser.add_argument(
         "--json", action="store_true", help="print metrics.json as the last stdout line"
     )
     return parser
@@ -1132,6 +1250,28 @@ def summary_lines(metrics: dict[str, Any]) -> list[str]:
             f"{_fmt(e['peak_torque_jump_nm'], '.3f')} Nm "
             f"(steady {_fmt(e['steady_peak_torque_jump_nm'], '.3f')})"
         )
+    comparison = metrics.get("transition_comparison")
+    if comparison:
+        lines.append(f"gait changes against {comparison['other_bag']} (one window per pair):")
+        for row in comparison["rows"]:
+            this, other = row["this"], row["other"]
+            lines.append(
+                f"  {this['t_start']:.3f} s beta {this['duty_before']:.2f} -> "
+                f"{this['duty_after']:.2f}, [{row['window'][0]:.2f}, {row['window'][1]:.2f}] s: "
+                + "; ".join(
+                    f"{name} {side['kind'] or '-'} {_fmt(side['duration_s'], '.3f')} s, peak "
+                    f"|alpha| {_fmt(side['peak_angular_acceleration'], '.1f')} rms "
+                    f"{_fmt(side['rms_angular_acceleration'], '.1f')} rad/s^2, peak |dtau| "
+                    f"{_fmt(side['peak_torque_jump_nm'], '.3f')} Nm"
+                    for name, side in (("this", this), ("other", other))
+                )
+            )
+        unpaired = comparison["unpaired_this"] + comparison["unpaired_other"]
+        if unpaired:
+            lines.append(
+                f"  unpaired gait changes: {comparison['unpaired_this']} here, "
+                f"{comparison['unpaired_other']} in the other bag"
+            )
     tq = metrics["torques"]
     if tq.get("samples"):
         lines.append(
@@ -1148,12 +1288,39 @@ def summary_lines(metrics: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _compare_with(rec: Recording, other_bag: Path, config: ReportConfig) -> dict[str, Any] | str:
+    """``transition_comparison`` of ``rec`` against the recording ``other_bag``, or the reason
+    it cannot be read."""
+    from solo_sim_bridge import report_plots
+
+    if not other_bag.is_file():
+        return f"no such file: {other_bag}"
+    bar = report_plots.ProgressBar("reading the other bag")
+    try:
+        other = read_recording(other_bag, progress=bar.update)
+    except ValueError as exc:
+        return str(exc)
+    finally:
+        bar.close()
+    comparison = transition_comparison(
+        gait_events(rec, config)[0],
+        transition_signals(rec, config),
+        gait_events(other, config)[0],
+        transition_signals(other, config),
+        config.transition_half_window_s,
+    )
+    return {"other_bag": str(other_bag), **comparison}
+
+
 def run(args: argparse.Namespace) -> int:
     from solo_sim_bridge import report_plots
 
     bag: Path = args.bag
     if not bag.is_file():
         print(f"solo-report: no such file: {bag}", file=sys.stderr)
+        return 2
+    if args.compare is not None and not args.compare.is_file():
+        print(f"solo-report: --compare: no such file: {args.compare}", file=sys.stderr)
         return 2
     out: Path = args.out if args.out is not None else DEFAULT_OUT_ROOT / bag.stem
     out.mkdir(parents=True, exist_ok=True)
@@ -1174,6 +1341,12 @@ def run(args: argparse.Namespace) -> int:
     config = ReportConfig()
     metrics = compute_metrics(rec, config, find_launcher_summary(bag))
     metrics["bag"] = str(bag)
+    if args.compare is not None:
+        comparison = _compare_with(rec, args.compare, config)
+        if isinstance(comparison, str):
+            print(f"solo-report: --compare: {comparison}", file=sys.stderr)
+            return 2
+        metrics["transition_comparison"] = comparison
     if scenario is not None:
         metrics["scenario"] = {
             "source": str(args.scenario),

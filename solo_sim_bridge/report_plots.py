@@ -290,6 +290,35 @@ def _table(rows: list[dict[str, Any]], columns: list[str]) -> str:
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
+_COMPARISON_FIELDS = {
+    "kind": "kind",
+    "duration [s]": "duration_s",
+    "peak alpha": "peak_angular_acceleration",
+    "rms alpha": "rms_angular_acceleration",
+    "peak dtau": "peak_torque_jump_nm",
+}
+_COMPARISON_COLUMNS = ("t_start", "change", "window") + tuple(
+    f"{side}: {label}" for side in ("this", "other") for label in _COMPARISON_FIELDS
+)
+
+
+def _comparison_rows(comparison: dict[str, Any]) -> list[dict[str, Any]]:
+    """``transition_comparison`` rows flattened into the HTML table's columns."""
+    rows = []
+    for row in comparison["rows"]:
+        this = row["this"]
+        flat = {
+            "t_start": this["t_start"],
+            "change": f"beta {this['duty_before']:.2f} -> {this['duty_after']:.2f}",
+            "window": row["window"],
+        }
+        for side in ("this", "other"):
+            for label, key in _COMPARISON_FIELDS.items():
+                flat[f"{side}: {label}"] = row[side][key]
+        rows.append(flat)
+    return rows
+
+
 def write_html(metrics: dict[str, Any], plots: list[Path], out: Path) -> Path:
     """``out/report.html``: summary and metric tables, the plots, the video and frame."""
     fall = metrics["fall"]
@@ -373,6 +402,14 @@ def write_html(metrics: dict[str, Any], plots: list[Path], out: Path) -> Path:
             ],
         ),
     ]
+    comparison = metrics.get("transition_comparison")
+    if comparison:
+        parts.append(
+            f"<h2>Gait transitions against {html.escape(str(comparison['other_bag']))}</h2>"
+            "<p>Each pair measured over one shared window (peak and RMS base angular "
+            "acceleration in rad/s², peak per-tick torque jump in Nm).</p>"
+        )
+        parts.append(_table(_comparison_rows(comparison), list(_COMPARISON_COLUMNS)))
     if video.get("status") == "ok":
         parts.append("<h2>Video</h2>")
         parts.append(

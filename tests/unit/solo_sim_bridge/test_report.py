@@ -29,6 +29,7 @@ from solo_sim_bridge.report import (
     swing_tracking,
     torque_jumps,
     torque_statistics,
+    transition_comparison,
     transition_metrics,
     velocity_tracking,
 )
@@ -200,6 +201,68 @@ def test_transition_metrics_compare_with_steady_walking() -> None:
     np.testing.assert_allclose(row["steady_window"], [1.5, 2.5])
 
 
+def _signals(t: np.ndarray, alpha: np.ndarray, tau: np.ndarray):
+    from solo_sim_bridge.report import TransitionSignals
+
+    return TransitionSignals(t, alpha, t, torque_jumps(tau), DT)
+
+
+def test_transition_comparison_measures_both_runs_over_one_window() -> None:
+    from solo_sim_bridge.report import GaitEvent
+
+    t = np.arange(0.0, 6.0, DT)
+    blend = GaitEvent(3.0, 3.4, 0.5, 0.75, (0.5, 0.5, 0.0), (0.5, 0.25, 0.75))
+    switch = GaitEvent(3.0 + DT, 3.0 + 2 * DT, 0.5, 0.75, (0.5, 0.5, 0.0), (0.5, 0.25, 0.75))
+    alpha_blend = np.full(len(t), 10.0)
+    alpha_blend[np.argmin(np.abs(t - 3.7))] = 50.0
+    alpha_switch = np.full(len(t), 20.0)
+    # 3.8 s is outside the switch's own window (its end + 0.5 s) but inside the shared one
+    # (the blend's end + 0.5 s): the switch's peak counts there too.
+    alpha_switch[np.argmin(np.abs(t - 3.8))] = 70.0
+    tau = np.zeros((len(t), 12))
+    tau[t >= 3.2, 2] = 0.4
+    (own,) = transition_metrics([switch], t, alpha_switch, t, torque_jumps(tau), 0.5, 1.0)
+    assert own["peak_angular_acceleration"] == 20.0
+
+    result = transition_comparison(
+        [blend], _signals(t, alpha_blend, tau), [switch], _signals(t, alpha_switch, 2 * tau), 0.5
+    )
+    assert result["unpaired_this"] == 0 and result["unpaired_other"] == 0
+    (row,) = result["rows"]
+    np.testing.assert_allclose(row["window"], [2.5, 3.9])
+    this, other = row["this"], row["other"]
+    assert (this["kind"], other["kind"]) == ("blend", "switch")
+    np.testing.assert_allclose([this["duration_s"], other["duration_s"]], [0.4, DT])
+    assert (this["peak_angular_acceleration"], other["peak_angular_acceleration"]) == (50.0, 70.0)
+    np.testing.assert_allclose(
+        [this["peak_torque_jump_nm"], other["peak_torque_jump_nm"]], [0.4, 0.8]
+    )
+    mask = (t >= 2.5) & (t <= 3.9)
+    np.testing.assert_allclose(
+        this["rms_angular_acceleration"], np.sqrt(np.mean(alpha_blend[mask] ** 2))
+    )
+    assert 10.0 < this["rms_angular_acceleration"] < 11.0
+
+
+def test_transition_comparison_pairs_the_nearest_change_once() -> None:
+    from solo_sim_bridge.report import GaitEvent
+
+    t = np.arange(0.0, 10.0, DT)
+    signals = _signals(t, np.ones(len(t)), np.zeros((len(t), 12)))
+
+    def change(t0: float) -> GaitEvent:
+        return GaitEvent(t0, t0 + 0.3, 0.5, 0.6, (0.5, 0.5, 0.0), (0.5, 0.45, 0.95))
+
+    ours = [change(2.0), change(5.0), change(8.0)]
+    theirs = [change(2.05), change(1.98), change(6.0)]  # 1.98 is the nearer one to 2.0
+    result = transition_comparison(ours, signals, theirs, signals, 0.5)
+    (row,) = result["rows"]
+    assert row["this"]["t_start"] == 2.0 and row["other"]["t_start"] == 1.98
+    np.testing.assert_allclose(row["window"], [1.48, 2.8])
+    assert result["unpaired_this"] == 2  # 5.0 and 8.0: nothing within 0.1 s
+    assert result["unpaired_other"] == 2  # 2.05 (2.0 is taken) and 6.0
+
+
 # --------------------------------------------------------------------------- others
 def test_detect_fall_by_height_and_by_tilt() -> None:
     t = np.arange(0.0, 2.0, DT)
@@ -320,6 +383,27 @@ def test_report_on_the_fixture_bag(tmp_path: Path, capsys: pytest.CaptureFixture
         assert (tmp_path / name).stat().st_size > 10_000, name
     page = (tmp_path / "report.html").read_text()
     assert all(f"src='{name}'" in page for name in PLOTS)
+
+
+def test_report_compares_with_another_bag(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "report"
+    assert main([str(FIXTURE), "--out", str(out), "--no-video", "--compare", str(FIXTURE)]) == 0
+    printed = capsys.readouterr().out
+    comparison = json.loads((out / "metrics.json").read_text())["transition_comparison"]
+    assert comparison["other_bag"] == str(FIXTURE)
+    (row,) = comparison["rows"]  # the fixture's 0.5 -> 0.65 change against itself
+    assert row["this"] == row["other"]
+    assert row["this"]["kind"] == "blend" and row["this"]["duty_after"] == 0.65
+    np.testing.assert_allclose(row["window"][0], row["this"]["t_start"] - 0.5)
+    assert "gait changes against" in printed and "this blend" in printed
+    assert "Gait transitions against" in (out / "report.html").read_text()
+
+
+def test_report_compare_names_a_missing_bag(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    missing = tmp_path / "nope.mcap"
+    assert main([str(FIXTURE), "--out", str(tmp_path), "--compare", str(missing)]) == 2
+    assert f"--compare: no such file: {missing}" in capsys.readouterr().err
+    assert not (tmp_path / "metrics.json").exists()
 
 
 def test_report_video_of_half_a_second(tmp_path: Path) -> None:
