@@ -27,7 +27,9 @@ from typing import Any
 
 import yaml
 
-GAIT_TEMPLATES = ("stand", "walk", "trot", "pace", "bound", "pronk")
+from solo_gait.generator import GAIT_TEMPLATES
+from solo_gait.scheduler import MAX_CRAB_ANGLE, MAX_STEP_PERIOD, MAX_SWING_HEIGHT, MIN_STEP_PERIOD
+
 GAIT_PARAMETERS = ("gait", "duty_factor", "crab_angle", "step_period", "swing_height")
 MAX_DURATION = 3600.0  # s of sim time
 MAX_PUSH_FORCE = 500.0  # N: beyond this a push is a typo, not an experiment
@@ -137,11 +139,14 @@ def validate_gait_parameter(name: str, value: Any, key: str) -> Any:
                 f"{key}: unknown gait {value!r} (known: {', '.join(GAIT_TEMPLATES)})"
             )
         return value
+    # The gait node's own ranges (solo_gait.scheduler.GaitConfig), so that a scenario refuses
+    # nothing the node would take: crab angles to +-pi (walking backward), and a crab angle of
+    # 1.5708 for pi/2, which a +-pi/2 bound refused.
     limits = {
         "duty_factor": (0.05, 1.0),
-        "crab_angle": (-math.pi / 2, math.pi / 2),
-        "step_period": (0.1, 2.0),
-        "swing_height": (0.0, 0.15),
+        "crab_angle": (-MAX_CRAB_ANGLE, MAX_CRAB_ANGLE),
+        "step_period": (MIN_STEP_PERIOD, MAX_STEP_PERIOD),
+        "swing_height": (0.0, MAX_SWING_HEIGHT),
     }
     lo, hi = limits[name]
     return _number(value, key, lo, hi)

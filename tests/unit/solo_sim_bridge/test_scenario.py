@@ -295,3 +295,16 @@ def test_repository_scenarios_parse() -> None:
     assert files, f"no scenarios under {root}"
     for path in files:
         assert load_scenario(path).duration > 0
+
+
+@pytest.mark.parametrize("alpha", [1.5708, -1.5708, 3.0, -math.pi])
+def test_crab_angle_takes_what_the_gait_node_takes(alpha: float) -> None:
+    # 1.5708 is how a user writes pi/2; the scenario's bound was +-pi/2 (1.570796...) and
+    # refused it, while the gait node takes +-pi.
+    sc = parse_scenario({"duration": 2.0, "gait_changes": [{"t": 1.0, "crab_angle": alpha}]})
+    assert sc.gait_changes[0].parameters == {"crab_angle": alpha}
+
+
+def test_crab_angle_past_pi_names_the_key() -> None:
+    with pytest.raises(ScenarioError, match=r"gait_changes\[0\]\.crab_angle: 3\.2 is outside"):
+        parse_scenario({"duration": 2.0, "gait_changes": [{"t": 1.0, "crab_angle": 3.2}]})

@@ -1,5 +1,5 @@
 """transition_stats: the moved scenarios and the statistic over runs (the runs themselves are
-tested in tests/integration/test_transition_stats.py)."""
+tested in tests/integration/test_transition_stats_runs.py)."""
 
 from __future__ import annotations
 
