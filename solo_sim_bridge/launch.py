@@ -133,6 +133,11 @@ DEAF_CHECK_PERIOD_S = 0.5  # s wall: a recorder rewrites its status once per flu
 MUTE_GRACE_S = 3.0
 MUTE_SIM_LAG_S = 0.5
 POLL_S = 0.05  # s: executor spin granularity of the launcher
+# s wall a sim clock that ran may stand still before the launcher calls the sim bridge hung. The
+# bridge never pauses that long on its own: in lockstep it steps on after 0.5 s without a
+# command (2 s for a gait change the gait node does not answer), in realtime it follows the
+# wall clock.
+BRIDGE_STALL_S = 20.0
 EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 130
 
 
@@ -403,8 +408,52 @@ def _die_with_parent() -> None:
         libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
 
 
+MAX_ECHOED_WARNINGS = 20  # per child; the rest are in its log only
+
+
+class ChildOutput:
+    """Which lines of a child's output the launcher echoes to its own stderr (the child's log
+    keeps every line): ``[ERROR]`` lines, the first ``MAX_ECHOED_WARNINGS`` ``[WARN]`` lines,
+    and of each traceback its exception line, with the log to read the rest in.
+
+    A traceback that ends in ``KeyboardInterrupt`` is not echoed nor counted: it is what a child
+    prints when the launcher (or a Ctrl-C) stops it while it is still importing its modules,
+    before its handlers are in place. Echoed, a run that stopped at once on another node's
+    refused parameter showed a bare ``[state_estimator] Traceback (most recent call last):``,
+    the only line of a traceback that was echoed before.
+    """
+
+    def __init__(self, log_path: Path) -> None:
+        self.log_path = log_path
+        self.warnings = 0
+        self.errors = 0
+        self._in_traceback = False
+
+    def feed(self, line: str) -> str | None:
+        """The text to echo for one output ``line`` (with its newline), or None."""
+        if line.startswith("Traceback (most recent call last):"):
+            self._in_traceback = True
+            return None
+        if self._in_traceback:
+            if line[:1] in (" ", "\t"):
+                return None  # a frame or a source line of the traceback
+            self._in_traceback = False
+            if line.startswith("KeyboardInterrupt"):
+                return None
+            self.errors += 1
+            return f"Traceback, ending in: {line.rstrip()} (the whole of it in {self.log_path})\n"
+        if "[ERROR]" in line:
+            self.errors += 1
+            return line
+        if "[WARN]" in line:
+            self.warnings += 1
+            return line if self.warnings <= MAX_ECHOED_WARNINGS else None
+        return None
+
+
 class Child:
-    """A node process; its output goes to a log file, warnings and errors also to stderr."""
+    """A node process; its output goes to a log file, errors and warnings also to stderr
+    (:class:`ChildOutput`)."""
 
     def __init__(
         self,
@@ -434,10 +483,17 @@ class Child:
             text=True,
             bufsize=1,
         )
-        self.warnings = 0
-        self.errors = 0
+        self.output = ChildOutput(self.log_path)
         self._thread = threading.Thread(target=self._pump, daemon=True)
         self._thread.start()
+
+    @property
+    def errors(self) -> int:
+        return self.output.errors
+
+    @property
+    def warnings(self) -> int:
+        return self.output.warnings
 
     def _pump(self) -> None:
         assert self.process.stdout is not None
@@ -447,13 +503,9 @@ class Child:
                 log.flush()
                 if self.up_at is None and SPINNING_MESSAGE in line:
                     self.up_at = time.monotonic()
-                if "[ERROR]" in line or "Traceback" in line:
-                    self.errors += 1
-                    sys.stderr.write(f"[{self.spec.name}] {line}")
-                elif "[WARN]" in line:
-                    self.warnings += 1
-                    if self.warnings <= 20:
-                        sys.stderr.write(f"[{self.spec.name}] {line}")
+                echo = self.output.feed(line)
+                if echo is not None:
+                    sys.stderr.write(f"[{self.spec.name}] {echo}")
 
     def poll(self) -> int | None:
         return self.process.poll()
@@ -993,9 +1045,20 @@ def _run_multi(
         supervisor = Supervisor(specs, params_file, log_dir, monitor_node, extra_args)
         bridge = Child(BRIDGE, params_file, log_dir)
         children = supervisor.children
+        stall = ClockStallWatch()
         while rclpy.ok():
             time.sleep(POLL_S)
             if bridge.poll() is not None:
+                break
+            stamp_ns = monitor_node.latest_stamp_ns
+            still_s = stall.update(stamp_ns, time.monotonic())
+            if still_s is not None:
+                status = (
+                    f"error: the sim bridge stopped stepping: sim time stood at "
+                    f"{stamp_ns / 1e9:.3f} s for {still_s:.0f} s of wall time while its process "
+                    f"was alive (hung in a DDS call?); stopped. Its log: {bridge.log_path}"
+                )
+                sys.stderr.write(f"solo-launch: {status}\n")
                 break
             resources.poll(
                 {"launcher": os.getpid(), BRIDGE.name: bridge.process.pid}
@@ -1174,6 +1237,42 @@ class MonitorThread:
     def stop(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5.0)
+
+
+class ClockStallWatch:
+    """Tells when the sim bridge, still alive, stopped stepping: its clock has advanced (the
+    run was going) and then showed the same stamp for ``stall_s`` s of wall time.
+
+    Seen once, on a machine four times slower than usual: after a controller process was
+    SIGKILLed, Fast DDS 2.14's shared-memory transport deadlocked the bridge inside a publish
+    (``SharedMemManager::Port::regenerate_port`` waiting on a lock for good; eProsima/Fast-DDS
+    issue 6485), and the run never ended: SIGINT and SIGTERM reach the bridge's handlers but
+    its only thread never returns to them. With this the launcher ends the run with an error
+    that says so, and :meth:`Child.stop` gets to SIGKILL.
+    """
+
+    def __init__(self, stall_s: float = BRIDGE_STALL_S) -> None:
+        self.stall_s = stall_s
+        self._first: int | None = None  # the first stamp seen (the bridge waits there to start)
+        self._last: int | None = None
+        self._since = 0.0  # time.monotonic() when the clock last changed
+
+    def update(self, stamp_ns: int | None, now: float) -> float | None:
+        """Feed the latest clock stamp [ns] heard at ``now`` [s, monotonic]; returns for how
+        long [s] the clock has stood still when that is a stall, else None."""
+        if stamp_ns is None:
+            return None
+        if self._first is None:
+            self._first = self._last = stamp_ns
+            self._since = now
+            return None
+        if stamp_ns != self._last:
+            self._last, self._since = stamp_ns, now
+            return None
+        if self._last == self._first:
+            return None  # not started yet: waiting for its first command can take long
+        still = now - self._since
+        return still if still >= self.stall_s else None
 
 
 class Supervisor:
