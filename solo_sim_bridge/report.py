@@ -861,6 +861,17 @@ def transition_comparison(
     }
 
 
+def compare_recordings(rec: Recording, other: Recording, config: ReportConfig) -> dict[str, Any]:
+    """:func:`transition_comparison` of two recordings of one scenario, ``rec`` as "this"."""
+    return transition_comparison(
+        gait_events(rec, config)[0],
+        transition_signals(rec, config),
+        gait_events(other, config)[0],
+        transition_signals(other, config),
+        config.transition_half_window_s,
+    )
+
+
 def torque_statistics(tau: np.ndarray, limit_nm: float, tolerance_nm: float) -> dict[str, Any]:
     """Per joint max |tau| [Nm] and fraction of samples at the limit; (M, 12) tau in Nm."""
     tau = _check_array(tau, (N_JOINTS,), "tau")
@@ -1302,14 +1313,7 @@ def _compare_with(rec: Recording, other_bag: Path, config: ReportConfig) -> dict
         return str(exc)
     finally:
         bar.close()
-    comparison = transition_comparison(
-        gait_events(rec, config)[0],
-        transition_signals(rec, config),
-        gait_events(other, config)[0],
-        transition_signals(other, config),
-        config.transition_half_window_s,
-    )
-    return {"other_bag": str(other_bag), **comparison}
+    return {"other_bag": str(other_bag), **compare_recordings(rec, other, config)}
 
 
 def run(args: argparse.Namespace) -> int:

@@ -36,12 +36,10 @@ import yaml
 from solo_msgs_py.local_dds import DOMAIN_ID_RANGE, pick_domain_id
 from solo_sim_bridge.report import (
     ReportConfig,
+    compare_recordings,
     detect_fall,
-    gait_events,
     jsonable,
     read_recording,
-    transition_comparison,
-    transition_signals,
 )
 from solo_sim_bridge.scenario import ScenarioError, load_scenario
 
@@ -105,14 +103,7 @@ def compare_run(continuous_bag: Path, discrete_bag: Path) -> dict[str, Any]:
     """``transition_comparison`` of one run pair (continuous as "this"), with both falls."""
     config = ReportConfig()
     recordings = [read_recording(bag) for bag in (continuous_bag, discrete_bag)]
-    cont, disc = recordings
-    comparison = transition_comparison(
-        gait_events(cont, config)[0],
-        transition_signals(cont, config),
-        gait_events(disc, config)[0],
-        transition_signals(disc, config),
-        config.transition_half_window_s,
-    )
+    comparison = compare_recordings(*recordings, config)
     comparison["fell"] = {
         name: detect_fall(
             rec.truth_t, rec.truth_position, rec.truth_quaternion,
