@@ -1059,6 +1059,10 @@ def _run_multi(
                     f"was alive (hung in a DDS call?); stopped. Its log: {bridge.log_path}"
                 )
                 sys.stderr.write(f"solo-launch: {status}\n")
+                # Its thread never gets back to a signal handler: SIGINT and SIGTERM would
+                # only cost Child.stop's two grace periods.
+                with contextlib.suppress(ProcessLookupError):
+                    bridge.process.kill()
                 break
             resources.poll(
                 {"launcher": os.getpid(), BRIDGE.name: bridge.process.pid}
@@ -1248,7 +1252,7 @@ class ClockStallWatch:
     (``SharedMemManager::Port::regenerate_port`` waiting on a lock for good; eProsima/Fast-DDS
     issue 6485), and the run never ended: SIGINT and SIGTERM reach the bridge's handlers but
     its only thread never returns to them. With this the launcher ends the run with an error
-    that says so, and :meth:`Child.stop` gets to SIGKILL.
+    that says so and SIGKILLs the bridge.
     """
 
     def __init__(self, stall_s: float = BRIDGE_STALL_S) -> None:

@@ -90,7 +90,7 @@ def test_a_hung_bridge_ends_the_run_with_an_error(tmp_path: Path) -> None:
     assert (
         not Path(f"/proc/{bridge_pid}").exists()
         or b"zombie" in Path(f"/proc/{bridge_pid}/status").read_bytes()
-    )  # SIGKILLed by the launcher's stop, not left behind
+    )  # SIGKILLed by the launcher, not left behind
     with open(bag, "rb") as f:  # the recorder was stopped properly: the file is complete
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics.message_count > 0
