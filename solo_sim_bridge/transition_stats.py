@@ -22,11 +22,13 @@ time. Each run takes the scenario's duration over the graph's real-time factor (
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -238,16 +240,25 @@ def main(argv: list[str] | None = None) -> int:
         # One domain per run at the same time, consecutive from this process's own.
         lo, hi = DOMAIN_ID_RANGE
         first = pick_domain_id() - lo
+        done = itertools.count(1)
+        started = time.monotonic()
+
+        def launch(i: int) -> Path:
+            path, transition = jobs[i]
+            bag = _launch(
+                path, transition, workdir, scenario.duration, lo + (first + i) % (hi - lo + 1)
+            )
+            # Minutes of work: say how far it is (stderr, so that --json's stdout stays JSON).
+            print(
+                f"transition_stats: {next(done)} of {len(jobs)} runs done ({path.stem} "
+                f"{transition}, {time.monotonic() - started:.0f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
+            return bag
+
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            bags = list(
-                pool.map(
-                    lambda i: _launch(
-                        jobs[i][0], jobs[i][1], workdir, scenario.duration,
-                        lo + (first + i) % (hi - lo + 1),
-                    ),
-                    range(len(jobs)),
-                )
-            )  # fmt: skip
+            bags = list(pool.map(launch, range(len(jobs))))
         comparisons = [compare_run(bags[2 * k], bags[2 * k + 1]) for k in range(args.runs)]
     table = summarize(comparisons)
     report = {

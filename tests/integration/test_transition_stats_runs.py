@@ -27,7 +27,11 @@ def test_both_transitions_of_one_change(tmp_path: Path, capsys: pytest.CaptureFi
     scenario.write_text(SHORT)
     keep = tmp_path / "runs"
     assert main([str(scenario), "--runs", "1", "--jobs", "2", "--keep", str(keep), "--json"]) == 0
-    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    captured = capsys.readouterr()
+    report = json.loads(captured.out.strip().splitlines()[-1])
+    # Progress on stderr, one line per finished run.
+    progress = [line for line in captured.err.splitlines() if "runs done" in line]
+    assert len(progress) == 2 and progress[-1].startswith("transition_stats: 2 of 2 runs done")
     assert report["falls"] == {"continuous": 0, "discrete": 0}
     (run,) = report["per_run"]
     assert run["unpaired"] == [0, 0]
