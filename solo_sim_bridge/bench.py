@@ -137,37 +137,42 @@ def run_single_process(sim_seconds: float, domain_id: int, workdir: Path) -> Run
     return _result("single_process", summary, bag)
 
 
+def run_launch(
+    launch_args: list[str],
+    sim_seconds: float,
+    expect: Path,
+    wall_per_sim_s: float = WALL_BUDGET_PER_SIM_S,
+) -> subprocess.CompletedProcess:
+    """``solo-launch`` with ``launch_args`` in a subprocess of this interpreter, allowed
+    ``WALL_BUDGET_BASE_S + wall_per_sim_s * sim_seconds`` of wall time (then
+    ``subprocess.TimeoutExpired``). Raises BenchError with the tails of its output when it exits
+    non-zero or did not write ``expect`` (its summary or its recording)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "solo_sim_bridge.launch", *launch_args],
+        capture_output=True,
+        text=True,
+        stdin=subprocess.DEVNULL,
+        timeout=WALL_BUDGET_BASE_S + wall_per_sim_s * sim_seconds,
+    )
+    if proc.returncode != 0 or not expect.exists():
+        raise BenchError(
+            f"solo-launch exited with {proc.returncode}:\n"
+            f"{proc.stdout[-LOG_TAIL_CHARS:]}{proc.stderr[-LOG_TAIL_CHARS:]}"
+        )
+    return proc
+
+
 def run_multi_process(sim_seconds: float, domain_id: int, workdir: Path) -> RunResult:
     """``solo-launch --graph stand`` as a subprocess: one process per node."""
     scenario = _write_scenario(workdir, sim_seconds)
     bag = workdir / "multi.mcap"
     summary_path = workdir / "multi_summary.json"
-    cmd = [
-        sys.executable,
-        "-m",
-        "solo_sim_bridge.launch",
-        "--scenario",
-        str(scenario),
-        "--graph",
-        "stand",
-        "--record",
-        str(bag),
-        "--summary-json",
-        str(summary_path),
-        "--domain-id",
-        str(domain_id),
-        "--log-dir",
-        str(workdir / "logs"),
-    ]
-    timeout = WALL_BUDGET_BASE_S + WALL_BUDGET_PER_SIM_S * sim_seconds
-    proc = subprocess.run(
-        cmd, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
-    )
-    if proc.returncode != 0 or not summary_path.exists():
-        raise BenchError(
-            f"solo-launch exited with {proc.returncode}:\n"
-            f"{proc.stdout[-LOG_TAIL_CHARS:]}{proc.stderr[-LOG_TAIL_CHARS:]}"
-        )
+    launch_args = [
+        "--scenario", str(scenario), "--graph", "stand", "--record", str(bag),
+        "--summary-json", str(summary_path), "--domain-id", str(domain_id),
+        "--log-dir", str(workdir / "logs"),
+    ]  # fmt: skip
+    run_launch(launch_args, sim_seconds, expect=summary_path)
     summary = json.loads(summary_path.read_text())["bridge"]
     return _result("multi_process", summary, bag)
 

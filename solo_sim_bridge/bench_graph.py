@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from solo_msgs_py.local_dds import pick_domain_id
-from solo_sim_bridge.bench import P99, tick_wall_times_ms
+from solo_sim_bridge.bench import P99, run_launch, tick_wall_times_ms
 
 LAYOUTS = ("single_process", "multi_process")
 TARGET_RTF = {"single_process": 1.0, "multi_process": 0.5}  # issue targets, lockstep trot
@@ -54,29 +54,20 @@ def run(
 ) -> dict:
     """One ``solo-launch`` run; returns rtf, ticks and the per-tick wall times [ms]."""
     bag, summary = workdir / f"{layout}.mcap", workdir / f"{layout}.json"
-    cmd = [
-        sys.executable, "-m", "solo_sim_bridge.launch",
+    launch_args = [
         "--scenario", str(_scenario(workdir, sim_seconds)),
         "--graph", "walk", "--record", str(bag), "--summary-json", str(summary),
         "--domain-id", str(domain_id), "--log-dir", str(workdir / f"logs-{layout}"),
     ]  # fmt: skip
     if layout == "single_process":
-        cmd.append("--single-process")
+        launch_args.append("--single-process")
     if control_period != DEFAULT_CONTROL_PERIOD:
         params = workdir / "params.yaml"
         params.write_text(
             f"sim_bridge: {{ros__parameters: {{control_period: {control_period}}}}}\n"
         )
-        cmd += ["--params", str(params)]
-    proc = subprocess.run(
-        cmd,
-        capture_output=True,
-        text=True,
-        stdin=subprocess.DEVNULL,
-        timeout=WALL_BUDGET_BASE_S + WALL_BUDGET_PER_SIM_S * sim_seconds,
-    )
-    if proc.returncode != 0 or not summary.exists():
-        raise RuntimeError(f"solo-launch failed ({proc.returncode}): {proc.stderr[-2000:]}")
+        launch_args += ["--params", str(params)]
+    run_launch(launch_args, sim_seconds, expect=summary, wall_per_sim_s=WALL_BUDGET_PER_SIM_S)
     bridge = json.loads(summary.read_text())["bridge"]
     return {
         "rtf": float(bridge["real_time_factor"]),

@@ -1257,24 +1257,22 @@ class ClockStallWatch:
 
     def __init__(self, stall_s: float = BRIDGE_STALL_S) -> None:
         self.stall_s = stall_s
-        self._first: int | None = None  # the first stamp seen (the bridge waits there to start)
         self._last: int | None = None
         self._since = 0.0  # time.monotonic() when the clock last changed
+        # The clock has moved once: before, the bridge may wait long for its first command.
+        self._started = False
 
     def update(self, stamp_ns: int | None, now: float) -> float | None:
         """Feed the latest clock stamp [ns] heard at ``now`` [s, monotonic]; returns for how
         long [s] the clock has stood still when that is a stall, else None."""
         if stamp_ns is None:
             return None
-        if self._first is None:
-            self._first = self._last = stamp_ns
-            self._since = now
-            return None
         if stamp_ns != self._last:
+            self._started = self._last is not None
             self._last, self._since = stamp_ns, now
             return None
-        if self._last == self._first:
-            return None  # not started yet: waiting for its first command can take long
+        if not self._started:
+            return None
         still = now - self._since
         return still if still >= self.stall_s else None
 

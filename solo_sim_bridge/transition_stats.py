@@ -25,7 +25,6 @@ import argparse
 import itertools
 import json
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -36,6 +35,7 @@ from typing import Any
 import yaml
 
 from solo_msgs_py.local_dds import DOMAIN_ID_RANGE, pick_domain_id
+from solo_sim_bridge.bench import BenchError, run_launch
 from solo_sim_bridge.report import (
     ReportConfig,
     compare_recordings,
@@ -49,7 +49,6 @@ DEFAULT_SCENARIO = Path(__file__).parents[1] / "scenarios" / "duty_transition.ya
 TRANSITIONS = ("continuous", "discrete")
 FIGURES = ("peak_angular_acceleration", "rms_angular_acceleration", "peak_torque_jump_nm")
 WALL_BUDGET_PER_SIM_S = 30.0  # s wall allowed per s of sim before a run counts as hung
-WALL_BUDGET_BASE_S = 60.0  # s wall for start-up and shutdown
 
 
 def shifted_scenario(data: dict[str, Any], shift_s: float, seed: int | None) -> dict[str, Any]:
@@ -81,23 +80,15 @@ def _launch(
     params = workdir / f"{stem}.params.yaml"
     params.write_text(f"gait_scheduler: {{ros__parameters: {{transition: {transition}}}}}\n")
     bag = workdir / f"{stem}.mcap"
-    cmd = [
-        sys.executable, "-m", "solo_sim_bridge.launch", "--scenario", str(scenario),
-        "--single-process", "--params", str(params), "--record", str(bag),
-        "--domain-id", str(domain_id), "--log-dir", str(workdir / f"logs-{stem}"),
+    launch_args = [
+        "--scenario", str(scenario), "--single-process", "--params", str(params),
+        "--record", str(bag), "--domain-id", str(domain_id),
+        "--log-dir", str(workdir / f"logs-{stem}"),
     ]  # fmt: skip
-    proc = subprocess.run(
-        cmd,
-        capture_output=True,
-        text=True,
-        stdin=subprocess.DEVNULL,
-        timeout=WALL_BUDGET_BASE_S + WALL_BUDGET_PER_SIM_S * duration,
-    )
-    if proc.returncode != 0 or not bag.is_file():
-        raise RuntimeError(
-            f"solo-launch failed for {stem} ({proc.returncode}): "
-            f"{(proc.stderr or proc.stdout)[-2000:]}"
-        )
+    try:
+        run_launch(launch_args, duration, expect=bag, wall_per_sim_s=WALL_BUDGET_PER_SIM_S)
+    except BenchError as exc:
+        raise BenchError(f"{stem}: {exc}") from exc
     return bag
 
 
