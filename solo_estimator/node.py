@@ -2,7 +2,9 @@
 ``state_estimate``.
 
 Tick t's estimate uses the sensors of tick t and the contact trust of the gait plan of tick
-t − period (the plan of tick t is computed *from* this estimate). In lockstep the node waits for
+t − period (the plan of tick t is computed *from* this estimate); a gait node that plans only
+every ``plan_period`` leaves that tick to its newest plan, carried forward
+(:func:`solo_msgs_py.extrapolate.plan_at`). In lockstep the node waits for
 that plan once it has seen the gait node's first one, or from the second tick on with the
 ``gait_plan_expected`` parameter (``solo-launch`` sets it in the walking graph), so the
 estimate does not depend on message timing (see ``_estimate_waiting_ticks``). Before any plan
@@ -40,7 +42,8 @@ from solo_estimator.estimator import (
     contact_trust_from_schedule,
 )
 from solo_msgs_py import convert, topics
-from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_cdr
+from solo_msgs_py.extrapolate import plan_at
+from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_cdr, plan_serves_until
 from solo_msgs_py.params import described
 from solo_msgs_py.qos import CONTROL_QOS, RECENT_IMU_QOS, declare_input_qos, offered
 from solo_msgs_py.spinning import run_node_process
@@ -172,7 +175,7 @@ class EstimatorNode(Node):
         """
         while self._pending:
             stamp_ns = min(self._pending)
-            plan = self._plans.get(stamp_ns - self._period_ns)
+            plan = self._plan_for(stamp_ns - self._period_ns)
             if plan is None:
                 newest_plan = max(self._plans, default=-1)
                 can_come = (
@@ -185,6 +188,19 @@ class EstimatorNode(Node):
                     return
                 plan = self._latest_plan()
             self._estimate(stamp_ns, self._pending.pop(stamp_ns), plan)
+
+    def _plan_for(self, tick_ns: int) -> GaitPlanData | None:
+        """The plan of tick ``tick_ns``: its own, or the newest older one carried to it when
+        the gait node's next plan was not due by then (a gait node with a ``plan_period``)."""
+        plan = self._plans.get(tick_ns)
+        if plan is not None:
+            return plan
+        older = [s for s in self._plans if s < tick_ns]
+        if older:
+            held = self._plans[max(older)]
+            if plan_serves_until(held) > tick_ns:
+                return plan_at(held, tick_ns)
+        return None
 
     def _latest_plan(self) -> GaitPlanData | None:
         return self._plans[max(self._plans)] if self._plans else None

@@ -97,6 +97,12 @@ MAX_RECOVERY_LOW_TIME = 1.0  # s: a robot low for longer has sat down, stand it 
 # s of sim time without a plan (this node or its inputs were down) after which the gait
 # resumes from all feet down instead of mid-cycle
 RESUME_GAP_S = 0.1
+# s between plans by default: 0 plans every tick. solo-launch sets LOCKSTEP_PLAN_PERIOD_S.
+PLAN_PERIOD_S = 0.0
+MAX_PLAN_PERIOD_S = 0.05  # s: the MPC's contact schedule rows are 20 ms apart
+# ns a tick may come early and still be the one a plan is due at: stamps are integers, but the
+# sim's clock is a sum of floats, and a due tick 1 ns early would slip a whole tick.
+PLAN_DUE_TOLERANCE_NS = 100_000
 # The robot follows this ramp to within a few hundredths of a m/s, so it is the time a command
 # step takes: at 1.0 m/s^2 a 0.5 -> -0.3 m/s reversal took 0.8 s and its 1.5 s window averaged
 # -0.233 m/s, 1.0 m/s from standing 0.932 over its 3 s; at 2.0 -0.296 and 0.991, with fewer
@@ -134,6 +140,11 @@ NODE_PARAMETERS = {
     ),
     "max_linear_acceleration": (MAX_LINEAR_ACCELERATION, "m/s^2, ramp of the commanded vx, vy"),
     "max_yaw_acceleration": (MAX_YAW_ACCELERATION, "rad/s^2, ramp of the commanded wz"),
+    "plan_period": (
+        PLAN_PERIOD_S,
+        "s between plans (0: every tick); the swing, stance and estimator nodes carry each plan "
+        "forward over the ticks between (solo_msgs_py.extrapolate.plan_at)",
+    ),
 }
 
 
@@ -176,6 +187,13 @@ class GaitNode(Node):
         self._horizon_dt = float(self.get_parameter("horizon_dt").value)
         self._max_lin_acc = float(self.get_parameter("max_linear_acceleration").value)
         self._max_yaw_acc = float(self.get_parameter("max_yaw_acceleration").value)
+        self._plan_period_ns = round(float(self.get_parameter("plan_period").value) * 1e9)
+        if not 0 <= self._plan_period_ns <= MAX_PLAN_PERIOD_S * 1e9:
+            raise ValueError(
+                f"plan_period must be in [0, {MAX_PLAN_PERIOD_S}] s, "
+                f"got {self.get_parameter('plan_period').value!r}"
+            )
+        self._next_plan_ns: int | None = None  # stamp from which the next plan is due
         self._syncing_parameters = False
         self._recovery_low = float(self.get_parameter("recovery_low_fraction").value)
         self._recovery_high = float(self.get_parameter("recovery_high_fraction").value)
@@ -216,7 +234,7 @@ class GaitNode(Node):
         if self._syncing_parameters:
             return SetParametersResult(successful=True)
         changes = {p.name: p.value for p in params if p.name in GAIT_PARAMETERS}
-        fixed = [p.name for p in params if p.name in ("horizon_steps", "horizon_dt")]
+        fixed = [p.name for p in params if p.name in ("horizon_steps", "horizon_dt", "plan_period")]
         if fixed:
             return SetParametersResult(successful=False, reason=f"{fixed[0]} is fixed at start-up")
         if not changes:
@@ -325,7 +343,18 @@ class GaitNode(Node):
     def _fire(self, ready: dict | None) -> None:
         if ready is not None:
             joints = ready["joints"]
+            if not self._plan_due(joints.stamp_ns):
+                return  # the plan in force serves this tick (its next_plan_in says so)
             self._plan(joints.stamp_ns, joints, estimate_at(ready["estimate"], joints.stamp_ns))
+
+    def _plan_due(self, stamp_ns: int) -> bool:
+        """Whether tick ``stamp_ns`` gets a plan: every tick without a ``plan_period``, else the
+        first tick at or after the due stamp the last plan announced (and any tick once the
+        clock went back)."""
+        due = self._next_plan_ns
+        if self._plan_period_ns == 0 or due is None or stamp_ns >= due:
+            return True
+        return stamp_ns < due - self._plan_period_ns  # the clock went back
 
     # ------------------------------------------------------------------ planning
     def _ramp_command(self, t: float) -> np.ndarray:
@@ -370,6 +399,8 @@ class GaitNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"no plan at t = {t:.3f} s: {exc}", throttle_duration_sec=1.0)
             return
+        next_plan_in_ns = max(self._plan_period_ns - PLAN_DUE_TOLERANCE_NS, 0)
+        self._next_plan_ns = stamp_ns + next_plan_in_ns
         self._last_output = gait_plan_to_cdr(
             gait_plan_data(
                 plan,
@@ -378,6 +409,7 @@ class GaitNode(Node):
                 command=command,
                 body_height=self._body_height,
                 swing_height=self.planner.config.swing_height,
+                next_plan_in=next_plan_in_ns * 1e-9,
             )
         )
         self._pub.publish(self._last_output)

@@ -67,6 +67,7 @@ from solo_msgs_py.gait_plan import (
     GaitPlanData,
     StanceForcesData,
     gait_plan_from_cdr,
+    plan_serves_until,
     stance_forces_to_cdr,
 )
 from solo_msgs_py.params import declare_config, described
@@ -175,6 +176,7 @@ class StanceNode(Node):
                 ("joints",),
                 previous=("estimate", "plan"),
                 previous_window_ns=previous_window(self._latest_inputs_only),
+                serves_until={"plan": plan_serves_until},
             )
         )
         self._stance_parts: dict[int, _StancePart] = {}  # stamp -> computed, waiting for swing

@@ -29,7 +29,10 @@ such an input over the gap ``g`` between its stamp and tick k (one control perio
   contact schedule's first row ("now") becomes the carried stance flags; the MPC solves with it,
   and a stale one at a lift-off or touchdown tick held wrong forces for the 20 ms until the next
   solve (measured: 4-8 % of ticks with a joint at the torque limit instead of none). Its later
-  rows (20 ms apart) and everything else are kept.
+  rows (20 ms apart) and everything else are kept; ``next_plan_in`` and the swing curves' time
+  since lift-off count from the new stamp. A gait node with a ``plan_period`` (round 19: 10 ms
+  in lockstep) leaves the ticks between its plans to this carry, so the gap is then up to that
+  period plus a tick.
 
 Pure numpy, no rclpy.
 """
@@ -219,9 +222,16 @@ def plan_at(plan: GaitPlanData, stamp_ns: int) -> GaitPlanData:
     stance_flags = np.array(in_stance)
     schedule = np.array(plan.contact_schedule, dtype=bool)
     schedule[0] = stance_flags
+    curves = plan.swing_curve
+    if curves is not None:  # elapsed is counted from the stamp; a switched leg has none
+        curves = curves.copy()
+        curves[curves[:, 1] > 0.0, 0] += gap
+        curves[np.array(rests)] = 0.0
     return dataclasses.replace(
         plan,
         stamp_ns=stamp_ns,
+        swing_curve=curves,
+        next_plan_in=max(plan.next_plan_in - gap, 0.0),
         phase=np.array(phase),
         in_stance=stance_flags,
         stance_progress=np.array(stance_progress),

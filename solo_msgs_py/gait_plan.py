@@ -43,6 +43,9 @@ _SWING_CURVE = ("elapsed", "duration", "z0", "z1", "bump")
 SWING_CURVE_LABELS: tuple[str, ...] = tuple(
     f"{leg}/swing_curve/{c}" for leg in LEGS for c in _SWING_CURVE
 ) + ("touchdown_velocity",)
+# Last of all (round 19): s from the plan's stamp to the gait node's next plan, 0 for "the next
+# tick". Plans recorded before it end with the swing curve and still decode (as 0).
+NEXT_PLAN_LABEL = "next_plan_in"
 
 
 def gait_plan_labels(horizon_steps: int) -> list[str]:
@@ -52,7 +55,7 @@ def gait_plan_labels(horizon_steps: int) -> list[str]:
         labels += [f"{leg}/{s}" for s in _PER_LEG_SCALARS]
         labels += [f"{leg}/{v}/{a}" for v in _PER_LEG_VECTORS for a in _XYZ]
     labels += [f"schedule/k{k:02d}/{leg}" for k in range(horizon_steps) for leg in LEGS]
-    return labels + list(SWING_CURVE_LABELS)
+    return labels + list(SWING_CURVE_LABELS) + [NEXT_PLAN_LABEL]
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,10 @@ class GaitPlanData:
       ``stamp_ns``, duration [s], lift-off height z0, target height z1 and bump [m]
       (:class:`solo_gait.swing_trajectory.VerticalCurve`); a zero duration (stance legs, and
       plans recorded without it, decoded as None) means none; ``touchdown_velocity`` [m/s] of
-      the swing curves.
+      the swing curves;
+    - ``next_plan_in`` [s]: when the gait node's next plan is due, after ``stamp_ns``; 0 for
+      the next tick. A gait node that plans every few ticks (its ``plan_period``) leaves the
+      ticks in between to this plan, carried forward (:func:`plan_serves_until`).
     """
 
     stamp_ns: int
@@ -92,10 +98,17 @@ class GaitPlanData:
     swing_height: float
     swing_curve: np.ndarray | None = None
     touchdown_velocity: float = 0.0
+    next_plan_in: float = 0.0
 
     @property
     def horizon_steps(self) -> int:
         return int(self.contact_schedule.shape[0])
+
+
+def plan_serves_until(plan: GaitPlanData) -> int:
+    """The stamp [ns] of the gait node's next plan after ``plan``: every tick before it takes
+    ``plan`` (carried forward) as the newest one. A plan of every tick serves only its own."""
+    return plan.stamp_ns + round(plan.next_plan_in * 1e9)
 
 
 def gait_plan_data(
@@ -106,11 +119,13 @@ def gait_plan_data(
     command: np.ndarray,
     body_height: float,
     swing_height: float,
+    next_plan_in: float = 0.0,
 ) -> GaitPlanData:
     """The message content of one ``solo_gait.planner.GaitPlan`` (the gait node's, and the test
     fixtures' plans of an ideal trot): the planner's state and references, a leg without a
     switch ahead (``inf``: held standing) with ``time_to_switch`` -1, and the tick's command,
-    body height and swing height, which the planner's output does not hold."""
+    body height and swing height, which the planner's output does not hold, and when the next
+    plan is due (``next_plan_in`` s after this one; 0: the next tick)."""
     state = plan.state
     return GaitPlanData(
         stamp_ns=stamp_ns,
@@ -132,6 +147,7 @@ def gait_plan_data(
         swing_height=swing_height,
         swing_curve=plan.swing_curves,
         touchdown_velocity=plan.touchdown_velocity,
+        next_plan_in=next_plan_in,
     )
 
 
@@ -173,8 +189,18 @@ def _gait_plan_vector(plan: GaitPlanData) -> tuple[int, tuple[str, ...], np.ndar
     else:
         curve = as_array(plan.swing_curve, (N_LEGS, len(_SWING_CURVE)), "swing_curve")
     touchdown_velocity = as_scalar(plan.touchdown_velocity, "touchdown_velocity")
+    next_plan_in = as_scalar(plan.next_plan_in, NEXT_PLAN_LABEL)
+    if next_plan_in < 0.0:
+        raise ValueError(f"{NEXT_PLAN_LABEL}: must be >= 0 s, got {next_plan_in}")
     values = np.concatenate(
-        (scalars, command, legs.ravel(), schedule.ravel(), curve.ravel(), [touchdown_velocity])
+        (
+            scalars,
+            command,
+            legs.ravel(),
+            schedule.ravel(),
+            curve.ravel(),
+            [touchdown_velocity, next_plan_in],
+        )
     )  # float64
     return plan.stamp_ns, _labels_tuple(schedule.shape[0]), values
 
@@ -185,9 +211,13 @@ def _labels_tuple(horizon_steps: int) -> tuple[str, ...]:
 
 
 @functools.cache
-def _labels_without_curve(horizon_steps: int) -> tuple[str, ...]:
-    """The labels of a plan recorded before the swing curve was added."""
-    return _labels_tuple(horizon_steps)[: -len(SWING_CURVE_LABELS)]
+def _labels_as_recorded(horizon_steps: int, with_curve: bool, with_next: bool) -> tuple[str, ...]:
+    """The labels of a plan as written by this code (both True), or as recorded before the
+    swing curve (round 14) or ``next_plan_in`` (round 19) were added."""
+    labels = _labels_tuple(horizon_steps)
+    if not with_curve:
+        labels = tuple(label for label in labels if label not in SWING_CURVE_LABELS)
+    return labels if with_next else labels[:-1]
 
 
 _N_HEAD = len(_SCALARS) + len(_COMMAND)
@@ -203,16 +233,29 @@ def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
     names = msg.name
     n_curve = len(SWING_CURVE_LABELS)
     last = SWING_CURVE_LABELS[-1]
-    with_curve = bool(names) and (names[-1] == last or last in names)
-    n_schedule = len(names) - _N_HEAD - N_LEGS * _N_PER_LEG - (n_curve if with_curve else 0)
+    with_next = bool(names) and (names[-1] == NEXT_PLAN_LABEL or NEXT_PLAN_LABEL in names)
+    tail = names[-2] if with_next and len(names) > 1 else (names[-1] if names else "")
+    with_curve = tail == last or last in names
+    n_schedule = (
+        len(names)
+        - _N_HEAD
+        - N_LEGS * _N_PER_LEG
+        - (n_curve if with_curve else 0)
+        - (1 if with_next else 0)
+    )
     if n_schedule < N_LEGS or n_schedule % N_LEGS:
         raise ValueError(
             f"gait/plan.name: {n_schedule} schedule labels, not a multiple of 4 (and > 0)"
         )
     horizon = n_schedule // N_LEGS
-    labels = _labels_tuple(horizon) if with_curve else _labels_without_curve(horizon)
+    labels = _labels_as_recorded(horizon, with_curve, with_next)
     stamp_ns, values = labelled_vector_from_msg(msg, labels, "gait/plan")
-    swing_curve, touchdown_velocity = None, 0.0
+    swing_curve, touchdown_velocity, next_plan_in = None, 0.0, 0.0
+    if with_next:
+        next_plan_in = float(values[-1])
+        if next_plan_in < 0.0:
+            raise ValueError(f"gait/plan.{NEXT_PLAN_LABEL}: must be >= 0 s, got {next_plan_in}")
+        values = values[:-1]
     if with_curve:
         swing_curve = values[-n_curve:-1].reshape(N_LEGS, len(_SWING_CURVE))
         touchdown_velocity = float(values[-1])
@@ -242,6 +285,7 @@ def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
         swing_height=float(head[4]),
         swing_curve=swing_curve,
         touchdown_velocity=touchdown_velocity,
+        next_plan_in=next_plan_in,
     )
 
 

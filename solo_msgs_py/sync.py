@@ -9,7 +9,7 @@ Pure Python (no rclpy), so it is unit-tested directly.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 DEFAULT_KEEP = 64  # samples per input: > the ~22 ms subscriber stalls at 500 Hz
@@ -58,6 +58,13 @@ class StampSync:
     newer tick took the place of the older one, the older would never fire (seen under load: a
     plan missing from one run of two, and the runs differed from there).
 
+    ``serves_until``: for a ``previous`` input whose writer does not send every tick (the gait
+    node with a ``plan_period``), a function of a sample giving the stamp of the writer's next
+    sample (:func:`solo_msgs_py.gait_plan.plan_serves_until`). When no sample has a stamp from
+    the tick before on, the newest older one serves tick k if the next is not due by the tick
+    before; else the tick waits for that next one, as for any input. Which sample serves a tick
+    still depends only on stamps, so lockstep runs stay deterministic.
+
     With ``previous_window_ns`` (realtime, where every node reads only the newest samples and
     skips ticks when it falls behind, each node different ones) a ``previous`` input is instead
     the newest sample no older than that window, tick k's own included: waiting for exactly the
@@ -70,10 +77,16 @@ class StampSync:
         keep: int = DEFAULT_KEEP,
         previous: Iterable[str] = (),
         previous_window_ns: int | None = None,
+        serves_until: Mapping[str, Callable[[Any], int]] | None = None,
     ) -> None:
         self.required = tuple(required)
         self.previous = tuple(previous)
         self.previous_window_ns = previous_window_ns
+        self.serves_until = dict(serves_until or {})
+        if not set(self.serves_until) <= set(self.previous):
+            raise ValueError(
+                f"serves_until: {sorted(self.serves_until)} must be among previous {self.previous}"
+            )
         if not self.required:
             raise ValueError("required: give at least one input key")
         if set(self.required) & set(self.previous):
@@ -119,6 +132,11 @@ class StampSync:
         earlier = [s for s in samples if before <= s < stamp_ns]
         if earlier:
             return max(earlier)
+        until = self.serves_until.get(key)
+        if until is not None:
+            older = [s for s in samples if s < before]
+            if older and until(samples[max(older)]) > before:
+                return max(older)  # the writer's next sample is not due by the tick before
         return stamp_ns if stamp_ns in samples else None
 
     def _fire_waiting(self) -> dict[str, Any] | None:
@@ -151,7 +169,8 @@ class StampSync:
             for old in [s for s in self._samples[k] if s <= stamp_ns]:
                 del self._samples[k][old]
         for k, used in chosen.items():  # what may serve the next tick stays
-            keep_from = stamp_ns if self.previous_window_ns is None else used
+            held = self.previous_window_ns is not None or k in self.serves_until
+            keep_from = used if held else stamp_ns
             for old in [s for s in self._samples[k] if s < keep_from]:
                 del self._samples[k][old]
         return result

@@ -26,8 +26,11 @@ were computed from):
     The gait scheduler's output for one control tick: per-leg phase, stance flag, progress,
     time to the next switch, the contact schedule over the MPC horizon, swing-foot references
     (position/velocity/acceleration, world frame) and footholds, the base velocity command, and
-    each swing's base vertical curve (so a consumer can carry the references along the curve).
-    ``name`` holds one label per value and ``position`` the values, so a bag is self-describing;
+    each swing's base vertical curve (so a consumer can carry the references along the curve),
+    and when the next plan is due (``next_plan_in``: with its ``plan_period``, 10 ms under
+    ``solo-launch`` in lockstep, the gait node plans every 5th 2 ms tick, and each plan serves
+    the ticks until the next, carried forward). ``name`` holds one label per value and
+    ``position`` the values, so a bag is self-describing;
     :mod:`solo_msgs_py.gait_plan` is the codec.
 ``swing/torques`` (sensor_msgs/JointState)
     Torques [Nm] of the legs in swing only: ``name`` lists just the joints it commands.
@@ -38,7 +41,8 @@ were computed from):
 
 Which tick each node computes from: the joints (and, for the estimator, the IMU) of tick k; the
 gait, swing and stance nodes take the state estimate, and the swing and stance nodes the gait
-plan, of tick k-1, carried forward to tick k (:mod:`solo_msgs_py.extrapolate`), so that on every
+plan, of tick k-1 (the newest plan up to tick k-1 when the gait node plans every few ticks),
+carried forward to tick k (:mod:`solo_msgs_py.extrapolate`), so that on every
 tick the path from the sensors to the motors is sim bridge -> swing -> stance -> sim bridge while
 the estimator and the gait node work on the same tick in parallel.
 

@@ -5,9 +5,11 @@ The same nodes, topics, message types and sizes, QoS and subscriptions as ``solo
 walk --single-process`` (the bridge's five sensor topics, estimate, plan, swing torques, stance
 forces and commands, ``/clock`` to every node, and a recorder), in one ``EventsExecutor``, in
 lockstep, but every node only re-publishes a pre-built message once its inputs of the tick are
-in: no simulation, no control, no conversion. The time per tick is the floor under the real
-graph's tick; the difference is the project's own Python. Three recorder variants: typed
-subscriptions re-serialised (the multi-process recorder), raw (the single-process one), none.
+in: no simulation, no control, no conversion. The gait stage publishes every ``--plan-every``
+ticks (5, as the gait node's plan_period under solo-launch in lockstep). The time per tick is
+the floor under the real graph's tick; the difference is the project's own Python. Three
+recorder variants: typed subscriptions re-serialised (the multi-process recorder), raw (the
+single-process one), none.
 The last stdout line is one JSON object.
 """
 
@@ -25,9 +27,11 @@ from solo_msgs_py.local_dds import configure_local_dds, pick_domain_id
 RECORDERS = ("typed", "raw", "none")
 SETTLE_S = 1.0  # s wall of discovery before the first tick
 CONTROL_PERIOD_NS = 2_000_000
+# The gait node plans every 5th tick, as under solo-launch in lockstep (LOCKSTEP_PLAN_PERIOD_S)
+PLAN_EVERY_TICKS = 5
 
 
-def _graph(context, recorder: str, ticks: int):
+def _graph(context, recorder: str, ticks: int, plan_every: int = PLAN_EVERY_TICKS):
     """The bare graph's nodes; the last one is the bridge (built last, like in solo-launch)."""
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
@@ -52,11 +56,14 @@ def _graph(context, recorder: str, ticks: int):
     sim_time = [Parameter("use_sim_time", value=True)]
 
     class Stage(Node):
-        """Publishes ``output`` once every input of one stamp has arrived."""
+        """Publishes ``output`` once every input of one tick has arrived: the sample of that
+        stamp, or for an input in ``held`` (the plan) the newest one due by then. With
+        ``every`` > 1 only on every ``every``-th tick (the gait node's plan_period)."""
 
-        def __init__(self, name, inputs, publishes):
+        def __init__(self, name, inputs, publishes, every=1, held=()):
             super().__init__(name, context=context, parameter_overrides=sim_time)
-            self.inputs, self.latest = tuple(t for t, _ in inputs), {}
+            self.inputs, self.latest, self.fired = tuple(t for t, _ in inputs), {}, None
+            self.every, self.held = every, set(held)
             self.outputs = [
                 (self.create_publisher(type(m), t, offered(CONTROL_QOS)), m) for t, m in publishes
             ]
@@ -65,9 +72,21 @@ def _graph(context, recorder: str, ticks: int):
                     msg_type, topic, lambda m, t=topic: self.on_input(t, m), CONTROL_QOS
                 )
 
+        def needed(self, topic, stamp):
+            """The stamp of ``topic``'s sample tick ``stamp`` takes."""
+            if topic not in self.held:
+                return stamp
+            return stamp - stamp % (plan_every * CONTROL_PERIOD_NS)
+
         def on_input(self, topic, msg):
-            stamp = self.latest[topic] = msg.header.stamp.nanosec
-            if all(self.latest.get(t) == stamp for t in self.inputs):
+            self.latest[topic] = msg.header.stamp.nanosec
+            stamp = self.latest[self.inputs[0]] if self.inputs[0] in self.latest else None
+            if stamp is None or stamp == self.fired:
+                return
+            if all(self.latest.get(t) == self.needed(t, stamp) for t in self.inputs):
+                self.fired = stamp
+                if (stamp // CONTROL_PERIOD_NS) % self.every:
+                    return
                 for pub, out in self.outputs:
                     out.header.stamp = msg.header.stamp
                     pub.publish(out)
@@ -123,11 +142,12 @@ def _graph(context, recorder: str, ticks: int):
             [(js, JointState), (topics.IMU.name, Imu)],
             [(est, Odometry())],
         ),
-        Stage(topics.GAIT_NODE, [(est, Odometry)], [(plan, plan_msg)]),
+        Stage(topics.GAIT_NODE, [(est, Odometry)], [(plan, plan_msg)], every=plan_every),
         Stage(
             topics.SWING_NODE,
             [(js, JointState), (est, Odometry), (plan, JointState)],
             [(topics.SWING_TORQUES.name, joint_state(JOINT_NAMES[:6], ("effort",)))],
+            held=(plan,),
         ),
         Stage(
             topics.STANCE_NODE,
@@ -144,6 +164,7 @@ def _graph(context, recorder: str, ticks: int):
                 ),
                 (topics.JOINT_COMMANDS.name, joint_state(JOINT_NAMES, ("effort",))),
             ],
+            held=(plan,),
         ),  # fmt: skip
     ]
     # The estimator also reads the plan (of the tick before), the gait node the joints.
@@ -166,8 +187,8 @@ def _graph(context, recorder: str, ticks: int):
     return nodes
 
 
-def measure(recorder: str, ticks: int, domain_id: int) -> float:
-    """ms wall per lockstep tick of the bare graph."""
+def measure(recorder: str, ticks: int, domain_id: int, plan_every: int = PLAN_EVERY_TICKS) -> float:
+    """ms wall per lockstep tick of the bare graph (a plan every ``plan_every`` ticks)."""
     import rclpy
     from rclpy.context import Context
 
@@ -177,7 +198,7 @@ def measure(recorder: str, ticks: int, domain_id: int) -> float:
     context = Context()
     rclpy.init(context=context)
     try:
-        nodes = _graph(context, recorder, ticks)
+        nodes = _graph(context, recorder, ticks, plan_every)
         bridge = nodes[-1]
         executor = make_executor(context=context)
         for node in nodes:
@@ -209,17 +230,28 @@ def main(argv: list[str] | None = None) -> int:
         default="all",
         help="recorder variant to measure (default: all three)",
     )
+    parser.add_argument(
+        "--plan-every",
+        type=int,
+        default=PLAN_EVERY_TICKS,
+        help=f"ticks per gait plan (default {PLAN_EVERY_TICKS}, as solo-launch in lockstep; "
+        "1: a plan every tick, as before round 19)",
+    )
     parser.add_argument("--json", action="store_true", help="print only the JSON line")
     args = parser.parse_args(argv)
-    if args.ticks < 10 or args.repetitions < 1:
-        parser.error("--ticks must be >= 10 and --repetitions >= 1")
-    report: dict = {"ticks": args.ticks, "repetitions": args.repetitions}
+    if args.ticks < 10 or args.repetitions < 1 or args.plan_every < 1:
+        parser.error("--ticks must be >= 10, --repetitions and --plan-every >= 1")
+    report: dict = {
+        "ticks": args.ticks,
+        "repetitions": args.repetitions,
+        "plan_every_ticks": args.plan_every,
+    }
     base = pick_domain_id(os.getpid())
     for i, recorder in enumerate(RECORDERS):
         if args.recorder not in ("all", recorder):
             continue
         runs = [
-            measure(recorder, args.ticks, 1 + (base + 3 * k + i) % 100)
+            measure(recorder, args.ticks, 1 + (base + 3 * k + i) % 100, args.plan_every)
             for k in range(args.repetitions)
         ]
         median = statistics.median(runs)

@@ -93,6 +93,12 @@ REALTIME_SOLVE_EVERY_TICKS = 2
 # 0.2 m/s tracked at 0.197 against 0.132 m/s (seed 0); the demo under the same faults 0.183
 # against 0.119 m/s sideways, the rest within 0.01. The gait node's contact schedule follows.
 REALTIME_MPC_HORIZON = (10, 0.03)  # (steps, s per step)
+# s between two plans of the gait node in lockstep (solo_gait.node, plan_period): every 5th 2 ms
+# tick. The swing, stance and estimator nodes carry the newest plan over the ticks between
+# (solo_msgs_py.extrapolate.plan_at), and the gait node's own cost, the plan's deliveries and
+# their decoding fall by four fifths: one process ran 1.17x as fast (median of 5 interleaved
+# pairs of 4 s trots, round 19). Realtime plans every tick, as before (not measured there).
+LOCKSTEP_PLAN_PERIOD_S = 0.01
 # µs of CPU wake-up latency held in realtime (cpu_wakeup.py): 0 keeps idle cores polling, so a
 # node's code is still in cache at the next tick. 40 s realtime soaks, same hour: 59 % of the
 # commands late and a fall at 5.4 s without it, 10.6 % late and no fall with it.
@@ -268,6 +274,8 @@ def node_parameters(
         params[topics.STANCE_NODE]["controller"] = "stand" if graph == "stand" else "mpc"
     if any(s.name == topics.GAIT_NODE for s in controllers):
         params[topics.GAIT_NODE]["gait"] = scenario_gait
+        if mode == "lockstep":
+            params[topics.GAIT_NODE]["plan_period"] = LOCKSTEP_PLAN_PERIOD_S
         if topics.ESTIMATOR_NODE in params:  # the estimator waits for the plan from tick 1 on
             params[topics.ESTIMATOR_NODE]["gait_plan_expected"] = True
     expected = [s.name for s in controllers] + list(observers)

@@ -25,7 +25,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from solo_msgs_py import convert, topics
-from solo_msgs_py.gait_plan import gait_plan_from_cdr
+from solo_msgs_py.gait_plan import gait_plan_from_cdr, plan_serves_until
 from solo_msgs_py.params import declare_config, described
 from solo_msgs_py.qos import CONTROL_QOS, declare_input_qos, offered
 from solo_msgs_py.robot import JOINTS_PER_LEG
@@ -99,6 +99,7 @@ class SwingNode(Node):
             ("joints",),
             previous=("estimate", "plan"),
             previous_window_ns=previous_window(input_qos is not control_qos),
+            serves_until={"plan": plan_serves_until},
         )
         self._last_t: float | None = None
         self._last_output: bytes | None = None  # serialized, republished for a repeat

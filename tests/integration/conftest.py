@@ -27,6 +27,7 @@ from solo_mpc.node import StanceNode
 from solo_msgs_py import topics
 from solo_msgs_py.local_dds import configure_local_dds
 from solo_msgs_py.spinning import make_executor
+from solo_sim_bridge.launch import LOCKSTEP_PLAN_PERIOD_S
 from solo_sim_bridge.node import SimBridgeNode
 from solo_sim_bridge.recorder import RecorderNode
 from solo_sim_bridge.scenario import load_scenario
@@ -95,6 +96,7 @@ def _run_walk_graph(
     record: Path,
     estimator_overrides: tuple[Parameter, ...] = (),
     bridge_overrides: tuple[Parameter, ...] = (),
+    gait_overrides: tuple[Parameter, ...] = (),
 ) -> Any:
     controllers = [
         EstimatorNode(
@@ -110,6 +112,8 @@ def _run_walk_graph(
             parameter_overrides=[
                 Parameter("use_sim_time", value=True),
                 Parameter("gait", value=load_scenario(scenario).gait),
+                Parameter("plan_period", value=LOCKSTEP_PLAN_PERIOD_S),  # as solo-launch sets it
+                *gait_overrides,
             ],
         ),
         SwingNode(context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]),
@@ -153,13 +157,20 @@ def run_walk_graph(ros_context: Context) -> Callable[..., Any]:
     ``ros_context`` on a scenario to its end; returns the bridge node (``fell``, ``stats``).
 
     Call as ``run_walk_graph(scenario_path, record_path, estimator_overrides=(),
-    bridge_overrides=())`` (tuples of ``rclpy.parameter.Parameter``).
+    bridge_overrides=(), gait_overrides=())`` (tuples of ``rclpy.parameter.Parameter``). The
+    gait node plans every ``LOCKSTEP_PLAN_PERIOD_S``, as under ``solo-launch`` in lockstep.
     """
 
     def run(
-        scenario: Path, record: Path, estimator_overrides: tuple = (), bridge_overrides: tuple = ()
+        scenario: Path,
+        record: Path,
+        estimator_overrides: tuple = (),
+        bridge_overrides: tuple = (),
+        gait_overrides: tuple = (),
     ) -> Any:
-        return _run_walk_graph(ros_context, scenario, record, estimator_overrides, bridge_overrides)
+        return _run_walk_graph(
+            ros_context, scenario, record, estimator_overrides, bridge_overrides, gait_overrides
+        )
 
     return run
 

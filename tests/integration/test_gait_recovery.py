@@ -7,7 +7,13 @@ from __future__ import annotations
 import pytest
 from rclpy.parameter import Parameter
 
-from solo_gait.node import BODY_HEIGHT, RECOVERY_LOW_FRACTION, RECOVERY_LOW_TIME, GaitNode
+from solo_gait.node import (
+    BODY_HEIGHT,
+    PLAN_DUE_TOLERANCE_NS,
+    RECOVERY_LOW_FRACTION,
+    RECOVERY_LOW_TIME,
+    GaitNode,
+)
 
 TICK_S = 0.002
 LOW = 0.9 * RECOVERY_LOW_FRACTION * BODY_HEIGHT  # m, below the low mark
@@ -63,3 +69,25 @@ def test_zero_low_time_acts_on_the_first_low_tick(ros_context):
 def test_recovery_low_time_out_of_range_is_refused_naming_it(ros_context, bad):
     with pytest.raises(ValueError, match="recovery_low_time"):
         _trotting(ros_context, recovery_low_time=bad)
+
+
+@pytest.mark.parametrize("bad", [-0.002, 0.06])
+def test_plan_period_out_of_range_is_refused_naming_it(ros_context, bad):
+    with pytest.raises(ValueError, match="plan_period"):
+        _trotting(ros_context, plan_period=bad)
+
+
+def test_plan_period_picks_the_ticks_the_plan_announces(ros_context):
+    """Planned: the first tick, then the first tick at or after the announced one (10 ms on,
+    less a tolerance for a clock 1 ns early); a tick whose clock went back is planned again."""
+    node = _trotting(ros_context, plan_period=0.01)
+    try:
+        planned = []
+        for tick in [*range(0, 12), 11, 3]:  # 2 ms ticks; then a repeat and a clock gone back
+            stamp = tick * 2_000_000 - (1 if tick == 10 else 0)  # tick 10 comes 1 ns early
+            if node._plan_due(stamp):
+                planned.append(tick)
+                node._next_plan_ns = stamp + 10_000_000 - PLAN_DUE_TOLERANCE_NS  # as _plan
+        assert planned == [0, 5, 10, 3]
+    finally:
+        node.destroy_node()

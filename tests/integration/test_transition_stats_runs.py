@@ -38,7 +38,8 @@ def test_both_transitions_of_one_change(tmp_path: Path, capsys: pytest.CaptureFi
     (row,) = run["rows"]
     continuous, discrete = row["this"], row["other"]
     assert continuous["kind"] == "blend" and discrete["kind"] == "switch"
-    assert continuous["duration_s"] > 0.05 and discrete["duration_s"] <= 0.004
+    # a switch is done from one plan to the next: 10 ms apart (the gait node's plan_period)
+    assert continuous["duration_s"] > 0.05 and discrete["duration_s"] <= 0.0101
     for side in (continuous, discrete):
         assert side["duty_before"] == 0.5 and side["duty_after"] == 0.65
         assert side["peak_angular_acceleration"] > side["rms_angular_acceleration"] > 0.0

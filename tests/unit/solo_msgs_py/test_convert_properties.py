@@ -586,10 +586,13 @@ def test_gait_plan_from_msg(case):
     # A name list of another (valid) horizon is fine too: decode against its own labels.
     k_names = (len(names) - len(gait_plan_labels(0))) // 4
     expected = _by_name(names, values, tuple(gait_plan_labels(k_names))) if k_names > 0 else None
+    if expected is not None and expected[-1] < 0.0:  # next_plan_in: a time ahead, never back
+        expected = None
     assert (decoded is None) == (expected is None)
     if decoded is None:
         return
     d = dict(zip(gait_plan_labels(k_names), expected, strict=True))
+    assert decoded.next_plan_in == d["next_plan_in"]
     assert decoded.horizon_steps == k_names
     for i, leg in enumerate(LEGS):
         assert decoded.phase[i] == d[f"{leg}/phase"]

@@ -268,3 +268,54 @@ def test_the_carry_memory_is_bounded(trot) -> None:
         plan_at(plan, plan.stamp_ns + DT_NS)
     assert len(plan_at.memory) <= 4
     assert plan_at.memory[0][0] is plans[-1]
+
+
+def test_a_plan_carried_over_a_plan_period_matches_the_planners_plan_then(trot) -> None:
+    """The gait node with a 10 ms plan_period: its plan carried over up to 5 ticks (+ the tick
+    the swing and stance nodes are behind) against the plan the planner makes for that tick."""
+    worst_position, worst_velocity, switches = 0.0, 0.0, 0
+    for k in range(250, len(trot) - 6, 5):
+        for ahead in range(1, 6):
+            before, now = trot[k], trot[k + ahead]
+            carried = plan_at(before, now.stamp_ns)
+            np.testing.assert_array_equal(carried.in_stance, now.in_stance)
+            np.testing.assert_allclose(carried.time_to_switch, now.time_to_switch, atol=1e-6)
+            np.testing.assert_allclose(carried.phase, now.phase, atol=1e-6)
+            swinging = ~now.in_stance & ~before.in_stance
+            worst_position = max(
+                worst_position,
+                float(
+                    np.abs(carried.foot_position_ref - now.foot_position_ref)[swinging].max(
+                        initial=0.0
+                    )
+                ),
+            )
+            worst_velocity = max(
+                worst_velocity,
+                float(
+                    np.abs(carried.foot_velocity_ref - now.foot_velocity_ref)[swinging].max(
+                        initial=0.0
+                    )
+                ),
+            )
+            switches += bool((carried.in_stance != before.in_stance).any())
+    assert switches >= 5  # lift-offs and touchdowns inside the carry
+    # The quintic carry is exact for the planner's own curve; what is left is the planner's
+    # re-targeting over those ticks and the second-order carry near touchdown (measured:
+    # 0.22 mm and 0.089 m/s at worst).
+    assert worst_position < 5e-4 and worst_velocity < 0.15
+
+
+def test_the_carried_plan_counts_its_next_plan_and_swing_curves_from_the_new_stamp(trot) -> None:
+    plan = dataclasses.replace(trot[300], next_plan_in=0.0099)
+    gap_ns = 3 * DT_NS
+    carried = plan_at(plan, plan.stamp_ns + gap_ns)
+    assert math.isclose(carried.next_plan_in, 0.0099 - gap_ns * 1e-9)
+    assert plan_at(plan, plan.stamp_ns + 6 * DT_NS).next_plan_in == 0.0  # overdue: never < 0
+    swinging = plan.swing_curve[:, 1] > 0.0
+    still = swinging & ~carried.in_stance
+    assert still.any()
+    np.testing.assert_allclose(
+        carried.swing_curve[still, 0], plan.swing_curve[still, 0] + gap_ns * 1e-9
+    )
+    np.testing.assert_array_equal(carried.swing_curve[still, 1:], plan.swing_curve[still, 1:])

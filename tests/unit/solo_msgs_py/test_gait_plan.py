@@ -11,6 +11,7 @@ from sensor_msgs.msg import JointState
 
 from solo_msgs_py.gait_plan import (
     MPC_STATUS_CODES,
+    NEXT_PLAN_LABEL,
     STANCE_FORCE_LABELS,
     GaitPlanData,
     StanceForcesData,
@@ -19,6 +20,7 @@ from solo_msgs_py.gait_plan import (
     gait_plan_labels,
     gait_plan_to_cdr,
     gait_plan_to_msg,
+    plan_serves_until,
     stance_forces_from_msg,
     stance_forces_to_cdr,
     stance_forces_to_msg,
@@ -205,3 +207,26 @@ def test_stance_forces_bad_input() -> None:
     msg.name = list(msg.name)[:-1]
     with pytest.raises(ValueError, match=r"stance/forces\.name"):
         stance_forces_from_msg(msg)
+
+
+def test_next_plan_in_round_trips_and_an_older_recording_decodes_as_every_tick() -> None:
+    plan = dataclasses.replace(_plan(), next_plan_in=0.0099)
+    msg = gait_plan_to_msg(plan)
+    assert msg.name[-1] == NEXT_PLAN_LABEL
+    _assert_plans_equal(gait_plan_from_msg(msg), plan)
+    assert plan_serves_until(plan) == STAMP_NS + 9_900_000
+    # As recorded in rounds 14-18: the swing curve last, no next_plan_in.
+    old = gait_plan_to_msg(plan)
+    old.name, old.position = list(msg.name[:-1]), list(msg.position[:-1])
+    decoded = gait_plan_from_msg(old)
+    assert decoded.next_plan_in == 0.0 and plan_serves_until(decoded) == STAMP_NS
+    _assert_plans_equal(dataclasses.replace(decoded, next_plan_in=0.0099), plan)
+
+
+def test_a_negative_next_plan_in_is_refused_both_ways() -> None:
+    with pytest.raises(ValueError, match="next_plan_in"):
+        gait_plan_to_msg(dataclasses.replace(_plan(), next_plan_in=-0.01))
+    msg = gait_plan_to_msg(_plan())
+    msg.position = [*msg.position[:-1], -0.01]
+    with pytest.raises(ValueError, match="gait/plan.next_plan_in"):
+        gait_plan_from_msg(msg)
