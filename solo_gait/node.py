@@ -2,7 +2,12 @@
 
 Every control tick it advances the continuous gait generator, plans footholds and evaluates the
 swing trajectories (:class:`solo_gait.planner.GaitPlanner`) and publishes one ``gait/plan``
-(see :mod:`solo_msgs_py.gait_plan`), stamped with the tick it was computed from.
+(see :mod:`solo_msgs_py.gait_plan`), stamped with the tick it was computed from. With a
+``plan_period`` (``solo-launch`` sets 6 ms in lockstep) it plans only on the first tick at or
+after the one its last plan named as due (``next_plan_in``), and the swing, stance and
+estimator nodes carry that plan over the ticks between: the planner's output is continuous in
+time, and the gait node's cost and the plan's deliveries fall by two thirds. Longer periods
+made walk-like gaits rougher (8 and 10 ms, round 19).
 
 Tick k is planned from the joints of tick k and the state estimate of tick k-1 (a ``previous``
 input of :class:`solo_msgs_py.sync.StampSync`; the first tick, or one after the estimator
@@ -143,7 +148,8 @@ NODE_PARAMETERS = {
     "plan_period": (
         PLAN_PERIOD_S,
         "s between plans (0: every tick); the swing, stance and estimator nodes carry each plan "
-        "forward over the ticks between (solo_msgs_py.extrapolate.plan_at)",
+        "forward over the ticks between (solo_msgs_py.extrapolate.plan_at); at 8 and 10 ms "
+        "walk-like gaits ran rougher",
     ),
 }
 

@@ -30,7 +30,7 @@ such an input over the gap ``g`` between its stamp and tick k (one control perio
   and a stale one at a lift-off or touchdown tick held wrong forces for the 20 ms until the next
   solve (measured: 4-8 % of ticks with a joint at the torque limit instead of none). Its later
   rows (20 ms apart) and everything else are kept; ``next_plan_in`` and the swing curves' time
-  since lift-off count from the new stamp. A gait node with a ``plan_period`` (round 19: 10 ms
+  since lift-off count from the new stamp. A gait node with a ``plan_period`` (round 19: 6 ms
   in lockstep) leaves the ticks between its plans to this carry, so the gap is then up to that
   period plus a tick.
 

@@ -27,8 +27,8 @@ were computed from):
     time to the next switch, the contact schedule over the MPC horizon, swing-foot references
     (position/velocity/acceleration, world frame) and footholds, the base velocity command, and
     each swing's base vertical curve (so a consumer can carry the references along the curve),
-    and when the next plan is due (``next_plan_in``: with its ``plan_period``, 10 ms under
-    ``solo-launch`` in lockstep, the gait node plans every 5th 2 ms tick, and each plan serves
+    and when the next plan is due (``next_plan_in``: with its ``plan_period``, 6 ms under
+    ``solo-launch`` in lockstep, the gait node plans every 3rd 2 ms tick, and each plan serves
     the ticks until the next, carried forward). ``name`` holds one label per value and
     ``position`` the values, so a bag is self-describing;
     :mod:`solo_msgs_py.gait_plan` is the codec.

@@ -6,7 +6,7 @@ walk --single-process`` (the bridge's five sensor topics, estimate, plan, swing 
 forces and commands, ``/clock`` to every node, and a recorder), in one ``EventsExecutor``, in
 lockstep, but every node only re-publishes a pre-built message once its inputs of the tick are
 in: no simulation, no control, no conversion. The gait stage publishes every ``--plan-every``
-ticks (5, as the gait node's plan_period under solo-launch in lockstep). The time per tick is
+ticks (3, as the gait node's plan_period under solo-launch in lockstep). The time per tick is
 the floor under the real graph's tick; the difference is the project's own Python. Three
 recorder variants: typed subscriptions re-serialised (the multi-process recorder), raw (the
 single-process one), none.
@@ -27,8 +27,8 @@ from solo_msgs_py.local_dds import configure_local_dds, pick_domain_id
 RECORDERS = ("typed", "raw", "none")
 SETTLE_S = 1.0  # s wall of discovery before the first tick
 CONTROL_PERIOD_NS = 2_000_000
-# The gait node plans every 5th tick, as under solo-launch in lockstep (LOCKSTEP_PLAN_PERIOD_S)
-PLAN_EVERY_TICKS = 5
+# The gait node plans every 3rd tick, as under solo-launch in lockstep (LOCKSTEP_PLAN_PERIOD_S)
+PLAN_EVERY_TICKS = 3
 
 
 def _graph(context, recorder: str, ticks: int, plan_every: int = PLAN_EVERY_TICKS):

@@ -93,12 +93,16 @@ REALTIME_SOLVE_EVERY_TICKS = 2
 # 0.2 m/s tracked at 0.197 against 0.132 m/s (seed 0); the demo under the same faults 0.183
 # against 0.119 m/s sideways, the rest within 0.01. The gait node's contact schedule follows.
 REALTIME_MPC_HORIZON = (10, 0.03)  # (steps, s per step)
-# s between two plans of the gait node in lockstep (solo_gait.node, plan_period): every 5th 2 ms
+# s between two plans of the gait node in lockstep (solo_gait.node, plan_period): every 3rd 2 ms
 # tick. The swing, stance and estimator nodes carry the newest plan over the ticks between
 # (solo_msgs_py.extrapolate.plan_at), and the gait node's own cost, the plan's deliveries and
-# their decoding fall by four fifths: one process ran 1.17x as fast (median of 5 interleaved
-# pairs of 4 s trots, round 19). Realtime plans every tick, as before (not measured there).
-LOCKSTEP_PLAN_PERIOD_S = 0.01
+# their decoding fall by two thirds. Round 19, interleaved pairs of 4 s trots against a plan
+# every tick, one process: 10 ms 1.29x (median of 5, 1.02-1.55x), 8 ms 1.09x, 6 ms 1.08x, all
+# in this VM's noise; but 10 ms made the walk-like gaits rougher (duty_transition's RMS base
+# angular acceleration +17 % in each of 6 runs, both transitions) and 8 ms raised the peaks
+# going back from the walk to the trot (107 against 79 rad/s^2, median of 6); 6 ms measured
+# as every tick does (see the README's round 19). Realtime plans every tick, as before.
+LOCKSTEP_PLAN_PERIOD_S = 0.006
 # µs of CPU wake-up latency held in realtime (cpu_wakeup.py): 0 keeps idle cores polling, so a
 # node's code is still in cache at the next tick. 40 s realtime soaks, same hour: 59 % of the
 # commands late and a fall at 5.4 s without it, 10.6 % late and no fall with it.

@@ -83,7 +83,7 @@ def test_realtime_run_summary_counts_deadlines_and_memory(tmp_path, free_domain_
 @pytest.mark.parametrize("plan_every", [None, 1])
 def test_rclpy_floor_benchmark_runs(plan_every):
     """It finishes (a stage waiting for a plan that never comes would hang it) with a plan
-    every 5th tick by default, as the lockstep graph, or every tick."""
+    every 3rd tick by default, as the lockstep graph, or every tick."""
     extra = [] if plan_every is None else ["--plan-every", str(plan_every)]
     proc = subprocess.run(
         [sys.executable, "-m", "solo_sim_bridge.bench_floor", "--ticks", "30",
@@ -92,7 +92,7 @@ def test_rclpy_floor_benchmark_runs(plan_every):
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert report["plan_every_ticks"] == (plan_every or 5)
+    assert report["plan_every_ticks"] == (plan_every or 3)
     for variant in ("typed", "raw", "none"):
         assert report[f"recorder_{variant}"]["tick_ms_median"] > 0.0
 

@@ -38,7 +38,7 @@ def test_both_transitions_of_one_change(tmp_path: Path, capsys: pytest.CaptureFi
     (row,) = run["rows"]
     continuous, discrete = row["this"], row["other"]
     assert continuous["kind"] == "blend" and discrete["kind"] == "switch"
-    # a switch is done from one plan to the next: 10 ms apart (the gait node's plan_period)
+    # a switch is done from one plan to the next: 6 ms apart (the gait node's plan_period)
     assert continuous["duration_s"] > 0.05 and discrete["duration_s"] <= 0.0101
     for side in (continuous, discrete):
         assert side["duty_before"] == 0.5 and side["duty_after"] == 0.65

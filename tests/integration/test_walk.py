@@ -67,13 +67,13 @@ def test_trot_moves_forward_on_estimated_state(run_walk_graph, tmp_path):
     assert np.all(unloaded > 0.2), f"fraction of time each foot is in the air: {unloaded}"
 
 
-def test_a_plan_every_5th_tick_serves_the_ticks_between(run_walk_graph, tmp_path):
-    """The gait node plans every 10 ms (plan_period, as solo-launch sets it in lockstep); the
+def test_a_plan_every_3rd_tick_serves_the_ticks_between(run_walk_graph, tmp_path):
+    """The gait node plans every 6 ms (plan_period, as solo-launch sets it in lockstep); the
     swing, stance and estimator nodes answer every tick with the newest plan carried forward.
     The same trot with a plan every tick walks the same."""
     scenario = _write_scenario(tmp_path / "trot.yaml", duration=2.0, vx=0.3)
     speeds = {}
-    for period in (0.01, 0.0):
+    for period in (0.006, 0.0):
         bag = tmp_path / f"plan_{period}.mcap"
         bridge = run_walk_graph(
             scenario, bag, gait_overrides=(Parameter("plan_period", value=period),)
@@ -85,15 +85,15 @@ def test_a_plan_every_5th_tick_serves_the_ticks_between(run_walk_graph, tmp_path
         assert len(_read(bag, "/state_estimate")) == len(commands) > 900  # every tick answered
         stamps_ms = [round(t / 1e6) for t, _ in plans]
         if period:
-            assert stamps_ms[:3] == [0, 10, 20] and np.all(np.diff(stamps_ms) == 10)
+            assert stamps_ms[:3] == [0, 6, 12] and np.all(np.diff(stamps_ms) == 6)
             next_plan = [m.position[list(m.name).index("next_plan_in")] for _, m in plans]
-            np.testing.assert_allclose(next_plan, 0.0099)
+            np.testing.assert_allclose(next_plan, 0.0059)
         else:
             assert np.all(np.diff(stamps_ms) == 2)
         x = np.array([m.pose.pose.position.x for _, m in _read(bag, "/sim/ground_truth")])
         speeds[period] = (x[-1] - x[-500]) / (499 * 0.002)  # the last second
-    assert speeds[0.01] == pytest.approx(0.3, rel=0.1)
-    assert speeds[0.01] == pytest.approx(speeds[0.0], abs=0.02)
+    assert speeds[0.006] == pytest.approx(0.3, rel=0.1)
+    assert speeds[0.006] == pytest.approx(speeds[0.0], abs=0.02)
 
 
 def _every_message(path: Path) -> dict[str, list[tuple[int, bytes]]]:
@@ -121,7 +121,7 @@ def test_walk_is_deterministic_in_lockstep(run_walk_graph, tmp_path):
         assert runs[0][topic] == runs[1][topic], topic
     for name in ("swing/torques", "stance/forces", "joint_commands", "clock"):
         assert len(runs[0]["/" + name]) > 300, name
-    assert len(runs[0]["/gait/plan"]) > 60  # one plan every 5th tick
+    assert len(runs[0]["/gait/plan"]) > 100  # one plan every 3rd tick
     # The one wall-clock figure, the stance computation time, is not recorded in lockstep.
     solve_times = {
         stance_forces_from_msg(deserialize_message(data, JointState)).solve_time_ms
