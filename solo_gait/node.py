@@ -104,7 +104,7 @@ MAX_RECOVERY_LOW_TIME = 1.0  # s: a robot low for longer has sat down, stand it 
 RESUME_GAP_S = 0.1
 # s between plans by default: 0 plans every tick. solo-launch sets LOCKSTEP_PLAN_PERIOD_S.
 PLAN_PERIOD_S = 0.0
-MAX_PLAN_PERIOD_S = 0.05  # s: the MPC's contact schedule rows are 20 ms apart
+MAX_PLAN_PERIOD_S = 0.05  # s: beyond, the carried footholds and contact rows go stale (rows: 20 ms)
 # ns a tick may come early and still be the one a plan is due at: stamps are integers, but the
 # sim's clock is a sum of floats, and a due tick 1 ns early would slip a whole tick.
 PLAN_DUE_TOLERANCE_NS = 100_000
