@@ -47,7 +47,7 @@ from solo_msgs_py.gait_plan import GaitPlanData, gait_plan_from_cdr, plan_serves
 from solo_msgs_py.params import described
 from solo_msgs_py.qos import CONTROL_QOS, RECENT_IMU_QOS, declare_input_qos, offered
 from solo_msgs_py.spinning import run_node_process
-from solo_msgs_py.sync import DEFAULT_KEEP, StampSync, drop_oldest
+from solo_msgs_py.sync import DEFAULT_KEEP, StampSync, drop_oldest, held_stamp
 
 FULL_TRUST = np.ones(4)
 PLAN_MEMORY = 32  # plans kept, keyed by stamp
@@ -195,12 +195,8 @@ class EstimatorNode(Node):
         plan = self._plans.get(tick_ns)
         if plan is not None:
             return plan
-        older = [s for s in self._plans if s < tick_ns]
-        if older:
-            held = self._plans[max(older)]
-            if plan_serves_until(held) > tick_ns:
-                return plan_at(held, tick_ns)
-        return None
+        held = held_stamp(self._plans, tick_ns, plan_serves_until)
+        return None if held is None else plan_at(self._plans[held], tick_ns)
 
     def _latest_plan(self) -> GaitPlanData | None:
         return self._plans[max(self._plans)] if self._plans else None

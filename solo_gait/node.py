@@ -199,6 +199,8 @@ class GaitNode(Node):
                 f"plan_period must be in [0, {MAX_PLAN_PERIOD_S}] s, "
                 f"got {self.get_parameter('plan_period').value!r}"
             )
+        # A plan announces the next as due this much later (a tick a little early still counts).
+        self._next_plan_in_ns = max(self._plan_period_ns - PLAN_DUE_TOLERANCE_NS, 0)
         self._next_plan_ns: int | None = None  # stamp from which the next plan is due
         self._syncing_parameters = False
         self._recovery_low = float(self.get_parameter("recovery_low_fraction").value)
@@ -405,8 +407,7 @@ class GaitNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"no plan at t = {t:.3f} s: {exc}", throttle_duration_sec=1.0)
             return
-        next_plan_in_ns = max(self._plan_period_ns - PLAN_DUE_TOLERANCE_NS, 0)
-        self._next_plan_ns = stamp_ns + next_plan_in_ns
+        self._next_plan_ns = stamp_ns + self._next_plan_in_ns
         self._last_output = gait_plan_to_cdr(
             gait_plan_data(
                 plan,
@@ -415,7 +416,7 @@ class GaitNode(Node):
                 command=command,
                 body_height=self._body_height,
                 swing_height=self.planner.config.swing_height,
-                next_plan_in=next_plan_in_ns * 1e-9,
+                next_plan_in=self._next_plan_in_ns * 1e-9,
             )
         )
         self._pub.publish(self._last_output)

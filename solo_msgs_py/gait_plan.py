@@ -233,15 +233,12 @@ def gait_plan_from_msg(msg: JointState) -> GaitPlanData:
     names = msg.name
     n_curve = len(SWING_CURVE_LABELS)
     last = SWING_CURVE_LABELS[-1]
+    # Each optional group is looked for where this code writes it first (the last labels).
     with_next = bool(names) and (names[-1] == NEXT_PLAN_LABEL or NEXT_PLAN_LABEL in names)
-    tail = names[-2] if with_next and len(names) > 1 else (names[-1] if names else "")
-    with_curve = tail == last or last in names
+    n_next = 1 if with_next else 0
+    with_curve = (len(names) > n_next and names[-1 - n_next] == last) or last in names
     n_schedule = (
-        len(names)
-        - _N_HEAD
-        - N_LEGS * _N_PER_LEG
-        - (n_curve if with_curve else 0)
-        - (1 if with_next else 0)
+        len(names) - _N_HEAD - N_LEGS * _N_PER_LEG - (n_curve if with_curve else 0) - n_next
     )
     if n_schedule < N_LEGS or n_schedule % N_LEGS:
         raise ValueError(

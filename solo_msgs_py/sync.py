@@ -23,6 +23,20 @@ def _checked_keep(keep: object) -> int:
     return keep
 
 
+def held_stamp(
+    samples: Mapping[int, Any], before_ns: int, serves_until: Callable[[Any], int]
+) -> int | None:
+    """The stamp of the newest of ``samples`` (stamp -> value) older than tick ``before_ns``
+    if it still serves that tick, its writer's next sample not due by then
+    (``serves_until(value)`` > ``before_ns``); else None. A writer that sends every tick serves
+    only its own tick."""
+    older = [s for s in samples if s < before_ns]
+    if not older:
+        return None
+    newest = max(older)
+    return newest if serves_until(samples[newest]) > before_ns else None
+
+
 def drop_oldest(samples: dict[int, Any], keep: int) -> None:
     """Trim ``samples`` (stamp -> value) to ``keep``, oldest stamp first, in whatever order
     they came (also for a node's own per-tick buffers)."""
@@ -133,10 +147,9 @@ class StampSync:
         if earlier:
             return max(earlier)
         until = self.serves_until.get(key)
-        if until is not None:
-            older = [s for s in samples if s < before]
-            if older and until(samples[max(older)]) > before:
-                return max(older)  # the writer's next sample is not due by the tick before
+        held = None if until is None else held_stamp(samples, before, until)
+        if held is not None:
+            return held  # the writer's next sample is not due by the tick before
         return stamp_ns if stamp_ns in samples else None
 
     def _fire_waiting(self) -> dict[str, Any] | None:

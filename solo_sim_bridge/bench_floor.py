@@ -79,8 +79,9 @@ def _graph(context, recorder: str, ticks: int, plan_every: int = PLAN_EVERY_TICK
             return stamp - stamp % (plan_every * CONTROL_PERIOD_NS)
 
         def on_input(self, topic, msg):
-            self.latest[topic] = msg.header.stamp.nanosec
-            stamp = self.latest[self.inputs[0]] if self.inputs[0] in self.latest else None
+            header = msg.header.stamp
+            self.latest[topic] = header.sec * 10**9 + header.nanosec  # ns: the plan grid's
+            stamp = self.latest.get(self.inputs[0])
             if stamp is None or stamp == self.fired:
                 return
             if all(self.latest.get(t) == self.needed(t, stamp) for t in self.inputs):

@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import pytest
 
-from solo_msgs_py.sync import StampSync
+from solo_msgs_py.sync import StampSync, held_stamp
 
 TICK = 2_000_000  # ns
 EVERY = 5  # ticks per plan
@@ -138,3 +138,13 @@ def test_with_two_previous_inputs_each_follows_its_own_rule() -> None:
                 "estimate": f"e{k - 1}",
                 "plan": _plan(((k - 1) // EVERY) * EVERY),
             }
+
+
+def test_held_stamp_is_the_newest_older_sample_while_it_serves() -> None:
+    samples = {0: _plan(0), 5 * TICK: _plan(5)}
+    until = lambda plan: plan.next_ns  # noqa: E731
+    assert held_stamp(samples, 7 * TICK, until) == 5 * TICK
+    assert held_stamp(samples, 9 * TICK, until) == 5 * TICK
+    assert held_stamp(samples, 10 * TICK, until) is None  # plan 10 is due by then
+    assert held_stamp(samples, 0, until) is None  # nothing older
+    assert held_stamp({}, 7 * TICK, until) is None
