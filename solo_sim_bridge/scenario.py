@@ -142,8 +142,12 @@ def validate_gait_parameter(name: str, value: Any, key: str) -> Any:
     # The gait node's own ranges (solo_gait.scheduler.GaitConfig), so that a scenario refuses
     # nothing the node would take: crab angles to +-pi (walking backward), and a crab angle of
     # 1.5708 for pi/2, which a +-pi/2 bound refused.
+    if name == "duty_factor":  # (0, 1], as the node's: a half-open range _number cannot say
+        beta = _number(value, key, 0.0, 1.0)
+        if beta <= 0.0:
+            raise ScenarioError(f"{key}: {beta} is outside (0, 1]")
+        return beta
     limits = {
-        "duty_factor": (0.05, 1.0),
         "crab_angle": (-MAX_CRAB_ANGLE, MAX_CRAB_ANGLE),
         "step_period": (MIN_STEP_PERIOD, MAX_STEP_PERIOD),
         "swing_height": (0.0, MAX_SWING_HEIGHT),

@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 import yaml
 
+from solo_gait.scheduler import GaitConfig
 from solo_sim_bridge.scenario import (
     CommandSetPoint,
     GaitChange,
@@ -303,6 +304,22 @@ def test_crab_angle_takes_what_the_gait_node_takes(alpha: float) -> None:
     # refused it, while the gait node takes +-pi.
     sc = parse_scenario({"duration": 2.0, "gait_changes": [{"t": 1.0, "crab_angle": alpha}]})
     assert sc.gait_changes[0].parameters == {"crab_angle": alpha}
+
+
+@pytest.mark.parametrize("beta", [0.01, 0.049, 1.0])
+def test_duty_factor_takes_what_the_gait_node_takes(beta: float) -> None:
+    # The scenario's bound was [0.05, 1] and refused small duty factors the node takes.
+    GaitConfig(gait="trot", duty_factor=beta)  # the node's own check
+    sc = parse_scenario({"duration": 2.0, "gait_changes": [{"t": 1.0, "duty_factor": beta}]})
+    assert sc.gait_changes[0].parameters == {"duty_factor": beta}
+
+
+@pytest.mark.parametrize("beta", [0.0, -0.1, 1.01])
+def test_duty_factor_outside_the_node_range_names_the_key(beta: float) -> None:
+    with pytest.raises(ValueError, match="duty_factor"):
+        GaitConfig(gait="trot", duty_factor=beta)
+    with pytest.raises(ScenarioError, match=r"gait_changes\[0\]\.duty_factor: .* is outside"):
+        parse_scenario({"duration": 2.0, "gait_changes": [{"t": 1.0, "duty_factor": beta}]})
 
 
 def test_crab_angle_past_pi_names_the_key() -> None:

@@ -176,7 +176,7 @@ def valid_scenarios(draw) -> dict:
                 {},
                 optional={
                     "gait": st.sampled_from(GAIT_TEMPLATES),
-                    "duty_factor": st.floats(0.05, 1.0),
+                    "duty_factor": st.floats(0.0, 1.0, exclude_min=True),
                     "crab_angle": st.floats(-math.pi / 2, math.pi / 2),
                     "step_period": st.floats(0.1, 2.0),
                     "swing_height": st.floats(0.0, 0.15),
