@@ -10,16 +10,19 @@ single process, >= 0.5 multi process (at the default 2 ms control period). The l
 line is one JSON object. ``python -m solo_sim_bridge.bench_floor`` measures what rclpy alone
 costs per tick with the same topics; ``--floor`` runs it (raw recorder, like the single-process
 graph's) once per repetition, interleaved with the graph's runs, and prints each layout's tick
-as a multiple of that floor (for both layouts the single-process floor). The real-time factor
-depends on the machine (this project's VM ran 1.5-2.3x slower in one session than in the one
-before, and changed speed within it); the multiple of rclpy's own floor on the same machine,
-in the same minutes, less so (the floor's own runs still vary by a third).
+as a multiple of that floor (for both layouts the single-process floor), and the ceiling that
+floor and the estimator, swing and gait cores leave a single process (:func:`tick_ceiling`).
+The real-time factor depends on the machine (this project's VM ran 1.5-2.3x slower in one
+session than in the one before, and changed speed within it); the multiple of rclpy's own
+floor on the same machine, in the same minutes, less so (the floor's own runs still vary by a
+third).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -31,6 +34,7 @@ import numpy as np
 
 from solo_msgs_py.local_dds import pick_domain_id
 from solo_sim_bridge.bench import P99, run_launch, tick_wall_times_ms
+from solo_sim_bridge.realtime_period import core_costs_us
 
 LAYOUTS = ("single_process", "multi_process")
 TARGET_RTF = {"single_process": 1.0, "multi_process": 0.5}  # issue targets, lockstep trot
@@ -99,6 +103,46 @@ def times_floor(tick_ms_median: float, floor_ms: list[float]) -> float:
     return tick_ms_median / statistics.median(floor_ms)
 
 
+def ticks_per_plan(control_period: float) -> int:
+    """Control ticks between two plans of the gait node in lockstep (``solo-launch`` sets its
+    ``plan_period``; the node plans on the first tick at most its tolerance before the due
+    time): 3 at 2 ms, 2 at 4 ms."""
+    from solo_gait.node import PLAN_DUE_TOLERANCE_NS
+    from solo_sim_bridge.launch import LOCKSTEP_PLAN_PERIOD_S
+
+    if not (math.isfinite(control_period) and control_period > 0.0):
+        raise ValueError(f"control_period must be a positive time, got {control_period!r}")
+    early = LOCKSTEP_PLAN_PERIOD_S - PLAN_DUE_TOLERANCE_NS * 1e-9
+    return max(1, math.ceil(early / control_period))
+
+
+def tick_ceiling(
+    floor_ms: float, costs_us: dict[str, float], control_period: float
+) -> dict[str, float]:
+    """The fastest a single-process tick could be on this machine: rclpy's floor (``floor_ms``,
+    the same topics with no work) plus the per-tick cost of the estimator, swing and gait cores
+    (``costs_us``, µs per call, :func:`solo_sim_bridge.realtime_period.core_costs_us`; the gait
+    node plans every :func:`ticks_per_plan` ticks), before the MPC, the physics, the recording
+    and the nodes' own code. ``rtf_ceiling`` is the control period over that bound: a real-time
+    factor no code of the nodes' own can pass without cutting the cores or the floor."""
+    if not (math.isfinite(floor_ms) and floor_ms > 0.0):
+        raise ValueError(f"floor_ms must be a positive tick time, got {floor_ms!r}")
+    missing = {"estimator", "swing", "gait"} - set(costs_us)
+    if missing:
+        raise ValueError(f"costs_us: missing {sorted(missing)}")
+    if any(not (math.isfinite(v) and v >= 0.0) for v in costs_us.values()):
+        raise ValueError(f"costs_us must be non-negative times, got {costs_us!r}")
+    gait_per_tick = costs_us["gait"] / ticks_per_plan(control_period)
+    cores_ms = (costs_us["estimator"] + costs_us["swing"] + gait_per_tick) * 1e-3
+    bound_ms = floor_ms + cores_ms
+    return {
+        "floor_ms": floor_ms,
+        "cores_ms": cores_ms,
+        "bound_ms": bound_ms,
+        "rtf_ceiling": control_period * 1e3 / bound_ms,
+    }
+
+
 def benchmark(
     sim_seconds: float,
     repetitions: int,
@@ -113,9 +157,11 @@ def benchmark(
     with tempfile.TemporaryDirectory(prefix="solo-bench-graph-") as tmp:
         runs: dict[str, list[dict]] = {layout: [] for layout in LAYOUTS}
         floor: list[float] = []
+        costs: list[dict[str, float]] = []
         for k in range(repetitions):
-            if with_floor:  # interleaved too: the floor of the same minutes
+            if with_floor:  # interleaved too: the floor and the cores of the same minutes
                 floor.append(floor_tick_ms())
+                costs.append(core_costs_us())
             for layout in LAYOUTS:  # alternate, so machine load hits both alike
                 workdir = Path(tmp) / f"{layout}-{k}"
                 workdir.mkdir()
@@ -147,6 +193,12 @@ def benchmark(
         if with_floor:
             report["floor_tick_ms_runs"] = floor
             report["floor_tick_ms_median"] = statistics.median(floor)
+            report["core_us_median"] = {
+                core: statistics.median(c[core] for c in costs) for core in costs[0]
+            }
+            report["single_process_ceiling"] = tick_ceiling(
+                report["floor_tick_ms_median"], report["core_us_median"], control_period
+            )
     return report
 
 
@@ -166,8 +218,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--floor",
         action="store_true",
-        help="also measure rclpy's floor (bench_floor, raw recorder) once per repetition and "
-        "print each layout's tick as a multiple of it",
+        help="also measure rclpy's floor (bench_floor, raw recorder) and the estimator, swing "
+        "and gait cores once per repetition; print each layout's tick as a multiple of the "
+        "floor, and the single-process ceiling the two leave (floor + cores per tick)",
     )
     parser.add_argument("--json", action="store_true", help="print only the JSON line")
     args = parser.parse_args(argv)
@@ -191,6 +244,12 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"rclpy floor     {report['floor_tick_ms_median']:.3f} ms per tick (bench_floor, "
                 f"raw recorder, runs {report['floor_tick_ms_runs']})"
+            )
+            c = report["single_process_ceiling"]
+            print(
+                f"ceiling         real-time factor {c['rtf_ceiling']:.2f} at most in one process "
+                f"here: the floor {c['floor_ms']:.3f} ms + the estimator, swing and gait cores "
+                f"{c['cores_ms']:.3f} ms per tick, before the MPC, the physics and the recording"
             )
     print(json.dumps(report))
     return 0

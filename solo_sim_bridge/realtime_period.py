@@ -52,21 +52,26 @@ SLOW_MACHINE_US = 850.0
 CALLS = 150  # timed calls per core: a median steady to ~10 % in about 0.7 s on a slow machine
 
 
-def core_cost_us(calls: int = CALLS) -> float:
-    """Median µs per tick of the estimator, gait planner and swing controller on this machine,
-    summed (each core's ``bench_step`` inputs: trot ticks)."""
+def core_costs_us(calls: int = CALLS) -> dict[str, float]:
+    """Median µs per call of the ``estimator``, ``gait`` planner and ``swing`` controller on
+    this machine (each core's ``bench_step`` inputs: trot ticks)."""
     if isinstance(calls, bool) or not isinstance(calls, int) or calls < 1:
         raise ValueError(f"calls: must be an integer >= 1, got {calls!r}")
     from solo_estimator import bench_step as estimator_bench
     from solo_gait import bench_step as gait_bench
     from solo_swing import bench_step as swing_bench
 
-    medians = (
-        np.median(estimator_bench.run(calls)),
-        np.median(gait_bench.run(calls)),
-        np.median(swing_bench.time_step(calls)),
-    )
-    return float(sum(medians))
+    return {
+        "estimator": float(np.median(estimator_bench.run(calls))),
+        "gait": float(np.median(gait_bench.run(calls))),
+        "swing": float(np.median(swing_bench.time_step(calls))),
+    }
+
+
+def core_cost_us(calls: int = CALLS) -> float:
+    """Median µs per tick of the estimator, gait planner and swing controller on this machine,
+    summed (:func:`core_costs_us`; realtime plans every tick)."""
+    return float(sum(core_costs_us(calls).values()))
 
 
 def period_for(cost_us: float) -> float:
