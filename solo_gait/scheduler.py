@@ -267,7 +267,11 @@ def period_in_force(cfg: GaitConfig, beta: float) -> float:
     at least ``min_swing_duration`` (at most ``MAX_STEP_PERIOD``). Evaluated on the *blended*
     beta, so the period moves with it: set for the target beta at once, going from a walk
     (0.75) back to a trot halved the period while beta still blended down, and the legs swung
-    in 75 ms for a while; the other way it doubled while beta was still 0.5."""
+    in 75 ms for a while; the other way it doubled while beta was still 0.5. While beta blends
+    down a swing can still come out shorter (0.108 s for a 0.15 s floor in
+    ``scenarios/duty_transition.yaml``): it lifted off at a higher beta, the period shortens
+    under it, and a leg whose offset moves down runs faster still. Holding the floor through
+    the blend was tried and not kept (README, Round 20)."""
     if cfg.min_swing_duration <= 0.0 or beta >= 1.0:
         return cfg.step_period
     return min(max(cfg.step_period, cfg.min_swing_duration / (1.0 - beta)), MAX_STEP_PERIOD)
