@@ -896,6 +896,46 @@ def run(argv: list[str] | None = None) -> int:
 
 
 MONITOR_NODE = "launch_monitor"  # the launcher's own counting subscriber (multi-process)
+# s wall the launcher gives its own nodes' DDS teardown (destroy_node, rclpy shutdown) once a
+# run is over. Round 20: after a completed 2 s stand run, with every node process gone and the
+# recording whole, the launcher hung for good in the monitor's destroy_node, Fast DDS 2.14's
+# DataWriterImpl destructor waiting in ResourceEvent::unregister_timer for its event thread
+# (1 of 32 runs, two launches at a time). A teardown takes well under a second.
+DDS_TEARDOWN_S = 10.0
+dds_teardown_hung = threading.Event()  # set when a teardown did not finish: main() exits hard
+
+
+def finish_within(work: Callable[[], None], timeout_s: float) -> bool:
+    """Run ``work`` in a daemon thread and wait at most ``timeout_s`` [s] for it; True when it
+    returned in time (an exception in it counts as returned, and is printed)."""
+    thread = threading.Thread(target=work, name="dds-teardown", daemon=True)
+    thread.start()
+    thread.join(timeout_s)
+    return not thread.is_alive()
+
+
+def finish_dds(nodes: list[Any], timeout_s: float | None = None) -> bool:
+    """Destroy ``nodes`` and shut rclpy down, giving up after ``timeout_s`` (default
+    :data:`DDS_TEARDOWN_S`): a middleware that deadlocks there must not keep a finished run from
+    writing its summary and exiting. Returns False (and sets :data:`dds_teardown_hung`, which
+    makes :func:`main` leave with ``os._exit``) when it gave up."""
+
+    import rclpy
+
+    def teardown() -> None:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+    if finish_within(teardown, DDS_TEARDOWN_S if timeout_s is None else timeout_s):
+        return True
+    dds_teardown_hung.set()
+    print(
+        "solo-launch: the middleware's teardown did not finish (a Fast DDS 2.14 deadlock); "
+        "the run's results stand, exiting without it",
+        file=sys.stderr,
+    )
+    return False
 
 
 def _observers(args: argparse.Namespace) -> tuple[str, ...]:
@@ -1003,9 +1043,7 @@ def _run_single(
             recorder.close()
         if bridge is not None:
             bridge._finish()  # writes the summary even when interrupted
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        finish_dds(nodes)
     return status, {}, counts
 
 
@@ -1052,6 +1090,10 @@ def _run_multi(
                 f"path:={numbered_recording(args.record.resolve(), incarnation)}",
                 "-p",
                 f"status_path:={recorder_status_path(log_dir, incarnation)}",
+                # The CDR bytes as received (solo_sim_bridge.recorder: raw and healed): 40 % of
+                # the recorder's CPU, in a layout where the processes share two cores.
+                "-p",
+                "raw:=true",
             )
 
         supervisor = Supervisor(specs, params_file, log_dir, monitor_node, extra_args)
@@ -1122,8 +1164,7 @@ def _run_multi(
             info["faults"] = faults
         if monitor_node is not None:
             monitor_node.close()
-            monitor_node.destroy_node()
-        rclpy.try_shutdown()
+        finish_dds([monitor_node] if monitor_node is not None else [])
     if args.record:
         counts = recorded_counts(log_dir) or counts
     return status, info, counts
@@ -1486,7 +1527,14 @@ class Supervisor:
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(run(argv))
+    code = run(argv)
+    if dds_teardown_hung.is_set():
+        # The interpreter's exit would wait on the middleware that hung: leave at once, with
+        # the run's own exit code (the summary and the recording are written by now).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -3,22 +3,28 @@
 By default messages are written as CDR, serialised again from the received message (decoded
 values are what is recorded, with zero padding: :func:`solo_msgs_py.cdr.canonical_writer`, the
 very bytes the graph's nodes publish, where rclpy's serializer leaves the padding undefined and
-two identical runs recorded different bytes). Raw
-subscriptions (``raw=True``: the CDR bytes as they came, no deserialisation) cost far less — in
-the single-process graph they cut 0.4 ms of a 2 ms tick — but with rclpy 7.1.6 / Fast DDS 2.14
-from PyPI they now and then received nothing at all from one writer *in another process* for a
-whole run (seen in about half of the multi-process stand runs: no ``joint_commands`` in the
-recording while the bridge got every one); typed subscriptions never showed it. So raw is used
-only where every writer lives in the recorder's own process (``solo-launch --single-process``),
-and the launch tests check every topic's count in both layouts. Without a path the node only
-counts messages (the launcher's summary uses the counts either way).
+two identical runs recorded different bytes). Raw subscriptions (``raw=True``: the CDR bytes as
+they came, no deserialisation) cost far less: in the single-process graph they cut 0.4 ms of a
+2 ms tick, and a recorder process used 4.1-4.9 s of CPU on an 8 s trot against 7.6-7.8 s
+typed (round 20). ``solo-launch`` records raw in every layout; the graph's nodes publish
+canonical bytes, so a multi-process recording is the same, byte for byte, either way (all 11
+topics of that trot).
+
+Raw subscriptions and a writer in another process: with rclpy 7.1.6 / Fast DDS 2.14 from PyPI a
+raw reader now and then never hears one writer (round 11: about half of the multi-process stand
+runs recorded no ``joint_commands``, while the bridge got every one; round 20: 1 of 16 runs).
+The self-healing below subscribes such a topic again, and the writer's history (500 samples of
+every per-tick topic, :mod:`solo_msgs_py.qos`) brings back what the silent reader missed: that
+run recorded all 1001 ``joint_commands``. The launch tests check every topic's count in both
+layouts. Without a path the node only counts messages (the launcher's summary uses the counts
+either way).
 
 Self-healing subscriptions: with Fast DDS 2.14 from PyPI a reader now and then never matches
-one writer (seen for typed subscriptions too: a whole run without ``joint_commands``, or a
-restarted recorder that heard nothing from the sim bridge). Every topic but ``cmd_vel`` is
-published every tick, so a topic that stays silent for ``STALL_CHECK_S`` while others flow and
-the graph still lists a publisher for it is re-subscribed (a new reader matches afresh), with
-a warning; ``resubscriptions`` counts them.
+one writer (raw ones more often, above; seen for typed subscriptions too: a whole run without
+``joint_commands``, or a restarted recorder that heard nothing from the sim bridge). Every
+topic but ``cmd_vel`` is published every tick, so a topic that stays silent for
+``STALL_CHECK_S`` while others flow and the graph still lists a publisher for it is
+re-subscribed (a new reader matches afresh), with a warning; ``resubscriptions`` counts them.
 
 History: every publisher of the graph offers its recent samples to a reader that matches late
 (transient-local, :func:`solo_msgs_py.qos.offered`), and the recorder asks for them, so what it
@@ -62,7 +68,10 @@ from solo_sim_bridge.bag import (
 )
 
 FLUSH_TIMER_S = DEFAULT_FLUSH_INTERVAL_S  # s wall: flush even when no message arrives
-STALL_CHECK_S = 1.0  # s wall: a per-tick topic silent this long (others flowing) is re-subscribed
+# s wall: a per-tick topic silent this long (others flowing) is re-subscribed. A stall is found
+# within two checks, and the writer's 500-sample history must still hold the ticks it missed:
+# 0.5 s is 350 ticks for the standing graph, lockstep's fastest (real-time factor up to 1.4).
+STALL_CHECK_S = 0.25
 EVENT_TOPICS = (topics.CMD_VEL.name,)  # published only now and then: silence is normal
 # stamps per topic remembered to spot a sample that comes twice: more than a writer's history
 # (500 samples, solo_msgs_py.qos), all of which a new reader may be given
