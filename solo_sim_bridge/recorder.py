@@ -11,13 +11,13 @@ canonical bytes, so a multi-process recording is the same, byte for byte, either
 topics of that trot).
 
 Raw subscriptions and a writer in another process: with rclpy 7.1.6 / Fast DDS 2.14 from PyPI a
-raw reader now and then never hears one writer (round 11: about half of the multi-process stand
-runs recorded no ``joint_commands``, while the bridge got every one; round 20: 1 of 16 runs).
-The self-healing below subscribes such a topic again, and the writer's history (500 samples of
-every per-tick topic, :mod:`solo_msgs_py.qos`) brings back what the silent reader missed: that
-run recorded all 1001 ``joint_commands``. The launch tests check every topic's count in both
-layouts. Without a path the node only counts messages (the launcher's summary uses the counts
-either way).
+raw reader now and then never hears one writer (in an earlier round about half of the
+multi-process stand runs recorded no ``joint_commands`` while the bridge got every one; in
+round 20, 4 of 48 runs had a reader go silent). The self-healing below subscribes such a topic
+again, and the writer's history (500 samples of every per-tick topic, :mod:`solo_msgs_py.qos`)
+brings back what the silent reader missed: those runs recorded every message. The launch tests
+check every topic's count in both layouts. Without a path the node only counts messages (the
+launcher's summary uses the counts either way).
 
 Self-healing subscriptions: with Fast DDS 2.14 from PyPI a reader now and then never matches
 one writer (raw ones more often, above; seen for typed subscriptions too: a whole run without
