@@ -108,6 +108,15 @@ MAX_PLAN_PERIOD_S = 0.05  # s: beyond, the carried footholds and contact rows go
 # ns a tick may come early and still be the one a plan is due at: stamps are integers, but the
 # sim's clock is a sum of floats, and a due tick 1 ns early would slip a whole tick.
 PLAN_DUE_TOLERANCE_NS = 100_000
+
+
+def next_plan_in_ns(plan_period_ns: int) -> int:
+    """ns from a plan to the stamp from which the next is due, for a ``plan_period`` of
+    ``plan_period_ns``: the period less :data:`PLAN_DUE_TOLERANCE_NS` (a tick a little early
+    still counts); 0 plans every tick."""
+    return max(plan_period_ns - PLAN_DUE_TOLERANCE_NS, 0)
+
+
 # The robot follows this ramp to within a few hundredths of a m/s, so it is the time a command
 # step takes: at 1.0 m/s^2 a 0.5 -> -0.3 m/s reversal took 0.8 s and its 1.5 s window averaged
 # -0.233 m/s, 1.0 m/s from standing 0.932 over its 3 s; at 2.0 -0.296 and 0.991, with fewer
@@ -199,8 +208,7 @@ class GaitNode(Node):
                 f"plan_period must be in [0, {MAX_PLAN_PERIOD_S}] s, "
                 f"got {self.get_parameter('plan_period').value!r}"
             )
-        # A plan announces the next as due this much later (a tick a little early still counts).
-        self._next_plan_in_ns = max(self._plan_period_ns - PLAN_DUE_TOLERANCE_NS, 0)
+        self._next_plan_in_ns = next_plan_in_ns(self._plan_period_ns)  # what each plan announces
         self._next_plan_ns: int | None = None  # stamp from which the next plan is due
         self._syncing_parameters = False
         self._recovery_low = float(self.get_parameter("recovery_low_fraction").value)

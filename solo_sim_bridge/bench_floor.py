@@ -23,12 +23,13 @@ import sys
 import time
 
 from solo_msgs_py.local_dds import configure_local_dds, pick_domain_id
+from solo_sim_bridge.bench_graph import ticks_per_plan
 
 RECORDERS = ("typed", "raw", "none")
 SETTLE_S = 1.0  # s wall of discovery before the first tick
 CONTROL_PERIOD_NS = 2_000_000
-# The gait node plans every 3rd tick, as under solo-launch in lockstep (LOCKSTEP_PLAN_PERIOD_S)
-PLAN_EVERY_TICKS = 3
+# Ticks per gait plan, as under solo-launch in lockstep (LOCKSTEP_PLAN_PERIOD_S): 3
+PLAN_EVERY_TICKS = ticks_per_plan(CONTROL_PERIOD_NS * 1e-9)
 
 
 def _graph(context, recorder: str, ticks: int, plan_every: int = PLAN_EVERY_TICKS):

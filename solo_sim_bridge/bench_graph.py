@@ -105,15 +105,15 @@ def times_floor(tick_ms_median: float, floor_ms: list[float]) -> float:
 
 def ticks_per_plan(control_period: float) -> int:
     """Control ticks between two plans of the gait node in lockstep (``solo-launch`` sets its
-    ``plan_period``; the node plans on the first tick at most its tolerance before the due
-    time): 3 at 2 ms, 2 at 4 ms."""
-    from solo_gait.node import PLAN_DUE_TOLERANCE_NS
+    ``plan_period``; the node plans on the first tick from the due stamp its last plan
+    announced, :func:`solo_gait.node.next_plan_in_ns`): 3 at 2 ms, 2 at 4 ms."""
+    from solo_gait.node import next_plan_in_ns
     from solo_sim_bridge.launch import LOCKSTEP_PLAN_PERIOD_S
 
     if not (math.isfinite(control_period) and control_period > 0.0):
         raise ValueError(f"control_period must be a positive time, got {control_period!r}")
-    early = LOCKSTEP_PLAN_PERIOD_S - PLAN_DUE_TOLERANCE_NS * 1e-9
-    return max(1, math.ceil(early / control_period))
+    due_in_ns = next_plan_in_ns(round(LOCKSTEP_PLAN_PERIOD_S * 1e9))
+    return max(1, math.ceil(due_in_ns / round(control_period * 1e9)))
 
 
 def tick_ceiling(

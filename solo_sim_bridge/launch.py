@@ -905,21 +905,12 @@ DDS_TEARDOWN_S = 10.0
 dds_teardown_hung = threading.Event()  # set when a teardown did not finish: main() exits hard
 
 
-def finish_within(work: Callable[[], None], timeout_s: float) -> bool:
-    """Run ``work`` in a daemon thread and wait at most ``timeout_s`` [s] for it; True when it
-    returned in time (an exception in it counts as returned, and is printed)."""
-    thread = threading.Thread(target=work, name="dds-teardown", daemon=True)
-    thread.start()
-    thread.join(timeout_s)
-    return not thread.is_alive()
-
-
 def finish_dds(nodes: list[Any], timeout_s: float | None = None) -> bool:
-    """Destroy ``nodes`` and shut rclpy down, giving up after ``timeout_s`` (default
-    :data:`DDS_TEARDOWN_S`): a middleware that deadlocks there must not keep a finished run from
-    writing its summary and exiting. Returns False (and sets :data:`dds_teardown_hung`, which
-    makes :func:`main` leave with ``os._exit``) when it gave up."""
-
+    """Destroy ``nodes`` and shut rclpy down in a daemon thread, giving up after ``timeout_s``
+    (default :data:`DDS_TEARDOWN_S`): a middleware that deadlocks there must not keep a finished
+    run from writing its summary and exiting. Returns False (and sets
+    :data:`dds_teardown_hung`, which makes :func:`main` leave with ``os._exit``) when it gave
+    up; an exception in the teardown counts as finished (the thread prints it)."""
     import rclpy
 
     def teardown() -> None:
@@ -927,7 +918,10 @@ def finish_dds(nodes: list[Any], timeout_s: float | None = None) -> bool:
             node.destroy_node()
         rclpy.try_shutdown()
 
-    if finish_within(teardown, DDS_TEARDOWN_S if timeout_s is None else timeout_s):
+    thread = threading.Thread(target=teardown, name="dds-teardown", daemon=True)
+    thread.start()
+    thread.join(DDS_TEARDOWN_S if timeout_s is None else timeout_s)
+    if not thread.is_alive():
         return True
     dds_teardown_hung.set()
     print(
